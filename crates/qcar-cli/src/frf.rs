@@ -1,0 +1,161 @@
+//! `qcar frf`: the frequency sweep as a table, CSV or JSON.
+
+use crate::load::load;
+use crate::text::num;
+use crate::{Failure, FrfArgs, FrfFormat};
+use qcar::analysis::FrequencyResponse;
+use qcar::model::{Model, Spacing, Sweep, validate_sweep};
+use qcar::syntax::suggest;
+use std::io::Write;
+
+pub fn run(args: &FrfArgs) -> Result<(), Failure> {
+    let loaded = load(&args.model)?;
+    let model = &loaded.model;
+    let sweep = sweep_from_args(model.sweep, args)?;
+    check_outputs(model, &args.output)?;
+    let frf = compute(model, &sweep)?;
+    let selected: Vec<usize> = frf
+        .responses
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| args.output.is_empty() || args.output.contains(&r.output))
+        .map(|(i, _)| i)
+        .collect();
+    let text = match args.format {
+        FrfFormat::Json => json(model, &frf, &selected),
+        FrfFormat::Csv => csv(model, &frf, &selected, ','),
+        FrfFormat::Table => table(model, &frf, &selected),
+    };
+    match &args.output_file {
+        Some(path) => std::fs::write(path, text).map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
+        None => std::io::stdout().lock().write_all(text.as_bytes())?,
+    }
+    Ok(())
+}
+
+/// Runs the sweep, warning about frequencies where `Z_ff` is singular.
+pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failure> {
+    let frf = qcar::frequency_response(model, &sweep.frequencies_hz()).map_err(|e| Failure::Numerical(e.to_string()))?;
+    if !frf.singular_hz.is_empty() {
+        let list: Vec<String> = frf.singular_hz.iter().take(5).map(|f| format!("{} Hz", num(*f, 8))).collect();
+        let more = if frf.singular_hz.len() > 5 { format!(" and {} more", frf.singular_hz.len() - 5) } else { String::new() };
+        eprintln!(
+            "warning: the dynamic stiffness is singular at {}{more} (an undamped resonance on the grid, or a floating coordinate at 0 Hz); the responses there are NaN",
+            list.join(", ")
+        );
+    }
+    Ok(frf)
+}
+
+pub fn check_outputs(model: &Model, names: &[String]) -> Result<(), Failure> {
+    for name in names {
+        if model.output(name).is_none() {
+            let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+            let hint = match suggest(name, names.iter().copied()) {
+                Some(s) => format!("did you mean `{s}`?"),
+                None => format!("the model's outputs: {}", names.join(", ")),
+            };
+            return Err(Failure::Usage(format!("unknown output `{name}` ({hint})")));
+        }
+    }
+    Ok(())
+}
+
+pub fn sweep_from_args(mut sweep: Sweep, args: &FrfArgs) -> Result<Sweep, Failure> {
+    if let Some(f) = args.from {
+        sweep.from_hz = f;
+    }
+    if let Some(f) = args.to {
+        sweep.to_hz = f;
+    }
+    if let Some(n) = args.points {
+        sweep.points = n;
+    }
+    if args.lin {
+        sweep.spacing = Spacing::Lin;
+    }
+    if args.log {
+        sweep.spacing = Spacing::Log;
+    }
+    validate_sweep(&sweep).map_err(|m| Failure::Usage(format!("bad sweep: {m}")))?;
+    Ok(sweep)
+}
+
+fn json(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {
+    let responses: Vec<serde_json::Value> = selected
+        .iter()
+        .map(|&i| {
+            let r = &frf.responses[i];
+            serde_json::json!({
+                "output": r.output,
+                "input": r.input,
+                "re": r.values.iter().map(|v| v.re).collect::<Vec<_>>(),
+                "im": r.values.iter().map(|v| v.im).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let doc = serde_json::json!({
+        "model": model.name,
+        "case": model.case,
+        "frequency_hz": frf.frequency_hz,
+        "responses": responses,
+    });
+    serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+}
+
+fn column_prefix(model: &Model, r: &qcar::Response) -> String {
+    if model.inputs.len() > 1 { format!("{}:{}", r.input, r.output) } else { r.output.clone() }
+}
+
+fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) -> String {
+    let mut out = String::from("frequency_hz");
+    for &i in selected {
+        let p = column_prefix(model, &frf.responses[i]);
+        for suffix in ["mag", "db", "phase_deg", "re", "im"] {
+            out.push_str(&format!("{sep}{p}_{suffix}"));
+        }
+    }
+    out.push('\n');
+    for (k, f) in frf.frequency_hz.iter().enumerate() {
+        out.push_str(&format!("{f:e}"));
+        for &i in selected {
+            let v = frf.responses[i].values[k];
+            let mag = v.norm();
+            out.push_str(&format!(
+                "{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}",
+                mag,
+                20.0 * mag.log10(),
+                v.im.atan2(v.re).to_degrees(),
+                v.re,
+                v.im
+            ));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn table(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {
+    let mut header = vec!["f [Hz]".to_string()];
+    for &i in selected {
+        let p = column_prefix(model, &frf.responses[i]);
+        header.extend([format!("|{p}|"), format!("{p} [dB]"), format!("{p} [deg]")]);
+    }
+    let rows: Vec<Vec<String>> = frf
+        .frequency_hz
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let mut row = vec![num(*f, 6)];
+            for &i in selected {
+                let v = frf.responses[i].values[k];
+                row.push(num(v.norm(), 6));
+                row.push(format!("{:.2}", 20.0 * v.norm().log10()));
+                row.push(format!("{:.2}", v.im.atan2(v.re).to_degrees()));
+            }
+            row
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    crate::text::table(&header, &rows, 0)
+}

@@ -1,0 +1,74 @@
+//! Reading a model file and compiling it under the command line's case and overrides.
+//! Diagnostics (errors and warnings) are printed to stderr here.
+
+use crate::diagnostics::{Sources, print_diagnostics};
+use crate::{Failure, ModelArgs};
+use qcar::model::{CompileOptions, Model, Override};
+use qcar::syntax::{Diagnostic, FileId};
+
+/// A compiled model plus the sources its diagnostics point into.
+pub struct Loaded {
+    pub model: Model,
+    pub sources: Sources,
+}
+
+pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
+    let path = &args.model;
+    let bytes = std::fs::read(path).map_err(|e| Failure::Usage(format!("cannot read {}: {e}", path.display())))?;
+    let text = match String::from_utf8(bytes) {
+        Ok(text) => text,
+        Err(e) => {
+            let offset = e.utf8_error().valid_up_to();
+            let valid = String::from_utf8_lossy(&e.as_bytes()[..offset]).into_owned();
+            let (line, col) = qcar::syntax::line_col(&valid, offset);
+            return Err(Failure::Usage(format!(
+                "{}:{line}:{col}: the file is not valid UTF-8 (byte {offset}); save it as UTF-8",
+                path.display()
+            )));
+        }
+    };
+    let mut sources = Sources::new(path.display().to_string(), text);
+    let mut overrides = Vec::new();
+    for set in &args.set {
+        let Some((name, value)) = set.split_once('=') else {
+            return Err(Failure::Usage(format!("--set {set}: expected NAME=EXPR, e.g. --set mis=0.5kg")));
+        };
+        let name = name.trim();
+        let value_expr = qcar::syntax::parse_expr(value, FileId::COMMAND_LINE).map_err(|d| {
+            Failure::Usage(format!("--set {set}: {} (in `{}`)", d.message, value.trim()))
+        })?;
+        overrides.push(Override { name: name.to_string(), value: value_expr });
+    }
+    sources.set_command_line(args.set.join(" "));
+    let options = CompileOptions {
+        case: args.case.clone(),
+        set: overrides,
+        default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
+    };
+    let parsed = qcar::parse(sources.main_text(), FileId::MAIN);
+    let result = parsed.map_err(|d| vec![d]).and_then(|file| qcar::compile(&file, &options));
+    match result {
+        Ok(model) => {
+            print_diagnostics(&sources, &model.warnings, args.diagnostic_format);
+            Ok(Loaded { model, sources })
+        }
+        Err(diagnostics) => {
+            // Problems with the command line itself are one-line usage errors.
+            if let Some(usage) = command_line_error(&diagnostics) {
+                return Err(Failure::Usage(usage));
+            }
+            print_diagnostics(&sources, &diagnostics, args.diagnostic_format);
+            Err(Failure::Invalid)
+        }
+    }
+}
+
+/// An unspanned error (unknown `--case`, `--set` name) as one line with its hint.
+fn command_line_error(diagnostics: &[Diagnostic]) -> Option<String> {
+    let d = diagnostics.iter().find(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))?;
+    let mut line = d.message.clone();
+    if let Some(hint) = d.hints.first() {
+        line.push_str(&format!(" ({hint})"));
+    }
+    Some(line)
+}

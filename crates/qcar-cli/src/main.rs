@@ -1,0 +1,152 @@
+//! `qcar`: the command-line tool. A thin layer over the library: it reads files, parses
+//! command-line overrides, calls the compiler and analyses, and writes tables, CSV, JSON
+//! and Matrix Market files. Exit codes: 0 success, 1 numerical failure, 2 invalid model
+//! or usage.
+
+mod analyze;
+mod check;
+mod diagnostics;
+mod frf;
+mod load;
+mod matrices;
+mod text;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(name = "qcar", version, about = "Compile and analyse linear lumped mechanical networks (.qcar models)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Parse and compile a model; list its coordinates, elements, inputs, outputs and warnings.
+    Check(ModelArgs),
+    /// Write the assembled M, C, K and the input columns (JSON, or Matrix Market files).
+    Matrices(MatricesArgs),
+    /// Frequency response of the model's outputs to its inputs.
+    Frf(FrfArgs),
+    /// The main job: a one-screen summary of the model and its responses.
+    Analyze(ModelArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// The .qcar file.
+    pub model: PathBuf,
+    /// Evaluate the parameters under this `case` of the file.
+    #[arg(long)]
+    pub case: Option<String>,
+    /// Override a param: NAME=EXPR, e.g. `--set mis=0.05kg`, `--set beta=4` (repeatable).
+    #[arg(long = "set", value_name = "NAME=EXPR")]
+    pub set: Vec<String>,
+    /// How to print diagnostics.
+    #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
+    pub diagnostic_format: DiagnosticFormat,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DiagnosticFormat {
+    /// Source line, caret and hints.
+    Rich,
+    /// One `file:line:col: severity: message` line each.
+    Short,
+}
+
+#[derive(Args, Debug)]
+pub struct MatricesArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[arg(long, value_enum, default_value_t = MatrixFormat::Json)]
+    pub format: MatrixFormat,
+    /// JSON: the output file (default stdout). mtx: the path prefix of the files
+    /// (default: the model's name), written as PREFIX_M.mtx, PREFIX_C.mtx, PREFIX_K.mtx,
+    /// PREFIX_B.mtx and PREFIX_coords.txt.
+    #[arg(short = 'o', long = "output-file", value_name = "PATH")]
+    pub output_file: Option<PathBuf>,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MatrixFormat {
+    Json,
+    Mtx,
+}
+
+#[derive(Args, Debug)]
+pub struct FrfArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Only this output (repeatable); default all.
+    #[arg(long)]
+    pub output: Vec<String>,
+    /// Sweep start, Hz (overrides the model's `sweep`).
+    #[arg(long, value_name = "HZ")]
+    pub from: Option<f64>,
+    /// Sweep end, Hz.
+    #[arg(long, value_name = "HZ")]
+    pub to: Option<f64>,
+    /// Number of frequencies.
+    #[arg(long)]
+    pub points: Option<usize>,
+    /// Linearly spaced frequencies.
+    #[arg(long, conflicts_with = "log")]
+    pub lin: bool,
+    /// Logarithmically spaced frequencies.
+    #[arg(long)]
+    pub log: bool,
+    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
+    pub format: FrfFormat,
+    /// Write to this file instead of stdout.
+    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
+    pub output_file: Option<PathBuf>,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrfFormat {
+    Table,
+    Csv,
+    Json,
+}
+
+/// Why a command failed, and so which exit code it gets.
+#[derive(Debug)]
+pub enum Failure {
+    /// Invalid model or usage (diagnostics are already printed): exit 2.
+    Invalid,
+    /// A command-line problem, printed as one line: exit 2.
+    Usage(String),
+    /// A numerical failure: exit 1.
+    Numerical(String),
+}
+
+impl From<std::io::Error> for Failure {
+    fn from(e: std::io::Error) -> Self {
+        Failure::Usage(format!("cannot write output: {e}"))
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Check(args) => check::run(args),
+        Command::Matrices(args) => matrices::run(args),
+        Command::Frf(args) => frf::run(args),
+        Command::Analyze(args) => analyze::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Invalid) => ExitCode::from(2),
+        Err(Failure::Usage(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Numerical(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,33 @@
+//! Sparse assembly of `M`, `C`, `K`: every element adds `coefficient * d d^T`.
+
+use crate::model::{Element, Matrices, MatrixKind};
+use faer::c64;
+use faer::sparse::{SparseColMat, Triplet};
+
+/// Assembles the three matrices over `n` coordinates. Duplicate entries sum (faer's
+/// triplet constructor does that), so each element just emits its outer product.
+pub fn assemble(n: usize, elements: &[Element]) -> Matrices {
+    let mut mass = Vec::new();
+    let mut damping = Vec::new();
+    let mut stiffness = Vec::new();
+    for element in elements {
+        for &(i, ci) in &element.form.terms {
+            for &(j, cj) in &element.form.terms {
+                let v = element.coefficient * ci * cj;
+                match element.kind.matrix() {
+                    MatrixKind::Mass => mass.push(Triplet::new(i, j, v)),
+                    MatrixKind::Damping => damping.push(Triplet::new(i, j, v)),
+                    MatrixKind::Stiffness => {
+                        stiffness.push(Triplet::new(i, j, c64::new(v, v * element.loss)))
+                    }
+                }
+            }
+        }
+    }
+    Matrices {
+        mass: SparseColMat::try_new_from_triplets(n, n, &mass).expect("indices are in range"),
+        damping: SparseColMat::try_new_from_triplets(n, n, &damping).expect("indices are in range"),
+        stiffness: SparseColMat::try_new_from_triplets(n, n, &stiffness)
+            .expect("indices are in range"),
+    }
+}

@@ -1,0 +1,1589 @@
+//! Lowering a parsed file to a [`Model`]: resolve names, evaluate params and lets under a
+//! case and command-line overrides, check dimensions, build elements, inputs, outputs,
+//! the network graph, and assemble the matrices.
+//!
+//! Evaluation is lazy and memoised, so statements may appear in any order; a cycle among
+//! `let`s is reported with its chain. Checks keep going after an error and report all of
+//! them; a failed value is remembered as failed so one mistake gives one diagnostic.
+
+use crate::assembly::assemble;
+use crate::eval::{Form, Quantity, Value};
+use crate::form::LinearForm;
+use crate::model::*;
+use crate::network::Network;
+use crate::units::{Dim, Exps, UNIT_NAMES, lookup_unit};
+use qcar_syntax::ast::{self, BinaryOp, ExprKind, StmtKind, UnaryOp};
+use qcar_syntax::{Diagnostic, Diagnostics, Span, suggest};
+use std::collections::HashMap;
+
+/// What to evaluate the parameters under.
+#[derive(Debug, Clone, Default)]
+pub struct CompileOptions {
+    /// A `case` of the file whose overrides apply.
+    pub case: Option<String>,
+    /// `--set NAME=EXPR` overrides, applied after the case. Their expressions carry spans
+    /// in whatever file id the caller gave them (the CLI uses `FileId::COMMAND_LINE`).
+    pub set: Vec<Override>,
+    /// The model's name when the file has no `model` line (the CLI passes the file stem).
+    pub default_name: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Override {
+    pub name: String,
+    pub value: ast::Expr,
+}
+
+/// Compiles a parsed file. On success the model carries its warnings; on failure every
+/// diagnostic found (errors and warnings) comes back.
+pub fn compile(file: &ast::SourceFile, options: &CompileOptions) -> Result<Model, Vec<Diagnostic>> {
+    let mut cx = Compiler::new(options);
+    cx.declare(file);
+    cx.choose_param_values(file, options);
+    let model = cx.build(file, options);
+    let diagnostics = cx.diags.into_vec();
+    if diagnostics.iter().any(Diagnostic::is_error) {
+        return Err(diagnostics);
+    }
+    let mut model = model.expect("a model is built whenever there are no errors");
+    model.warnings.extend(diagnostics);
+    Ok(model)
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Decl<'a> {
+    Param,
+    Let(&'a ast::Expr),
+    Coord(usize),
+    Point(&'a ast::Expr),
+    /// An element declared by a spring/damper/inerter/lever statement.
+    Element,
+    Force,
+    Output,
+}
+
+impl Decl<'_> {
+    fn what(&self) -> &'static str {
+        match self {
+            Decl::Param => "a param",
+            Decl::Let(_) => "a let",
+            Decl::Coord(_) => "a coordinate",
+            Decl::Point(_) => "a point",
+            Decl::Element => "an element",
+            Decl::Force => "a force input",
+            Decl::Output => "an output",
+        }
+    }
+}
+
+struct Symbol<'a> {
+    decl: Decl<'a>,
+    span: Span,
+}
+
+struct CoordDecl<'a> {
+    name: &'a str,
+    kind: CoordKind,
+    mass: Option<&'a ast::Expr>,
+    span: Span,
+}
+
+/// The expression a param takes in this compilation, and where it came from.
+#[derive(Clone, Copy)]
+struct ParamChoice<'a> {
+    default: &'a ast::Expr,
+    chosen: &'a ast::Expr,
+    source: ValueSource,
+}
+
+struct Compiler<'a> {
+    symbols: HashMap<&'a str, Symbol<'a>>,
+    /// Declaration order of params and lets, for reporting.
+    param_order: Vec<&'a str>,
+    let_order: Vec<&'a str>,
+    params: HashMap<&'a str, ParamChoice<'a>>,
+    coords: Vec<CoordDecl<'a>>,
+    /// Position of each declared coordinate in the final (free first) numbering.
+    coord_index: Vec<usize>,
+    coord_dims: Vec<Option<Dim>>,
+    cache: HashMap<&'a str, Option<Value>>,
+    active: Vec<(&'a str, Span)>,
+    used: std::collections::HashSet<&'a str>,
+    diags: Diagnostics,
+    _options: std::marker::PhantomData<&'a CompileOptions>,
+}
+
+impl<'a> Compiler<'a> {
+    fn new(_options: &'a CompileOptions) -> Self {
+        Compiler {
+            symbols: HashMap::new(),
+            param_order: Vec::new(),
+            let_order: Vec::new(),
+            params: HashMap::new(),
+            coords: Vec::new(),
+            coord_index: Vec::new(),
+            coord_dims: Vec::new(),
+            cache: HashMap::new(),
+            active: Vec::new(),
+            used: Default::default(),
+            diags: Diagnostics::default(),
+            _options: std::marker::PhantomData,
+        }
+    }
+
+    // ---- pass 1: names ------------------------------------------------------------------
+
+    fn declare(&mut self, file: &'a ast::SourceFile) {
+        for stmt in &file.stmts {
+            let (name, decl) = match &stmt.kind {
+                StmtKind::Param { name, value } => {
+                    self.param_order.push(&name.text);
+                    self.params.insert(
+                        &name.text,
+                        ParamChoice {
+                            default: value,
+                            chosen: value,
+                            source: ValueSource::Default,
+                        },
+                    );
+                    (name, Decl::Param)
+                }
+                StmtKind::Let { name, value } => {
+                    self.let_order.push(&name.text);
+                    (name, Decl::Let(value))
+                }
+                StmtKind::Input { name } => (name, self.add_coord(name, CoordKind::Input, None)),
+                StmtKind::Node { name } => (name, self.add_coord(name, CoordKind::Node, None)),
+                StmtKind::Mass {
+                    name,
+                    value,
+                    at: None,
+                } => (name, self.add_coord(name, CoordKind::Mass, Some(value))),
+                StmtKind::Mass {
+                    name, at: Some(_), ..
+                } => (name, Decl::Element),
+                StmtKind::Point { name, form } => (name, Decl::Point(form)),
+                StmtKind::Element { name, .. } => (name, Decl::Element),
+                StmtKind::Force { name, .. } => (name, Decl::Force),
+                StmtKind::Output { name, .. } => (name, Decl::Output),
+                StmtKind::Model { .. } | StmtKind::Sweep { .. } | StmtKind::Case { .. } => {
+                    continue;
+                }
+            };
+            self.define(name, decl);
+        }
+        // Free coordinates first, prescribed after, each in declaration order.
+        let n_free = self
+            .coords
+            .iter()
+            .filter(|c| c.kind != CoordKind::Input)
+            .count();
+        let (mut free, mut prescribed) = (0, n_free);
+        self.coord_index = self
+            .coords
+            .iter()
+            .map(|c| {
+                let slot = if c.kind == CoordKind::Input {
+                    &mut prescribed
+                } else {
+                    &mut free
+                };
+                *slot += 1;
+                *slot - 1
+            })
+            .collect();
+        self.coord_dims = vec![None; self.coords.len()];
+    }
+
+    fn add_coord(
+        &mut self,
+        name: &'a ast::Ident,
+        kind: CoordKind,
+        mass: Option<&'a ast::Expr>,
+    ) -> Decl<'a> {
+        self.coords.push(CoordDecl {
+            name: &name.text,
+            kind,
+            mass,
+            span: name.span,
+        });
+        Decl::Coord(self.coords.len() - 1)
+    }
+
+    fn define(&mut self, name: &'a ast::Ident, decl: Decl<'a>) {
+        if matches!(name.text.as_str(), "ground" | "pi") {
+            let d = Diagnostic::error(name.span, format!("`{}` is a reserved name", name.text))
+                .with_hint("choose another name");
+            self.diags.push(d);
+            return;
+        }
+        if let Some(previous) = self.symbols.get(name.text.as_str()) {
+            let d = Diagnostic::error(name.span, format!("`{}` is declared twice", name.text))
+                .with_label(previous.span, format!("first declared here as {}", previous.decl.what()))
+                .with_hint("every param, let, coordinate, point, element, input and output needs its own name");
+            self.diags.push(d);
+            return;
+        }
+        self.symbols.insert(
+            &name.text,
+            Symbol {
+                decl,
+                span: name.span,
+            },
+        );
+    }
+
+    // ---- cases and overrides --------------------------------------------------------------
+
+    fn choose_param_values(&mut self, file: &'a ast::SourceFile, options: &'a CompileOptions) {
+        let mut cases: HashMap<&str, Span> = HashMap::new();
+        let mut selected = None;
+        for stmt in &file.stmts {
+            let StmtKind::Case { name, overrides } = &stmt.kind else {
+                continue;
+            };
+            if let Some(first) = cases.get(name.text.as_str()) {
+                let d =
+                    Diagnostic::error(name.span, format!("case `{}` is declared twice", name.text))
+                        .with_label(*first, "first declared here");
+                self.diags.push(d);
+                continue;
+            }
+            cases.insert(&name.text, name.span);
+            let mut seen: HashMap<&str, Span> = HashMap::new();
+            for arg in overrides {
+                if let Some(first) = seen.insert(&arg.name.text, arg.name.span) {
+                    let d = Diagnostic::error(
+                        arg.name.span,
+                        format!("case `{}` sets `{}` twice", name.text, arg.name.text),
+                    )
+                    .with_label(first, "first set here");
+                    self.diags.push(d);
+                }
+                self.check_overridable(&arg.name.text, arg.name.span, "a case");
+            }
+            if options.case.as_deref() == Some(name.text.as_str()) {
+                selected = Some(overrides);
+            }
+        }
+        if let Some(case) = &options.case {
+            match selected {
+                Some(overrides) => {
+                    for arg in overrides {
+                        if let Some(choice) = self.params.get_mut(arg.name.text.as_str()) {
+                            choice.chosen = &arg.value;
+                            choice.source = ValueSource::Case;
+                        }
+                    }
+                }
+                None => {
+                    let mut names: Vec<&str> = cases.keys().copied().collect();
+                    names.sort_unstable();
+                    let mut d = Diagnostic::error_unspanned(format!("unknown case `{case}`"));
+                    d = match suggest(case, names.iter().copied()) {
+                        Some(s) => d.with_hint(format!("did you mean `{s}`?")),
+                        None if names.is_empty() => d.with_hint("the model declares no cases"),
+                        None => d.with_hint(format!("the model's cases: {}", names.join(", "))),
+                    };
+                    self.diags.push(d);
+                }
+            }
+        }
+        for o in &options.set {
+            if self.check_overridable(&o.name, o.value.span, "--set") {
+                let choice = self.params.get_mut(o.name.as_str()).unwrap();
+                choice.chosen = &o.value;
+                choice.source = ValueSource::CommandLine;
+            }
+        }
+    }
+
+    /// Whether `name` is a param; if not, reports why it cannot be overridden.
+    fn check_overridable(&mut self, name: &str, span: Span, by: &str) -> bool {
+        if self.params.contains_key(name) {
+            return true;
+        }
+        let message = match self.symbols.get(name) {
+            Some(sym) => format!("{by} can only set params; `{name}` is {}", sym.decl.what()),
+            None => format!("{by} sets `{name}`, which is not a param of the model"),
+        };
+        let mut d = if by == "--set" {
+            Diagnostic::error_unspanned(message)
+        } else {
+            Diagnostic::error(span, message)
+        };
+        if let Some(Symbol {
+            decl: Decl::Let(_),
+            span,
+        }) = self.symbols.get(name)
+        {
+            d = d
+                .with_label(*span, "declared here as a let")
+                .with_hint("a let is derived from params: set the params it depends on");
+        } else if let Some(s) = suggest(name, self.param_order.iter().copied()) {
+            d = d.with_hint(format!("did you mean `{s}`?"));
+        } else if !self.param_order.is_empty() {
+            d = d.with_hint(format!(
+                "the model's params: {}",
+                self.param_order.join(", ")
+            ));
+        }
+        self.diags.push(d);
+        false
+    }
+
+    // ---- evaluation ------------------------------------------------------------------------
+
+    fn eval_named(&mut self, name: &'a str, use_span: Span) -> Option<Value> {
+        if let Some(v) = self.cache.get(name) {
+            return v.clone();
+        }
+        if let Some(pos) = self.active.iter().position(|(n, _)| *n == name) {
+            let chain: Vec<&str> = self.active[pos..].iter().map(|(n, _)| *n).collect();
+            let mut d = Diagnostic::error(
+                use_span,
+                format!(
+                    "`{name}` depends on itself: {} -> {name}",
+                    chain.join(" -> ")
+                ),
+            );
+            for (n, s) in &self.active[pos..] {
+                d = d.with_label(*s, format!("`{n}` is used here"));
+            }
+            self.diags.push(d.with_hint(
+                "params and lets must not refer to themselves, directly or through others",
+            ));
+            // Poison every member of the cycle so the error is reported once.
+            for (n, _) in self.active[pos..].to_vec() {
+                self.cache.insert(n, None);
+            }
+            return None;
+        }
+        self.active.push((name, use_span));
+        let value = match self.symbols.get(name).map(|s| s.decl) {
+            Some(Decl::Param) => self.eval_param(name),
+            Some(Decl::Let(expr)) | Some(Decl::Point(expr)) => self.eval(expr),
+            _ => unreachable!("eval_named is only called for params, lets and points"),
+        };
+        self.active.pop();
+        // A cycle found below may already have poisoned this name.
+        if let Some(None) = self.cache.get(name) {
+            return None;
+        }
+        self.cache.insert(name, value.clone());
+        value
+    }
+
+    fn eval_param(&mut self, name: &'a str) -> Option<Value> {
+        let choice = self.params[name];
+        let default = self.eval_scalar(choice.default, "a param's value")?;
+        if choice.source == ValueSource::Default {
+            return Some(Value::Scalar(default));
+        }
+        let chosen = self.eval_scalar(choice.chosen, "a param's value")?;
+        match (default.dim, chosen.dim) {
+            (Dim::Known(d), Dim::Free) => Some(Value::Scalar(Quantity {
+                value: chosen.value,
+                dim: Dim::Known(d),
+            })),
+            (Dim::Known(d), Dim::Known(c)) if d != c => {
+                let mut diag = Diagnostic::error(
+                    choice.chosen.span,
+                    format!("`{name}` is in {d}, but this value is in {c}"),
+                );
+                if let Some(sym) = self.symbols.get(name) {
+                    diag = diag.with_label(sym.span, format!("`{name}` declared here in {d}"));
+                }
+                if choice.source == ValueSource::CommandLine {
+                    diag.span = None;
+                    diag.message = format!("--set {name}: {}", diag.message);
+                    diag.labels.clear();
+                }
+                self.diags.push(diag);
+                None
+            }
+            _ => Some(Value::Scalar(chosen)),
+        }
+    }
+
+    fn eval_scalar(&mut self, expr: &'a ast::Expr, what: &str) -> Option<Quantity> {
+        match self.eval(expr)? {
+            Value::Scalar(q) => Some(q),
+            Value::Form(_) => {
+                let d = Diagnostic::error(
+                    expr.span,
+                    format!("{what} must be a number, not a form of coordinates"),
+                )
+                .with_hint("coordinates may appear only in terminals, points, forces and outputs");
+                self.diags.push(d);
+                None
+            }
+        }
+    }
+
+    fn eval_form(&mut self, expr: &'a ast::Expr, what: &str) -> Option<Form> {
+        match self.eval(expr)? {
+            Value::Form(f) => Some(f),
+            Value::Scalar(_) => {
+                let d = Diagnostic::error(
+                    expr.span,
+                    format!(
+                        "{what} must be a coordinate or a linear form of coordinates, not a number"
+                    ),
+                )
+                .with_hint(
+                    "use a coordinate name, `ground`, or a combination such as `a*x - (a-1)*y`",
+                );
+                self.diags.push(d);
+                None
+            }
+        }
+    }
+
+    fn coord_dim(&mut self, i: usize) -> Dim {
+        if let Some(d) = self.coord_dims[i] {
+            return d;
+        }
+        // Provisional, so that a mass expression referring to its own coordinate cannot loop.
+        self.coord_dims[i] = Some(Dim::Known(Exps::LENGTH));
+        let dim = match self.coords[i].mass {
+            None => Dim::Known(Exps::LENGTH),
+            Some(expr) => match self.mass_value(i, expr) {
+                Some(q) if q.dim.exps() == Exps([1, 2, 0]) => Dim::Known(Exps::NONE),
+                _ => Dim::Known(Exps::LENGTH),
+            },
+        };
+        self.coord_dims[i] = Some(dim);
+        dim
+    }
+
+    fn mass_value(&mut self, i: usize, expr: &'a ast::Expr) -> Option<Quantity> {
+        let key = self.coords[i].name;
+        if let Some(v) = self.cache.get(key) {
+            return match v {
+                Some(Value::Scalar(q)) => Some(*q),
+                _ => None,
+            };
+        }
+        let q = self.eval_scalar(expr, "a mass");
+        let q = q.and_then(|q| {
+            if q.dim.fits(Exps::MASS) || q.dim.fits(Exps([1, 2, 0])) {
+                Some(q)
+            } else {
+                let d = Diagnostic::error(
+                    expr.span,
+                    format!(
+                        "a mass must be in kg (translation) or kg*m^2 (rotation); this is in {}",
+                        q.dim
+                    ),
+                )
+                .with_hint("give the value a mass unit, e.g. `45.4 kg`");
+                self.diags.push(d);
+                None
+            }
+        });
+        self.cache.insert(key, q.map(Value::Scalar));
+        q
+    }
+
+    fn eval(&mut self, expr: &'a ast::Expr) -> Option<Value> {
+        let value = match &expr.kind {
+            ExprKind::Number { value, unit } => {
+                let mut q = Quantity {
+                    value: *value,
+                    dim: Dim::Free,
+                };
+                if let Some(unit) = unit {
+                    let (scale, exps) = self.resolve_unit(&unit.node)?;
+                    q = Quantity {
+                        value: value * scale,
+                        dim: Dim::Known(exps),
+                    };
+                }
+                Value::Scalar(q)
+            }
+            ExprKind::Path(path) => return self.eval_path(path, expr.span),
+            ExprKind::Call { func, args } => return self.eval_call(func, args, expr.span),
+            ExprKind::Unary { op, operand } => {
+                let v = self.eval(operand)?;
+                match (op, v) {
+                    (UnaryOp::Plus, v) => v,
+                    (UnaryOp::Neg, Value::Scalar(q)) => Value::Scalar(Quantity {
+                        value: -q.value,
+                        dim: q.dim,
+                    }),
+                    (UnaryOp::Neg, Value::Form(f)) => Value::Form(Form {
+                        form: f.form.scale(-1.0),
+                        dim: f.dim,
+                    }),
+                }
+            }
+            ExprKind::Binary { op, lhs, rhs } => {
+                let (l, r) = (self.eval(lhs), self.eval(rhs));
+                self.binary(*op, l?, r?, lhs, rhs, expr.span)?
+            }
+        };
+        if let Value::Scalar(q) = &value
+            && !q.value.is_finite()
+        {
+            let d = Diagnostic::error(expr.span, format!("this evaluates to {}", q.value))
+                .with_hint(
+                    "the value overflows or is not a number; check the magnitudes and units",
+                );
+            self.diags.push(d);
+            return None;
+        }
+        if let Value::Form(f) = &value
+            && f.form.terms.iter().any(|(_, c)| !c.is_finite())
+        {
+            let d = Diagnostic::error(expr.span, "a coefficient of this form is not finite");
+            self.diags.push(d);
+            return None;
+        }
+        Some(value)
+    }
+
+    fn resolve_unit(&mut self, unit: &'a ast::Unit) -> Option<(f64, Exps)> {
+        let mut scale = 1.0;
+        let mut exps = Exps::NONE;
+        let mut ok = true;
+        for factor in &unit.factors {
+            let name = factor.name.text.as_str();
+            match lookup_unit(name) {
+                Some((s, e)) if factor.power.unsigned_abs() <= 12 => {
+                    scale *= s.powi(factor.power);
+                    exps = exps.add(e.scale(factor.power as i8));
+                }
+                Some(_) => {
+                    let d = Diagnostic::error(factor.name.span, "unit power out of range");
+                    self.diags.push(d);
+                    ok = false;
+                }
+                None => {
+                    let mut d =
+                        Diagnostic::error(factor.name.span, format!("unknown unit `{name}`"));
+                    if self.symbols.contains_key(name) || name == "pi" {
+                        d = d.with_hint(format!(
+                            "`{name}` is a name, not a unit: write `* {name}` to multiply by it"
+                        ));
+                    } else if let Some(s) = suggest(name, UNIT_NAMES.iter().copied()) {
+                        d = d.with_hint(format!("did you mean `{s}`?"));
+                    } else {
+                        d = d.with_hint(format!("known units: {}", UNIT_NAMES.join(", ")));
+                    }
+                    self.diags.push(d);
+                    ok = false;
+                }
+            }
+        }
+        ok.then_some((scale, exps))
+    }
+
+    fn eval_path(&mut self, path: &'a ast::Path, span: Span) -> Option<Value> {
+        let Some(ident) = path.simple_name() else {
+            let d = Diagnostic::error(
+                span,
+                "dotted and indexed names need components, which this version does not have yet",
+            )
+            .with_hint("use a plain name");
+            self.diags.push(d);
+            return None;
+        };
+        let name = ident.text.as_str();
+        match name {
+            "pi" => {
+                return Some(Value::Scalar(Quantity {
+                    value: std::f64::consts::PI,
+                    dim: Dim::NONE,
+                }));
+            }
+            "ground" => {
+                return Some(Value::Form(Form {
+                    form: LinearForm::default(),
+                    dim: Dim::Free,
+                }));
+            }
+            _ => {}
+        }
+        let Some(decl) = self.symbols.get(name).map(|s| s.decl) else {
+            let mut d = Diagnostic::error(span, format!("unknown name `{name}`"));
+            let names = self.symbols.keys().copied().chain(["ground", "pi"]);
+            if let Some(s) = suggest(name, names) {
+                d = d.with_hint(format!("did you mean `{s}`?"));
+            }
+            self.diags.push(d);
+            return None;
+        };
+        self.used.insert(name);
+        match decl {
+            Decl::Param | Decl::Let(_) | Decl::Point(_) => self.eval_named(name, span),
+            Decl::Coord(i) => {
+                let dim = self.coord_dim(i);
+                Some(Value::Form(Form {
+                    form: LinearForm::coordinate(self.coord_index[i]),
+                    dim,
+                }))
+            }
+            Decl::Element | Decl::Force | Decl::Output => {
+                let mut d =
+                    Diagnostic::error(span, format!("`{name}` is {}, not a value", decl.what()));
+                if matches!(decl, Decl::Element) {
+                    d = d.with_hint(format!(
+                        "to observe its force, write `output f = force({name})`"
+                    ));
+                }
+                self.diags.push(d);
+                None
+            }
+        }
+    }
+
+    fn eval_call(
+        &mut self,
+        func: &'a ast::Ident,
+        args: &'a [ast::Expr],
+        span: Span,
+    ) -> Option<Value> {
+        let name = func.text.as_str();
+        if matches!(name, "vel" | "acc" | "force") {
+            let d = Diagnostic::error(span, format!("`{name}(...)` may only be a whole output"))
+                .with_hint(format!("write `output NAME = {name}(...)`"));
+            self.diags.push(d);
+            return None;
+        }
+        let arity = match name {
+            "sqrt" | "abs" | "exp" | "ln" | "log10" | "sin" | "cos" | "tan" | "atan" | "sinh"
+            | "cosh" | "tanh" => 1,
+            "min" | "max" | "atan2" => 2,
+            _ => {
+                let known = [
+                    "sqrt", "abs", "exp", "ln", "log10", "sin", "cos", "tan", "atan", "sinh",
+                    "cosh", "tanh", "min", "max", "atan2",
+                ];
+                let mut d = Diagnostic::error(func.span, format!("unknown function `{name}`"));
+                d = match suggest(name, known) {
+                    Some(s) => d.with_hint(format!("did you mean `{s}`?")),
+                    None => d.with_hint(format!("functions: {}", known.join(", "))),
+                };
+                self.diags.push(d);
+                return None;
+            }
+        };
+        if args.len() != arity {
+            let d = Diagnostic::error(
+                span,
+                format!("`{name}` takes {arity} argument(s), not {}", args.len()),
+            );
+            self.diags.push(d);
+            return None;
+        }
+        let mut values = Vec::with_capacity(arity);
+        for arg in args {
+            values.push(self.eval_scalar(arg, "a function argument"));
+        }
+        let values: Vec<Quantity> = values.into_iter().collect::<Option<_>>()?;
+        let x = values[0];
+        let q = match name {
+            "sqrt" => {
+                if x.value < 0.0 {
+                    let d = Diagnostic::error(
+                        span,
+                        format!("square root of a negative number ({})", x.value),
+                    );
+                    self.diags.push(d);
+                    return None;
+                }
+                let dim = match x.dim {
+                    Dim::Free => Dim::Free,
+                    Dim::Known(e) => match e.half() {
+                        Some(h) => Dim::Known(h),
+                        None => {
+                            let d = Diagnostic::error(span, format!("the square root of {e} has no dimension"))
+                                .with_hint("a bare number counts as dimensionless in a product: give it a unit");
+                            self.diags.push(d);
+                            return None;
+                        }
+                    },
+                };
+                Quantity {
+                    value: x.value.sqrt(),
+                    dim,
+                }
+            }
+            "abs" => Quantity {
+                value: x.value.abs(),
+                dim: x.dim,
+            },
+            "min" | "max" => {
+                let y = values[1];
+                let Some(dim) = x.dim.unify(y.dim) else {
+                    let d = Diagnostic::error(span, format!("`{name}` of {} and {}", x.dim, y.dim));
+                    self.diags.push(d);
+                    return None;
+                };
+                let v = if name == "min" {
+                    x.value.min(y.value)
+                } else {
+                    x.value.max(y.value)
+                };
+                Quantity { value: v, dim }
+            }
+            _ => {
+                for (arg, v) in args.iter().zip(&values) {
+                    if !v.dim.fits(Exps::NONE) {
+                        let d = Diagnostic::error(
+                            arg.span,
+                            format!(
+                                "`{name}` needs a dimensionless argument; this is in {}",
+                                v.dim
+                            ),
+                        );
+                        self.diags.push(d);
+                        return None;
+                    }
+                }
+                let v = match name {
+                    "exp" => x.value.exp(),
+                    "ln" => x.value.ln(),
+                    "log10" => x.value.log10(),
+                    "sin" => x.value.sin(),
+                    "cos" => x.value.cos(),
+                    "tan" => x.value.tan(),
+                    "atan" => x.value.atan(),
+                    "sinh" => x.value.sinh(),
+                    "cosh" => x.value.cosh(),
+                    "tanh" => x.value.tanh(),
+                    "atan2" => x.value.atan2(values[1].value),
+                    _ => unreachable!(),
+                };
+                Quantity {
+                    value: v,
+                    dim: Dim::NONE,
+                }
+            }
+        };
+        Some(Value::Scalar(q))
+    }
+
+    fn binary(
+        &mut self,
+        op: BinaryOp,
+        l: Value,
+        r: Value,
+        lhs: &ast::Expr,
+        rhs: &ast::Expr,
+        span: Span,
+    ) -> Option<Value> {
+        use Value::{Form as F, Scalar as S};
+        let not_linear = |this: &mut Self, why: &str| {
+            let d = Diagnostic::error(span, format!("not linear in the coordinates: {why}"))
+                .with_label(lhs.span, l_desc(&l))
+                .with_label(rhs.span, l_desc(&r))
+                .with_hint("forms may only be added, subtracted, and scaled by numbers");
+            this.diags.push(d);
+            None
+        };
+        fn l_desc(v: &Value) -> &'static str {
+            v.describe()
+        }
+        match (op, &l, &r) {
+            (BinaryOp::Add | BinaryOp::Sub, S(a), S(b)) => {
+                let Some(dim) = a.dim.unify(b.dim) else {
+                    let d = Diagnostic::error(
+                        span,
+                        format!(
+                            "cannot {} {} and {}",
+                            if op == BinaryOp::Add {
+                                "add"
+                            } else {
+                                "subtract"
+                            },
+                            a.dim,
+                            b.dim
+                        ),
+                    )
+                    .with_label(lhs.span, format!("in {}", a.dim))
+                    .with_label(rhs.span, format!("in {}", b.dim));
+                    self.diags.push(d);
+                    return None;
+                };
+                let value = if op == BinaryOp::Add {
+                    a.value + b.value
+                } else {
+                    a.value - b.value
+                };
+                Some(S(Quantity { value, dim }))
+            }
+            (BinaryOp::Add | BinaryOp::Sub, F(a), F(b)) => {
+                let Some(dim) = a.dim.unify(b.dim) else {
+                    let d = Diagnostic::error(span, format!("cannot combine a form in {} with one in {}", a.dim, b.dim))
+                        .with_label(lhs.span, format!("in {}", a.dim))
+                        .with_label(rhs.span, format!("in {}", b.dim))
+                        .with_hint("scale a rotation by a length (e.g. `1.2 m * pitch`) to combine it with a translation");
+                    self.diags.push(d);
+                    return None;
+                };
+                let factor = if op == BinaryOp::Add { 1.0 } else { -1.0 };
+                Some(F(Form {
+                    form: a.form.add_scaled(&b.form, factor),
+                    dim,
+                }))
+            }
+            (BinaryOp::Add | BinaryOp::Sub, _, _) => {
+                not_linear(self, "a number is added to a form")
+            }
+            (BinaryOp::Mul, S(a), S(b)) => Some(S(Quantity {
+                value: a.value * b.value,
+                dim: a.dim.mul(b.dim),
+            })),
+            (BinaryOp::Mul, S(s), F(f)) | (BinaryOp::Mul, F(f), S(s)) => Some(F(Form {
+                form: f.form.scale(s.value),
+                dim: s.dim.mul(f.dim),
+            })),
+            (BinaryOp::Mul, F(_), F(_)) => not_linear(self, "a product of two forms"),
+            (BinaryOp::Div, _, S(b)) if b.value == 0.0 => {
+                let d = Diagnostic::error(span, "division by zero")
+                    .with_label(rhs.span, "this is zero");
+                self.diags.push(d);
+                None
+            }
+            (BinaryOp::Div, S(a), S(b)) => Some(S(Quantity {
+                value: a.value / b.value,
+                dim: a.dim.div(b.dim),
+            })),
+            (BinaryOp::Div, F(f), S(s)) => Some(F(Form {
+                form: f.form.scale(1.0 / s.value),
+                dim: f.dim.div(s.dim),
+            })),
+            (BinaryOp::Div, _, F(_)) => not_linear(self, "a division by a form"),
+            (BinaryOp::Pow, S(a), S(b)) => {
+                if !b.dim.fits(Exps::NONE) {
+                    let d = Diagnostic::error(
+                        rhs.span,
+                        format!("an exponent must be dimensionless; this is in {}", b.dim),
+                    );
+                    self.diags.push(d);
+                    return None;
+                }
+                let dim = match a.dim {
+                    Dim::Known(e) if !e.is_none() => {
+                        let n = b.value;
+                        if n.fract() != 0.0 || n.abs() > 12.0 {
+                            let d = Diagnostic::error(
+                                span,
+                                format!("{} raised to {} has no dimension", a.dim, n),
+                            )
+                            .with_hint(
+                                "a dimensioned value may only be raised to a whole power up to 12",
+                            );
+                            self.diags.push(d);
+                            return None;
+                        }
+                        let scaled = Exps(
+                            [e.0[0] as i32, e.0[1] as i32, e.0[2] as i32]
+                                .map(|x| x * n as i32)
+                                .map(|x| x.clamp(-120, 120) as i8),
+                        );
+                        Dim::Known(scaled)
+                    }
+                    d => d,
+                };
+                Some(S(Quantity {
+                    value: a.value.powf(b.value),
+                    dim,
+                }))
+            }
+            (BinaryOp::Pow, _, _) => not_linear(self, "a power of a form"),
+        }
+    }
+
+    // ---- pass 2: the model -----------------------------------------------------------------
+
+    fn build(&mut self, file: &'a ast::SourceFile, options: &CompileOptions) -> Option<Model> {
+        let mut name = None;
+        let mut description = None;
+        let mut sweep = None;
+        let mut elements = Vec::new();
+        let mut grounded = Vec::new();
+        let mut element_of: HashMap<&str, usize> = HashMap::new();
+        let mut forces = Vec::new();
+        let mut output_stmts = Vec::new();
+        let mut model_span: Option<Span> = None;
+        let mut sweep_span: Option<Span> = None;
+
+        for stmt in &file.stmts {
+            match &stmt.kind {
+                StmtKind::Model {
+                    name: n,
+                    description: d,
+                } => {
+                    if let Some(first) = model_span {
+                        let diag = Diagnostic::error(stmt.span, "a file declares one model")
+                            .with_label(first, "first `model` line");
+                        self.diags.push(diag);
+                        continue;
+                    }
+                    model_span = Some(stmt.span);
+                    name = Some(n.text.clone());
+                    description = d.as_ref().map(|d| d.node.clone());
+                }
+                StmtKind::Param { name, .. }
+                | StmtKind::Let { name, .. }
+                | StmtKind::Point { name, .. } => {
+                    // Evaluate every one so errors show even where unused.
+                    if self
+                        .symbols
+                        .get(name.text.as_str())
+                        .is_some_and(|s| s.span == name.span)
+                    {
+                        self.eval_named(&name.text, name.span);
+                    }
+                }
+                StmtKind::Mass { name, value, at } => {
+                    let element = match at {
+                        None => {
+                            let Some(Decl::Coord(i)) =
+                                self.symbols.get(name.text.as_str()).map(|s| s.decl)
+                            else {
+                                continue;
+                            };
+                            let dim = self.coord_dim(i).exps();
+                            let mass = self.mass_value(i, value);
+                            mass.map(|q| (q.value, LinearForm::coordinate(self.coord_index[i]), dim))
+                        }
+                        Some(at) => {
+                            let form = self.eval_form(at, "the form a mass moves with");
+                            let mass = self.eval_scalar(value, "a mass");
+                            match (form, mass) {
+                                (Some(form), Some(mass)) => {
+                                    let need = coefficient_exps(ElementKind::Mass, form.dim.exps());
+                                    self.check_coefficient(value, mass, need, "a mass", "mass");
+                                    Some((mass.value, form.form, form.dim.exps()))
+                                }
+                                _ => None,
+                            }
+                        }
+                    };
+                    if let Some((coefficient, form, form_dim)) = element {
+                        if coefficient < 0.0 {
+                            let d = Diagnostic::error(
+                                value.span,
+                                format!("mass `{}` is negative ({coefficient} kg)", name.text),
+                            )
+                            .with_hint("a mass must be positive");
+                            self.diags.push(d);
+                        } else if coefficient == 0.0 {
+                            let d = Diagnostic::error(
+                                value.span,
+                                format!("mass `{}` is zero", name.text),
+                            )
+                            .with_hint("declare a massless coordinate with `node NAME`");
+                            self.diags.push(d);
+                        }
+                        if form.is_zero() {
+                            let d = Diagnostic::error(
+                                stmt.span,
+                                format!("mass `{}` moves with ground: it adds nothing", name.text),
+                            );
+                            self.diags.push(d);
+                            continue;
+                        }
+                        element_of.insert(&name.text, elements.len());
+                        elements.push(Element {
+                            name: name.text.clone(),
+                            kind: ElementKind::Mass,
+                            coefficient,
+                            loss: 0.0,
+                            form,
+                            form_dim,
+                            span: stmt.span,
+                        });
+                        grounded.push(true);
+                    }
+                }
+                StmtKind::Element {
+                    kind,
+                    name,
+                    terminals,
+                    args,
+                } => {
+                    if let Some((element, ground)) =
+                        self.element(kind, name, terminals, args, stmt.span)
+                    {
+                        element_of.insert(&name.text, elements.len());
+                        elements.push(element);
+                        grounded.push(ground);
+                    }
+                }
+                StmtKind::Force { name, at } => {
+                    if let Some(form) = self.eval_form(at, "a force's point of application") {
+                        let free = self.free_part(&form.form);
+                        if free.is_zero() {
+                            let d = Diagnostic::error(
+                                at.span,
+                                format!("force `{}` acts on no free coordinate", name.text),
+                            )
+                            .with_hint(
+                                "apply a force to a mass or a node, not to ground or an input",
+                            );
+                            self.diags.push(d);
+                        } else {
+                            forces.push(Input {
+                                name: name.text.clone(),
+                                kind: InputKind::Force { form: free },
+                                span: stmt.span,
+                            });
+                        }
+                    }
+                }
+                StmtKind::Output { name, value } => output_stmts.push((name, value, stmt.span)),
+                StmtKind::Sweep {
+                    from,
+                    to,
+                    points,
+                    spacing,
+                } => {
+                    if let Some(first) = sweep_span {
+                        let d = Diagnostic::error(stmt.span, "a model has one `sweep` line")
+                            .with_label(first, "first `sweep` line")
+                            .with_hint(
+                                "override the grid on the command line with --from, --to, --points",
+                            );
+                        self.diags.push(d);
+                        continue;
+                    }
+                    sweep_span = Some(stmt.span);
+                    sweep = self.sweep(from, to, points, spacing.as_ref());
+                }
+                StmtKind::Input { .. } | StmtKind::Node { .. } | StmtKind::Case { .. } => {}
+            }
+        }
+
+        let mut outputs = Vec::new();
+        for (name, value, span) in output_stmts {
+            if let Some(kind) = self.output(value, &element_of) {
+                outputs.push(Output {
+                    name: name.text.clone(),
+                    kind,
+                    span,
+                });
+            }
+        }
+
+        self.warn_unused_params();
+
+        let coords: Vec<Coordinate> = {
+            let mut slots: Vec<Option<Coordinate>> = vec![None; self.coords.len()];
+            for i in 0..self.coords.len() {
+                let dim = self.coord_dim(i);
+                let c = &self.coords[i];
+                slots[self.coord_index[i]] = Some(Coordinate {
+                    name: c.name.to_string(),
+                    kind: c.kind,
+                    dim,
+                    span: c.span,
+                });
+            }
+            slots
+                .into_iter()
+                .map(|c| c.expect("every slot is filled"))
+                .collect()
+        };
+        let n_free = coords.iter().filter(|c| c.kind != CoordKind::Input).count();
+
+        let mut inputs: Vec<Input> = coords
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.kind == CoordKind::Input)
+            .map(|(i, c)| Input {
+                name: c.name.clone(),
+                kind: InputKind::Displacement { coord: i },
+                span: c.span,
+            })
+            .collect();
+        inputs.extend(forces);
+
+        if self.diags.has_errors() {
+            return None;
+        }
+
+        if inputs.is_empty() {
+            self.diags.push(
+                Diagnostic::warning(
+                    model_span.unwrap_or_default(),
+                    "the model has no inputs: there is nothing to excite it",
+                )
+                .with_hint(
+                    "declare a base motion with `input NAME` or a force with `force NAME at FORM`",
+                ),
+            );
+        }
+        if outputs.is_empty() {
+            self.diags.push(
+                Diagnostic::warning(
+                    model_span.unwrap_or_default(),
+                    "the model has no outputs: frequency responses will be empty",
+                )
+                .with_hint("add e.g. `output T = body`"),
+            );
+        }
+
+        let network = Network::build(&coords, &elements, &grounded);
+        let floating = network.floating_coordinates(&coords, &elements);
+        if !floating.is_empty() {
+            let names: Vec<String> = floating
+                .iter()
+                .map(|&i| format!("`{}`", coords[i].name))
+                .collect();
+            let mut d = Diagnostic::warning(
+                coords[floating[0]].span,
+                format!(
+                    "{} {} no spring path to ground or an input: rigid-body motion (K is singular at 0 Hz)",
+                    names.join(", "),
+                    if floating.len() == 1 { "has" } else { "have" }
+                ),
+            );
+            for &i in floating.iter().skip(1).take(8) {
+                d = d.with_label(coords[i].span, "also floating");
+            }
+            self.diags.push(d.with_hint("tie the coordinate to ground or an input with a spring, or expect an infinite response at 0 Hz"));
+        }
+
+        let matrices = assemble(coords.len(), &elements);
+        let params = self.values_of(&self.param_order.clone(), true);
+        let lets = self.values_of(&self.let_order.clone(), false);
+        let case_names = file
+            .stmts
+            .iter()
+            .filter_map(|s| match &s.kind {
+                StmtKind::Case { name, .. } => Some(name.text.clone()),
+                _ => None,
+            })
+            .collect();
+
+        Some(Model {
+            name: name
+                .or_else(|| options.default_name.clone())
+                .unwrap_or_else(|| "unnamed".to_string()),
+            description,
+            case: options.case.clone(),
+            coords,
+            n_free,
+            elements,
+            inputs,
+            outputs,
+            sweep: sweep.unwrap_or(Sweep::DEFAULT),
+            params,
+            lets,
+            case_names,
+            matrices,
+            network,
+            warnings: Vec::new(),
+        })
+    }
+
+    fn values_of(&mut self, names: &[&'a str], are_params: bool) -> Vec<ParamValue> {
+        names
+            .iter()
+            .filter_map(|&n| {
+                let Some(Value::Scalar(q)) = self.cache.get(n).cloned().flatten() else {
+                    return None;
+                };
+                let source = if are_params {
+                    self.params[n].source
+                } else {
+                    ValueSource::Default
+                };
+                Some(ParamValue {
+                    name: n.to_string(),
+                    value: q.value,
+                    dim: q.dim,
+                    source,
+                })
+            })
+            .collect()
+    }
+
+    fn warn_unused_params(&mut self) {
+        for name in self.param_order.clone() {
+            if !self.used.contains(name)
+                && let Some(sym) = self.symbols.get(name)
+                && matches!(sym.decl, Decl::Param)
+            {
+                let d = Diagnostic::warning(sym.span, format!("param `{name}` is never used"))
+                    .with_hint("remove it, or use it in an element, a let or a point");
+                self.diags.push(d);
+            }
+        }
+    }
+
+    /// The part of a form on free coordinates (a force on an input does no work that
+    /// the solution sees).
+    fn free_part(&self, form: &LinearForm) -> LinearForm {
+        let n_free = self
+            .coords
+            .iter()
+            .filter(|c| c.kind != CoordKind::Input)
+            .count();
+        LinearForm {
+            terms: form
+                .terms
+                .iter()
+                .copied()
+                .filter(|&(i, _)| i < n_free)
+                .collect(),
+        }
+    }
+
+    fn check_coefficient(
+        &mut self,
+        expr: &ast::Expr,
+        q: Quantity,
+        need: Exps,
+        what: &str,
+        key: &str,
+    ) -> bool {
+        if q.dim.fits(need) {
+            return true;
+        }
+        let d = Diagnostic::error(
+            expr.span,
+            format!("{what} must be in {need}; this is in {}", q.dim),
+        )
+        .with_hint(format!(
+            "`{key}` of this element is in {need}; this is {}",
+            q.dim
+        ));
+        self.diags.push(d);
+        false
+    }
+
+    fn element(
+        &mut self,
+        kind: &qcar_syntax::Spanned<ast::ElementKind>,
+        name: &'a ast::Ident,
+        terminals: &'a [ast::Expr],
+        args: &'a [ast::Arg],
+        span: Span,
+    ) -> Option<(Element, bool)> {
+        let keyword = kind.node.keyword();
+        let (model_kind, keys, required): (ElementKind, &[&str], &[&str]) = match kind.node {
+            ast::ElementKind::Spring => (ElementKind::Spring, &["k", "loss"], &["k"]),
+            ast::ElementKind::Damper => (ElementKind::Damper, &["c"], &["c"]),
+            ast::ElementKind::Inerter => (ElementKind::Inerter, &["b"], &["b"]),
+            ast::ElementKind::Lever => (ElementKind::Lever, &["ratio", "mass"], &["ratio", "mass"]),
+        };
+        let mut ok = true;
+        let mut found: HashMap<&str, &'a ast::Expr> = HashMap::new();
+        for arg in args {
+            let key = arg.name.text.as_str();
+            if !keys.contains(&key) {
+                let mut d = Diagnostic::error(
+                    arg.name.span,
+                    format!("a {keyword} has no argument `{key}`"),
+                );
+                d = match suggest(key, keys.iter().copied()) {
+                    Some(s) => d.with_hint(format!("did you mean `{s}`?")),
+                    None => d.with_hint(format!("a {keyword} takes: {}", keys.join(", "))),
+                };
+                self.diags.push(d);
+                ok = false;
+            } else if found.insert(key, &arg.value).is_some() {
+                let d = Diagnostic::error(arg.name.span, format!("`{key}` is given twice"));
+                self.diags.push(d);
+                ok = false;
+            }
+        }
+        for key in required {
+            if !found.contains_key(key) {
+                let example = match *key {
+                    "k" => "k = 20 kN/m",
+                    "c" => "c = 2 kN*s/m",
+                    "b" => "b = 50 kg",
+                    "ratio" => "ratio = 3.3",
+                    _ => "mass = 0.5 kg",
+                };
+                let d = Diagnostic::error(
+                    span,
+                    format!("{keyword} `{}` is missing `{key} = ...`", name.text),
+                )
+                .with_hint(format!("add e.g. `{example}`"));
+                self.diags.push(d);
+                ok = false;
+            }
+        }
+        let lever = kind.node == ast::ElementKind::Lever;
+        if lever && terminals.len() != 2 {
+            let d = Diagnostic::error(
+                span,
+                format!(
+                    "a lever takes two terminals (BASE, LOAD), not {}",
+                    terminals.len()
+                ),
+            );
+            self.diags.push(d);
+            return None;
+        }
+        if terminals.len() > 2 {
+            let d = Diagnostic::error(
+                terminals[2].span,
+                format!(
+                    "a {keyword} has one or two terminals, not {}",
+                    terminals.len()
+                ),
+            )
+            .with_hint("combine coordinates into one form, e.g. `(a*x - (a-1)*y, ground)`");
+            self.diags.push(d);
+            return None;
+        }
+        let p = self.eval_form(&terminals[0], "a terminal");
+        let q = match terminals.get(1) {
+            Some(t) => self.eval_form(t, "a terminal"),
+            None => Some(Form {
+                form: LinearForm::default(),
+                dim: Dim::Free,
+            }),
+        };
+        let (p, q) = (p?, q?);
+        let Some(dim) = p.dim.unify(q.dim) else {
+            let d = Diagnostic::error(
+                span,
+                format!(
+                    "the terminals of `{}` differ in dimension: {} and {}",
+                    name.text, p.dim, q.dim
+                ),
+            )
+            .with_label(terminals[0].span, format!("in {}", p.dim))
+            .with_label(terminals[1].span, format!("in {}", q.dim));
+            self.diags.push(d);
+            return None;
+        };
+        let grounded = terminals.len() == 1 || p.form.is_zero() || q.form.is_zero();
+        let form = if lever {
+            let r = self.eval_scalar(found.get("ratio")?, "a lever ratio")?;
+            if !r.dim.fits(Exps::NONE) {
+                let d = Diagnostic::error(
+                    found["ratio"].span,
+                    format!("a lever ratio is dimensionless; this is in {}", r.dim),
+                );
+                self.diags.push(d);
+                return None;
+            }
+            let ratio = r.value;
+            // ratio*LOAD - (ratio-1)*BASE
+            q.form.scale(ratio).add_scaled(&p.form, -(ratio - 1.0))
+        } else {
+            p.form.add_scaled(&q.form, -1.0)
+        };
+        if form.is_zero() {
+            let msg = if lever {
+                format!("lever `{}` moves its mass with ground", name.text)
+            } else {
+                format!("{keyword} `{}` connects a point to itself", name.text)
+            };
+            let d = Diagnostic::error(span, msg).with_hint("an element needs two different ends; a grounded element is written `(x)` or `(x, ground)`");
+            self.diags.push(d);
+            return None;
+        }
+        let form_dim = dim.exps();
+        let main_key = required[required.len() - 1];
+        let coef_expr = found.get(main_key).copied()?;
+        let coef = self.eval_scalar(coef_expr, "a coefficient")?;
+        let need = coefficient_exps(model_kind, form_dim);
+        let what = match model_kind {
+            ElementKind::Spring => "a spring's k",
+            ElementKind::Damper => "a damper's c",
+            ElementKind::Inerter => "an inerter's b",
+            _ => "a lever's mass",
+        };
+        ok &= self.check_coefficient(coef_expr, coef, need, what, main_key);
+        let mut loss = 0.0;
+        if let Some(loss_expr) = found.get("loss") {
+            let l = self.eval_scalar(loss_expr, "a loss factor")?;
+            if !l.dim.fits(Exps::NONE) {
+                let d = Diagnostic::error(
+                    loss_expr.span,
+                    format!("a loss factor is dimensionless; this is in {}", l.dim),
+                );
+                self.diags.push(d);
+                ok = false;
+            }
+            loss = l.value;
+        }
+        if model_kind == ElementKind::Lever && coef.value < 0.0 {
+            let d = Diagnostic::error(
+                coef_expr.span,
+                format!("lever `{}` has a negative mass", name.text),
+            );
+            self.diags.push(d);
+            ok = false;
+        }
+        if coef.value == 0.0 {
+            let d = Diagnostic::warning(
+                coef_expr.span,
+                format!(
+                    "{keyword} `{}` has {main_key} = 0: it adds nothing",
+                    name.text
+                ),
+            );
+            self.diags.push(d);
+        }
+        ok.then(|| {
+            (
+                Element {
+                    name: name.text.clone(),
+                    kind: model_kind,
+                    coefficient: coef.value,
+                    loss,
+                    form,
+                    form_dim,
+                    span,
+                },
+                grounded || lever,
+            )
+        })
+    }
+
+    fn output(
+        &mut self,
+        value: &'a ast::Expr,
+        element_of: &HashMap<&str, usize>,
+    ) -> Option<OutputKind> {
+        if let ExprKind::Call { func, args } = &value.kind
+            && matches!(func.text.as_str(), "vel" | "acc" | "force")
+        {
+            if args.len() != 1 {
+                let d =
+                    Diagnostic::error(value.span, format!("`{}` takes one argument", func.text));
+                self.diags.push(d);
+                return None;
+            }
+            let arg = &args[0];
+            return match func.text.as_str() {
+                "vel" => self
+                    .eval_form(arg, "the argument of `vel`")
+                    .map(|f| OutputKind::Velocity(f.form)),
+                "acc" => self
+                    .eval_form(arg, "the argument of `acc`")
+                    .map(|f| OutputKind::Acceleration(f.form)),
+                _ => {
+                    let name = match &arg.kind {
+                        ExprKind::Path(p) => p.simple_name().map(|i| i.text.as_str()),
+                        _ => None,
+                    };
+                    let Some(name) = name else {
+                        let d = Diagnostic::error(
+                            arg.span,
+                            "`force(...)` takes the name of an element",
+                        )
+                        .with_hint("e.g. `output Ftire = force(tire1)`");
+                        self.diags.push(d);
+                        return None;
+                    };
+                    if let Some(&e) = element_of.get(name) {
+                        return Some(OutputKind::Force { element: e });
+                    }
+                    let mut d = match self.symbols.get(name) {
+                        Some(sym) => Diagnostic::error(
+                            arg.span,
+                            format!("`{name}` is {}, not an element", sym.decl.what()),
+                        ),
+                        None => Diagnostic::error(arg.span, format!("unknown element `{name}`")),
+                    };
+                    if self.symbols.contains_key(name)
+                        && !element_of.contains_key(name)
+                        && matches!(self.symbols[name].decl, Decl::Element | Decl::Coord(_))
+                    {
+                        // The element exists but failed to compile; its error is already reported.
+                        return None;
+                    }
+                    if let Some(s) = suggest(name, element_of.keys().copied()) {
+                        d = d.with_hint(format!("did you mean `{s}`?"));
+                    }
+                    self.diags.push(d);
+                    None
+                }
+            };
+        }
+        self.eval_form(value, "an output")
+            .map(|f| OutputKind::Displacement(f.form))
+    }
+
+    fn sweep(
+        &mut self,
+        from: &'a ast::Expr,
+        to: &'a ast::Expr,
+        points: &'a ast::Expr,
+        spacing: Option<&qcar_syntax::Spanned<ast::Spacing>>,
+    ) -> Option<Sweep> {
+        let freq = |this: &mut Self, e: &'a ast::Expr| -> Option<f64> {
+            let q = this.eval_scalar(e, "a sweep frequency")?;
+            if !q.dim.fits(Exps::FREQUENCY) {
+                let d = Diagnostic::error(
+                    e.span,
+                    format!("a sweep frequency must be in Hz; this is in {}", q.dim),
+                )
+                .with_hint("write e.g. `0.1 Hz` or `1 kHz`");
+                this.diags.push(d);
+                return None;
+            }
+            Some(q.value)
+        };
+        let (f0, f1) = (freq(self, from), freq(self, to));
+        let n = self.eval_scalar(points, "a number of points");
+        let (f0, f1, n) = (f0?, f1?, n?);
+        if !n.dim.fits(Exps::NONE) || n.value.fract() != 0.0 || n.value < 1.0 || n.value > 1e8 {
+            let d = Diagnostic::error(
+                points.span,
+                format!(
+                    "the number of points must be a whole number from 1 to 100000000, not {}",
+                    n.value
+                ),
+            );
+            self.diags.push(d);
+            return None;
+        }
+        let spacing = match spacing.map(|s| s.node) {
+            Some(ast::Spacing::Lin) => Spacing::Lin,
+            _ => Spacing::Log,
+        };
+        let sweep = Sweep {
+            from_hz: f0,
+            to_hz: f1,
+            points: n.value as usize,
+            spacing,
+        };
+        if let Err(message) = validate_sweep(&sweep) {
+            let d = Diagnostic::error(from.span.to(points.span), message);
+            self.diags.push(d);
+            return None;
+        }
+        Some(sweep)
+    }
+}
+
+/// Checks a frequency grid: positive point count, increasing, log sweeps above 0 Hz.
+pub fn validate_sweep(sweep: &Sweep) -> Result<(), String> {
+    if sweep.points == 0 {
+        return Err("a sweep needs at least one point".into());
+    }
+    if !(sweep.from_hz.is_finite() && sweep.to_hz.is_finite()) {
+        return Err("sweep frequencies must be finite".into());
+    }
+    if sweep.from_hz < 0.0 {
+        return Err(format!(
+            "a sweep cannot start below 0 Hz ({} Hz)",
+            sweep.from_hz
+        ));
+    }
+    if sweep.points > 1 && sweep.to_hz <= sweep.from_hz {
+        return Err(format!(
+            "a sweep must go up: from {} Hz to {} Hz",
+            sweep.from_hz, sweep.to_hz
+        ));
+    }
+    if sweep.spacing == Spacing::Log && sweep.from_hz <= 0.0 {
+        return Err("a log sweep cannot start at 0 Hz: start above 0, or use `lin`".into());
+    }
+    Ok(())
+}

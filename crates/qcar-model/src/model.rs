@@ -1,0 +1,259 @@
+//! The compiled model: coordinates, elements, inputs, outputs and the assembled matrices.
+//! Everything here is in SI units, frequencies in the sweep in Hz.
+
+use crate::form::LinearForm;
+use crate::network::Network;
+use crate::units::{Dim, Exps};
+use faer::c64;
+use faer::sparse::SparseColMat;
+use qcar_syntax::{Diagnostic, Span};
+
+/// A compiled network: what every analysis takes.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub name: String,
+    pub description: Option<String>,
+    /// The case the parameters were evaluated under, if any.
+    pub case: Option<String>,
+    /// Free coordinates first (indices `0..n_free`), then the prescribed ones (inputs).
+    pub coords: Vec<Coordinate>,
+    pub n_free: usize,
+    pub elements: Vec<Element>,
+    pub inputs: Vec<Input>,
+    pub outputs: Vec<Output>,
+    pub sweep: Sweep,
+    pub params: Vec<ParamValue>,
+    pub lets: Vec<ParamValue>,
+    /// Names of every case the file declares, in order.
+    pub case_names: Vec<String>,
+    pub matrices: Matrices,
+    pub network: Network,
+    pub warnings: Vec<Diagnostic>,
+}
+
+impl Model {
+    pub fn n_coords(&self) -> usize {
+        self.coords.len()
+    }
+
+    pub fn n_prescribed(&self) -> usize {
+        self.coords.len() - self.n_free
+    }
+
+    pub fn coord_index(&self, name: &str) -> Option<usize> {
+        self.coords.iter().position(|c| c.name == name)
+    }
+
+    pub fn output(&self, name: &str) -> Option<&Output> {
+        self.outputs.iter().find(|o| o.name == name)
+    }
+
+    pub fn param(&self, name: &str) -> Option<&ParamValue> {
+        self.params.iter().find(|p| p.name == name)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoordKind {
+    /// A coordinate that carries mass (`mass NAME = ...`).
+    Mass,
+    /// A massless coordinate (`node NAME`).
+    Node,
+    /// A prescribed displacement (`input NAME`).
+    Input,
+}
+
+#[derive(Debug, Clone)]
+pub struct Coordinate {
+    pub name: String,
+    pub kind: CoordKind,
+    /// Length for translations, dimensionless for rotations (a mass in `kg*m^2`).
+    pub dim: Dim,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElementKind {
+    /// A mass on its own coordinate, or `mass NAME = EXPR at FORM`.
+    Mass,
+    Spring,
+    Damper,
+    Inerter,
+    /// A lever's isolator mass, moving at `ratio*LOAD - (ratio-1)*BASE`.
+    Lever,
+}
+
+impl ElementKind {
+    pub fn keyword(self) -> &'static str {
+        match self {
+            ElementKind::Mass => "mass",
+            ElementKind::Spring => "spring",
+            ElementKind::Damper => "damper",
+            ElementKind::Inerter => "inerter",
+            ElementKind::Lever => "lever",
+        }
+    }
+
+    /// Which matrix the element adds to.
+    pub fn matrix(self) -> MatrixKind {
+        match self {
+            ElementKind::Mass | ElementKind::Inerter | ElementKind::Lever => MatrixKind::Mass,
+            ElementKind::Damper => MatrixKind::Damping,
+            ElementKind::Spring => MatrixKind::Stiffness,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MatrixKind {
+    Mass,
+    Damping,
+    Stiffness,
+}
+
+/// One element: `coefficient * d d^T` added to its matrix, `d = p - q`.
+#[derive(Debug, Clone)]
+pub struct Element {
+    pub name: String,
+    pub kind: ElementKind,
+    /// kg (or kg*m^2), N*s/m or N/m in SI; for a spring the real stiffness.
+    pub coefficient: f64,
+    /// A spring's loss factor (structural damping): its stiffness is `k (1 + i loss)`.
+    pub loss: f64,
+    /// `d = p - q` over the model's coordinates.
+    pub form: LinearForm,
+    /// The dimension of `d`: length for translations, 1 for rotations.
+    pub form_dim: Exps,
+    pub span: Span,
+}
+
+impl Element {
+    /// The dimension of `coefficient`: N/m, N*s/m or kg for a translation.
+    pub fn coefficient_dim(&self) -> Exps {
+        coefficient_exps(self.kind, self.form_dim)
+    }
+}
+
+/// The dimension an element's coefficient needs when its form has dimension `form_dim`:
+/// `energy * s^t / form_dim^2`, with `t` = 0 (stiffness), 1 (damping) or 2 (mass).
+pub fn coefficient_exps(kind: ElementKind, form_dim: Exps) -> Exps {
+    let time_power = match kind.matrix() {
+        MatrixKind::Stiffness => 0,
+        MatrixKind::Damping => 1,
+        MatrixKind::Mass => 2,
+    };
+    Exps::ENERGY
+        .add(Exps::TIME.scale(time_power))
+        .sub(form_dim.scale(2))
+}
+
+impl Element {
+    /// The element's contribution to `Z(w) = K + i w C - w^2 M`, per unit `d`:
+    /// the force it transmits is `impedance(w) * d`.
+    pub fn impedance(&self, omega: f64) -> c64 {
+        match self.kind.matrix() {
+            MatrixKind::Stiffness => c64::new(self.coefficient, self.coefficient * self.loss),
+            MatrixKind::Damping => c64::new(0.0, omega * self.coefficient),
+            MatrixKind::Mass => c64::new(-omega * omega * self.coefficient, 0.0),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub enum InputKind {
+    /// A prescribed displacement of coordinate `coord` (an index into `Model::coords`).
+    Displacement { coord: usize },
+    /// A force applied along a form: generalized force column `form`.
+    Force { form: LinearForm },
+}
+
+#[derive(Debug, Clone)]
+pub struct Input {
+    pub name: String,
+    pub kind: InputKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone)]
+pub enum OutputKind {
+    Displacement(LinearForm),
+    Velocity(LinearForm),
+    Acceleration(LinearForm),
+    /// The force transmitted by an element (an index into `Model::elements`).
+    Force {
+        element: usize,
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct Output {
+    pub name: String,
+    pub kind: OutputKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Spacing {
+    Log,
+    Lin,
+}
+
+/// A frequency grid, in Hz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sweep {
+    pub from_hz: f64,
+    pub to_hz: f64,
+    pub points: usize,
+    pub spacing: Spacing,
+}
+
+impl Sweep {
+    /// The grid a model gets when it has no `sweep` line.
+    pub const DEFAULT: Sweep = Sweep {
+        from_hz: 0.1,
+        to_hz: 1000.0,
+        points: 1000,
+        spacing: Spacing::Log,
+    };
+
+    pub fn frequencies_hz(&self) -> Vec<f64> {
+        let n = self.points;
+        if n == 1 {
+            return vec![self.from_hz];
+        }
+        (0..n)
+            .map(|i| {
+                let t = i as f64 / (n - 1) as f64;
+                match self.spacing {
+                    Spacing::Lin => self.from_hz + t * (self.to_hz - self.from_hz),
+                    Spacing::Log => self.from_hz * (self.to_hz / self.from_hz).powf(t),
+                }
+            })
+            .collect()
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ValueSource {
+    Default,
+    Case,
+    CommandLine,
+}
+
+/// A param's or let's value as the model was compiled.
+#[derive(Debug, Clone)]
+pub struct ParamValue {
+    pub name: String,
+    pub value: f64,
+    pub dim: Dim,
+    pub source: ValueSource,
+}
+
+/// `M`, `C`, `K` over all coordinates (free first, then prescribed); `K` is complex where
+/// a spring has a loss factor.
+#[derive(Debug, Clone)]
+pub struct Matrices {
+    pub mass: SparseColMat<usize, f64>,
+    pub damping: SparseColMat<usize, f64>,
+    pub stiffness: SparseColMat<usize, c64>,
+}

@@ -1,0 +1,192 @@
+//! The abstract syntax tree of a `.qcar` file. Every node keeps the byte span it was
+//! parsed from, so later phases can point back at the text.
+
+use crate::span::{Span, Spanned};
+
+/// A parsed file: its statements in source order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SourceFile {
+    pub stmts: Vec<Stmt>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ident {
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stmt {
+    pub kind: StmtKind,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum StmtKind {
+    /// `model NAME ["description"]`
+    Model {
+        name: Ident,
+        description: Option<Spanned<String>>,
+    },
+    /// `param NAME = EXPR`
+    Param { name: Ident, value: Expr },
+    /// `let NAME = EXPR`
+    Let { name: Ident, value: Expr },
+    /// `input NAME`
+    Input { name: Ident },
+    /// `force NAME at FORM`
+    Force { name: Ident, at: Expr },
+    /// `node NAME`
+    Node { name: Ident },
+    /// `mass NAME = EXPR [at FORM]`
+    Mass {
+        name: Ident,
+        value: Expr,
+        at: Option<Expr>,
+    },
+    /// `point NAME = FORM`
+    Point { name: Ident, form: Expr },
+    /// `spring|damper|inerter|lever NAME (FORM[, FORM]) key = EXPR, ...`
+    Element {
+        kind: Spanned<ElementKind>,
+        name: Ident,
+        terminals: Vec<Expr>,
+        args: Vec<Arg>,
+    },
+    /// `output NAME = FORM | vel(FORM) | acc(FORM) | force(ELEMENT)`
+    Output { name: Ident, value: Expr },
+    /// `sweep FROM .. TO, N points[, log|lin]`
+    Sweep {
+        from: Expr,
+        to: Expr,
+        points: Expr,
+        spacing: Option<Spanned<Spacing>>,
+    },
+    /// `case NAME { PARAM = EXPR, ... }`
+    Case { name: Ident, overrides: Vec<Arg> },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ElementKind {
+    Spring,
+    Damper,
+    Inerter,
+    Lever,
+}
+
+impl ElementKind {
+    pub fn keyword(self) -> &'static str {
+        match self {
+            ElementKind::Spring => "spring",
+            ElementKind::Damper => "damper",
+            ElementKind::Inerter => "inerter",
+            ElementKind::Lever => "lever",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Spacing {
+    Log,
+    Lin,
+}
+
+/// `name = value`, in element arguments and case bodies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arg {
+    pub name: Ident,
+    pub value: Expr,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expr {
+    pub kind: ExprKind,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExprKind {
+    /// A numeric literal with an optional unit: `454 kg`, `2.2 kN*s/m`, `0.1`.
+    Number {
+        value: f64,
+        unit: Option<Spanned<Unit>>,
+    },
+    /// A reference to a name: `body`, `car.z`, `tire.m[1]`.
+    Path(Path),
+    /// `f(args)`: functions (`sqrt`, ...) and output wrappers (`vel`, `acc`, `force`).
+    Call {
+        func: Ident,
+        args: Vec<Expr>,
+    },
+    Unary {
+        op: UnaryOp,
+        operand: Box<Expr>,
+    },
+    Binary {
+        op: BinaryOp,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum UnaryOp {
+    Neg,
+    Plus,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BinaryOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+}
+
+impl BinaryOp {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            BinaryOp::Add => "+",
+            BinaryOp::Sub => "-",
+            BinaryOp::Mul => "*",
+            BinaryOp::Div => "/",
+            BinaryOp::Pow => "^",
+        }
+    }
+}
+
+/// A dotted, optionally indexed name: `a`, `car.z`, `tire.m[1]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Path {
+    pub segments: Vec<Segment>,
+}
+
+impl Path {
+    /// The name as written, without indices evaluated (`tire.m[..]` prints as `tire.m[..]`).
+    pub fn simple_name(&self) -> Option<&Ident> {
+        match self.segments.as_slice() {
+            [only] if only.index.is_none() => Some(&only.name),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    pub name: Ident,
+    pub index: Option<Box<Expr>>,
+}
+
+/// A unit as written: a product of named factors with integer powers.
+/// `kN*s/m` is `[(kN, 1), (s, 1), (m, -1)]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unit {
+    pub factors: Vec<UnitFactor>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnitFactor {
+    pub name: Ident,
+    pub power: i32,
+}

@@ -1,0 +1,485 @@
+//! `&str -> SourceFile`: the pest grammar in `qcar.pest`, and the lowering of its parse
+//! tree into the AST. A syntax error comes back as a [`Diagnostic`] with the span and
+//! the expected tokens in words.
+
+use crate::ast::*;
+use crate::diagnostic::Diagnostic;
+use crate::span::{FileId, Span, Spanned};
+use pest::Parser as _;
+use pest::iterators::Pair;
+use pest::pratt_parser::{Assoc, Op, PrattParser};
+use std::sync::OnceLock;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "qcar.pest"]
+struct QcarParser;
+
+/// Nesting deeper than this (parentheses, brackets, braces, unary signs) is refused before
+/// parsing, so that no input can overflow the parser's stack.
+pub const MAX_NESTING: usize = 256;
+
+/// Parses a whole `.qcar` file.
+pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Diagnostic> {
+    check_nesting(source, file)?;
+    let mut pairs = QcarParser::parse(Rule::file, source).map_err(|e| syntax_error(e, file))?;
+    let file_pair = pairs.next().expect("the file rule always yields one pair");
+    let lower = Lower { file };
+    let stmts = file_pair
+        .into_inner()
+        .filter(|p| p.as_rule() != Rule::EOI)
+        .map(|p| lower.stmt(p))
+        .collect::<Result<_, _>>()?;
+    Ok(SourceFile { stmts })
+}
+
+/// Parses a lone expression, as given to `--set NAME=EXPR` on the command line.
+pub fn parse_expr(source: &str, file: FileId) -> Result<Expr, Diagnostic> {
+    check_nesting(source, file)?;
+    // Parse `param _ = EXPR` so the expression grammar is exactly the file's.
+    let wrapped = format!("param _ = {source}");
+    let offset = "param _ = ".len();
+    let shift = |d: Diagnostic| shift_diagnostic(d, offset);
+    let mut pairs =
+        QcarParser::parse(Rule::file, &wrapped).map_err(|e| shift(syntax_error(e, file)))?;
+    let file_pair = pairs.next().expect("the file rule always yields one pair");
+    let stmts: Vec<_> = file_pair
+        .into_inner()
+        .filter(|p| p.as_rule() != Rule::EOI)
+        .collect();
+    if stmts.len() != 1 {
+        return Err(Diagnostic::error(
+            Span::new(file, 0, source.len()),
+            "expected one expression",
+        ));
+    }
+    let lower = Lower { file };
+    let stmt = lower
+        .stmt(stmts.into_iter().next().unwrap())
+        .map_err(shift)?;
+    match stmt.kind {
+        StmtKind::Param { mut value, .. } => {
+            shift_expr(&mut value, offset);
+            Ok(value)
+        }
+        _ => unreachable!("a param statement was parsed"),
+    }
+}
+
+fn shift_diagnostic(mut d: Diagnostic, offset: usize) -> Diagnostic {
+    if let Some(span) = &mut d.span {
+        span.start = span.start.saturating_sub(offset as u32);
+        span.end = span.end.saturating_sub(offset as u32);
+    }
+    d
+}
+
+fn shift_span(span: &mut Span, offset: usize) {
+    span.start -= offset as u32;
+    span.end -= offset as u32;
+}
+
+fn shift_expr(expr: &mut Expr, offset: usize) {
+    shift_span(&mut expr.span, offset);
+    match &mut expr.kind {
+        ExprKind::Number { unit, .. } => {
+            if let Some(unit) = unit {
+                shift_span(&mut unit.span, offset);
+                for f in &mut unit.node.factors {
+                    shift_span(&mut f.name.span, offset);
+                }
+            }
+        }
+        ExprKind::Path(path) => {
+            for seg in &mut path.segments {
+                shift_span(&mut seg.name.span, offset);
+                if let Some(index) = &mut seg.index {
+                    shift_expr(index, offset);
+                }
+            }
+        }
+        ExprKind::Call { func, args } => {
+            shift_span(&mut func.span, offset);
+            args.iter_mut().for_each(|a| shift_expr(a, offset));
+        }
+        ExprKind::Unary { operand, .. } => shift_expr(operand, offset),
+        ExprKind::Binary { lhs, rhs, .. } => {
+            shift_expr(lhs, offset);
+            shift_expr(rhs, offset);
+        }
+    }
+}
+
+/// Refuses inputs nested deeper than [`MAX_NESTING`], with the span of the first opener
+/// past the limit.
+fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
+    let mut depth = 0usize;
+    let mut signs = 0usize;
+    let mut in_comment = false;
+    for (i, b) in source.bytes().enumerate() {
+        if in_comment {
+            in_comment = b != b'\n';
+            continue;
+        }
+        match b {
+            b'#' => in_comment = true,
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        signs = match b {
+            b'-' | b'+' => signs + 1,
+            b' ' | b'\t' => signs,
+            _ => 0,
+        };
+        if depth > MAX_NESTING || signs > MAX_NESTING {
+            return Err(Diagnostic::error(
+                Span::new(file, i, i + 1),
+                format!("expression nested more than {MAX_NESTING} levels deep"),
+            )
+            .with_hint("split the expression with `let` statements"));
+        }
+    }
+    Ok(())
+}
+
+fn syntax_error(error: pest::error::Error<Rule>, file: FileId) -> Diagnostic {
+    use pest::error::{ErrorVariant, InputLocation};
+    let (start, end) = match error.location {
+        InputLocation::Pos(p) => (p, p),
+        InputLocation::Span((s, e)) => (s, e),
+    };
+    let message = match &error.variant {
+        ErrorVariant::ParsingError { positives, .. } => {
+            let mut words: Vec<&str> = positives.iter().filter_map(|r| rule_words(*r)).collect();
+            words.sort_unstable();
+            words.dedup();
+            match words.as_slice() {
+                [] => "syntax error".to_string(),
+                [one] => format!("expected {one}"),
+                many => {
+                    let (last, rest) = many.split_last().unwrap();
+                    format!("expected {} or {}", rest.join(", "), last)
+                }
+            }
+        }
+        ErrorVariant::CustomError { message } => message.clone(),
+    };
+    Diagnostic::error(Span::new(file, start, end.max(start)), message)
+}
+
+/// Pest rule names in words, for "expected ..." messages.
+fn rule_words(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::EOI => "end of file",
+        Rule::ident | Rule::path | Rule::segment => "a name",
+        Rule::string | Rule::string_body => "a string",
+        Rule::expr | Rule::quantity | Rule::number | Rule::call | Rule::neg | Rule::pos => {
+            "an expression"
+        }
+        Rule::unit | Rule::unit_factor => "a unit",
+        Rule::unit_op => "`*` or `/`",
+        Rule::unit_power => "a power",
+        Rule::add | Rule::sub | Rule::mul | Rule::div | Rule::pow => "an operator",
+        Rule::element_kind | Rule::spring | Rule::damper | Rule::inerter | Rule::lever => {
+            "a statement"
+        }
+        Rule::model_stmt
+        | Rule::param_stmt
+        | Rule::let_stmt
+        | Rule::input_stmt
+        | Rule::force_stmt
+        | Rule::node_stmt
+        | Rule::mass_stmt
+        | Rule::point_stmt
+        | Rule::element_stmt
+        | Rule::output_stmt
+        | Rule::sweep_stmt
+        | Rule::case_stmt
+        | Rule::kw_model
+        | Rule::kw_param
+        | Rule::kw_let
+        | Rule::kw_input
+        | Rule::kw_force
+        | Rule::kw_node
+        | Rule::kw_mass
+        | Rule::kw_point
+        | Rule::kw_output
+        | Rule::kw_sweep
+        | Rule::kw_case => "a statement",
+        Rule::kw_at => "`at`",
+        Rule::kw_points => "`points`",
+        Rule::spacing | Rule::log | Rule::lin => "`log` or `lin`",
+        Rule::terminals => "`(` and the element's terminals",
+        Rule::args | Rule::arg => "an argument `name = value`",
+        _ => return None,
+    })
+}
+
+struct Lower {
+    file: FileId,
+}
+
+type Result<T, E = Diagnostic> = std::result::Result<T, E>;
+
+fn pratt() -> &'static PrattParser<Rule> {
+    static PRATT: OnceLock<PrattParser<Rule>> = OnceLock::new();
+    PRATT.get_or_init(|| {
+        PrattParser::new()
+            .op(Op::infix(Rule::add, Assoc::Left) | Op::infix(Rule::sub, Assoc::Left))
+            .op(Op::infix(Rule::mul, Assoc::Left) | Op::infix(Rule::div, Assoc::Left))
+            .op(Op::prefix(Rule::neg) | Op::prefix(Rule::pos))
+            .op(Op::infix(Rule::pow, Assoc::Right))
+    })
+}
+
+impl Lower {
+    fn span(&self, pair: &Pair<'_, Rule>) -> Span {
+        let s = pair.as_span();
+        Span::new(self.file, s.start(), s.end())
+    }
+
+    fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
+        debug_assert_eq!(pair.as_rule(), Rule::ident);
+        Ident {
+            text: pair.as_str().to_string(),
+            span: self.span(&pair),
+        }
+    }
+
+    fn stmt(&self, pair: Pair<'_, Rule>) -> Result<Stmt> {
+        let span = self.span(&pair);
+        let rule = pair.as_rule();
+        // Keyword pairs are kept in the tree; skip them.
+        let mut inner = pair.into_inner().filter(|p| {
+            !matches!(
+                p.as_rule(),
+                Rule::kw_model
+                    | Rule::kw_param
+                    | Rule::kw_let
+                    | Rule::kw_input
+                    | Rule::kw_force
+                    | Rule::kw_node
+                    | Rule::kw_mass
+                    | Rule::kw_point
+                    | Rule::kw_output
+                    | Rule::kw_sweep
+                    | Rule::kw_case
+                    | Rule::kw_at
+                    | Rule::kw_points
+            )
+        });
+        let mut next = || inner.next().expect("grammar guarantees this child");
+        let kind = match rule {
+            Rule::model_stmt => {
+                let name = self.ident(next());
+                let description = inner.next().map(|s| {
+                    let span = self.span(&s);
+                    let body = s.into_inner().next().map_or("", |b| b.as_str());
+                    Spanned::new(body.to_string(), span)
+                });
+                StmtKind::Model { name, description }
+            }
+            Rule::param_stmt => StmtKind::Param {
+                name: self.ident(next()),
+                value: self.expr(next())?,
+            },
+            Rule::let_stmt => StmtKind::Let {
+                name: self.ident(next()),
+                value: self.expr(next())?,
+            },
+            Rule::input_stmt => StmtKind::Input {
+                name: self.ident(next()),
+            },
+            Rule::force_stmt => StmtKind::Force {
+                name: self.ident(next()),
+                at: self.expr(next())?,
+            },
+            Rule::node_stmt => StmtKind::Node {
+                name: self.ident(next()),
+            },
+            Rule::mass_stmt => {
+                let name = self.ident(next());
+                let value = self.expr(next())?;
+                let at = inner.next().map(|p| self.expr(p)).transpose()?;
+                StmtKind::Mass { name, value, at }
+            }
+            Rule::point_stmt => StmtKind::Point {
+                name: self.ident(next()),
+                form: self.expr(next())?,
+            },
+            Rule::element_stmt => {
+                let kind_pair = next();
+                let kind_span = self.span(&kind_pair);
+                let kind = match kind_pair.into_inner().next().map(|p| p.as_rule()) {
+                    Some(Rule::spring) => ElementKind::Spring,
+                    Some(Rule::damper) => ElementKind::Damper,
+                    Some(Rule::inerter) => ElementKind::Inerter,
+                    _ => ElementKind::Lever,
+                };
+                let name = self.ident(next());
+                let terminals = next()
+                    .into_inner()
+                    .map(|p| self.expr(p))
+                    .collect::<Result<_>>()?;
+                let args = match inner.next() {
+                    Some(args) => args
+                        .into_inner()
+                        .map(|a| self.arg(a))
+                        .collect::<Result<_>>()?,
+                    None => Vec::new(),
+                };
+                StmtKind::Element {
+                    kind: Spanned::new(kind, kind_span),
+                    name,
+                    terminals,
+                    args,
+                }
+            }
+            Rule::output_stmt => StmtKind::Output {
+                name: self.ident(next()),
+                value: self.expr(next())?,
+            },
+            Rule::sweep_stmt => {
+                let from = self.expr(next())?;
+                let to = self.expr(next())?;
+                let points = self.expr(next())?;
+                let spacing = inner.next().map(|s| {
+                    let span = self.span(&s);
+                    let spacing = match s.into_inner().next().map(|p| p.as_rule()) {
+                        Some(Rule::lin) => Spacing::Lin,
+                        _ => Spacing::Log,
+                    };
+                    Spanned::new(spacing, span)
+                });
+                StmtKind::Sweep {
+                    from,
+                    to,
+                    points,
+                    spacing,
+                }
+            }
+            Rule::case_stmt => {
+                let name = self.ident(next());
+                let overrides = inner.map(|a| self.arg(a)).collect::<Result<_>>()?;
+                StmtKind::Case { name, overrides }
+            }
+            other => unreachable!("not a statement rule: {other:?}"),
+        };
+        Ok(Stmt { kind, span })
+    }
+
+    fn arg(&self, pair: Pair<'_, Rule>) -> Result<Arg> {
+        let mut inner = pair.into_inner();
+        let name = self.ident(inner.next().unwrap());
+        let value = self.expr(inner.next().unwrap())?;
+        Ok(Arg { name, value })
+    }
+
+    fn expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
+        debug_assert_eq!(pair.as_rule(), Rule::expr);
+        pratt()
+            .map_primary(|p| self.primary(p))
+            .map_prefix(|op, operand| {
+                let operand = operand?;
+                let span = self.span(&op).to(operand.span);
+                let op = match op.as_rule() {
+                    Rule::neg => UnaryOp::Neg,
+                    _ => UnaryOp::Plus,
+                };
+                Ok(Expr {
+                    kind: ExprKind::Unary {
+                        op,
+                        operand: Box::new(operand),
+                    },
+                    span,
+                })
+            })
+            .map_infix(|lhs, op, rhs| {
+                let (lhs, rhs) = (lhs?, rhs?);
+                let op = match op.as_rule() {
+                    Rule::add => BinaryOp::Add,
+                    Rule::sub => BinaryOp::Sub,
+                    Rule::mul => BinaryOp::Mul,
+                    Rule::div => BinaryOp::Div,
+                    _ => BinaryOp::Pow,
+                };
+                Ok(Expr {
+                    span: lhs.span.to(rhs.span),
+                    kind: ExprKind::Binary {
+                        op,
+                        lhs: Box::new(lhs),
+                        rhs: Box::new(rhs),
+                    },
+                })
+            })
+            .parse(pair.into_inner())
+    }
+
+    fn primary(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
+        let span = self.span(&pair);
+        let kind = match pair.as_rule() {
+            Rule::expr => {
+                // A parenthesised expression: keep the span of the parentheses' content.
+                return self.expr(pair);
+            }
+            Rule::quantity => {
+                let mut inner = pair.into_inner();
+                let number = inner.next().unwrap();
+                let value: f64 = number
+                    .as_str()
+                    .parse()
+                    .map_err(|_| Diagnostic::error(self.span(&number), "malformed number"))?;
+                let unit = inner.next().map(|u| self.unit(u));
+                ExprKind::Number { value, unit }
+            }
+            Rule::call => {
+                let mut inner = pair.into_inner();
+                let func = self.ident(inner.next().unwrap());
+                let args = inner.map(|a| self.expr(a)).collect::<Result<_>>()?;
+                ExprKind::Call { func, args }
+            }
+            Rule::path => {
+                let segments = pair
+                    .into_inner()
+                    .map(|seg| {
+                        let mut inner = seg.into_inner();
+                        let name = self.ident(inner.next().unwrap());
+                        let index = inner.next().map(|e| self.expr(e)).transpose()?;
+                        Ok(Segment {
+                            name,
+                            index: index.map(Box::new),
+                        })
+                    })
+                    .collect::<Result<_>>()?;
+                ExprKind::Path(Path { segments })
+            }
+            other => unreachable!("not a primary rule: {other:?}"),
+        };
+        Ok(Expr { kind, span })
+    }
+
+    fn unit(&self, pair: Pair<'_, Rule>) -> Spanned<Unit> {
+        let span = self.span(&pair);
+        let mut factors = Vec::new();
+        let mut sign = 1;
+        for p in pair.into_inner() {
+            match p.as_rule() {
+                Rule::unit_op => sign = if p.as_str() == "/" { -1 } else { 1 },
+                Rule::unit_factor => {
+                    let mut inner = p.into_inner();
+                    let name = self.ident(inner.next().unwrap());
+                    let power: i32 = inner
+                        .next()
+                        .and_then(|pw| pw.as_str().parse().ok())
+                        .unwrap_or(1);
+                    factors.push(UnitFactor {
+                        name,
+                        power: sign * power,
+                    });
+                }
+                _ => {}
+            }
+        }
+        Spanned::new(Unit { factors }, span)
+    }
+}
