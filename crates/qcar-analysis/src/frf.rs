@@ -6,11 +6,11 @@
 //! union of `M`, `C`, `K` and the diagonal), so the pattern and faer's symbolic LU are
 //! built once, and each frequency only refills the values and refactors numerically.
 
+use faer::Mat;
 use faer::c64;
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, Triplet};
-use faer::Mat;
 use qcar_model::{InputKind, LinearForm, Model, OutputKind};
 use std::f64::consts::TAU;
 
@@ -73,7 +73,8 @@ impl<'m> SweepSystem<'m> {
     pub fn new(model: &'m Model) -> Result<Self, FrfError> {
         let nf = model.n_free;
         let m = &model.matrices;
-        let mut entries: Vec<Triplet<usize, usize, f64>> = (0..nf).map(|i| Triplet::new(i, i, 0.0)).collect();
+        let mut entries: Vec<Triplet<usize, usize, f64>> =
+            (0..nf).map(|i| Triplet::new(i, i, 0.0)).collect();
         let mut push_ff = |mat: SparseColMatRef<'_, usize, f64>| {
             for t in mat.triplet_iter() {
                 if t.row < nf && t.col < nf {
@@ -97,11 +98,21 @@ impl<'m> SweepSystem<'m> {
         let damping = align(&pattern, m.damping.as_ref());
         let stiffness = align(&pattern, m.stiffness.as_ref());
         let symbolic_lu = if nf > 0 {
-            Some(SymbolicLu::try_new(pattern.as_ref()).map_err(|e| FrfError::Factorisation(format!("{e:?}")))?)
+            Some(
+                SymbolicLu::try_new(pattern.as_ref())
+                    .map_err(|e| FrfError::Factorisation(format!("{e:?}")))?,
+            )
         } else {
             None
         };
-        Ok(SweepSystem { model, pattern, mass, damping, stiffness, symbolic_lu })
+        Ok(SweepSystem {
+            model,
+            pattern,
+            mass,
+            damping,
+            stiffness,
+            symbolic_lu,
+        })
     }
 
     /// `Z_ff(w)`'s values on the fixed pattern, written into `out`.
@@ -162,7 +173,8 @@ impl<'m> SweepSystem<'m> {
         let z = SparseColMatRef::new(self.pattern.as_ref(), values);
         let lu = Lu::try_new_with_symbolic(symbolic.clone(), z).ok()?;
         lu.solve_in_place(b.as_mut());
-        let finite = (0..b.ncols()).all(|j| (0..b.nrows()).all(|i| b[(i, j)].re.is_finite() && b[(i, j)].im.is_finite()));
+        let finite = (0..b.ncols())
+            .all(|j| (0..b.nrows()).all(|i| b[(i, j)].re.is_finite() && b[(i, j)].im.is_finite()));
         finite.then_some(b)
     }
 }
@@ -188,7 +200,10 @@ fn align<T: Copy + Default + std::ops::AddAssign>(
     out
 }
 
-fn column<T: Copy>(mat: SparseColMatRef<'_, usize, T>, col: usize) -> impl Iterator<Item = (usize, T)> + '_ {
+fn column<T: Copy>(
+    mat: SparseColMatRef<'_, usize, T>,
+    col: usize,
+) -> impl Iterator<Item = (usize, T)> + '_ {
     let rows = mat.symbolic().row_idx_of_col_raw(col);
     let vals = mat.val_of_col(col);
     rows.iter().zip(vals).map(|(r, v)| (*r, *v))
@@ -204,7 +219,10 @@ fn apply(form: &LinearForm, x_free: &Mat<c64>, col: usize, y: &[c64]) -> c64 {
 }
 
 /// The sweep over the given frequencies (Hz).
-pub fn frequency_response(model: &Model, frequency_hz: &[f64]) -> Result<FrequencyResponse, FrfError> {
+pub fn frequency_response(
+    model: &Model,
+    frequency_hz: &[f64],
+) -> Result<FrequencyResponse, FrfError> {
     let system = SweepSystem::new(model)?;
     let n_in = model.inputs.len();
     let mut responses: Vec<Response> = model
@@ -240,7 +258,9 @@ pub fn frequency_response(model: &Model, frequency_hz: &[f64]) -> Result<Frequen
                 let value = match &output.kind {
                     OutputKind::Displacement(form) => apply(form, &x, j, &y),
                     OutputKind::Velocity(form) => apply(form, &x, j, &y) * c64::new(0.0, omega),
-                    OutputKind::Acceleration(form) => apply(form, &x, j, &y) * c64::new(-omega * omega, 0.0),
+                    OutputKind::Acceleration(form) => {
+                        apply(form, &x, j, &y) * c64::new(-omega * omega, 0.0)
+                    }
                     OutputKind::Force { element } => {
                         let e = &model.elements[*element];
                         e.impedance(omega) * apply(&e.form, &x, j, &y)
@@ -250,5 +270,9 @@ pub fn frequency_response(model: &Model, frequency_hz: &[f64]) -> Result<Frequen
             }
         }
     }
-    Ok(FrequencyResponse { frequency_hz: frequency_hz.to_vec(), responses, singular_hz })
+    Ok(FrequencyResponse {
+        frequency_hz: frequency_hz.to_vec(),
+        responses,
+        singular_hz,
+    })
 }

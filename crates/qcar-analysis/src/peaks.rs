@@ -37,10 +37,18 @@ pub fn find_extrema(frequency_hz: &[f64], magnitude: &[f64]) -> Vec<Extremum> {
         } else {
             continue;
         };
-        let (x0, x1, x2) = (frequency_hz[i - 1].ln(), frequency_hz[i].ln(), frequency_hz[i + 1].ln());
+        let (x0, x1, x2) = (
+            frequency_hz[i - 1].ln(),
+            frequency_hz[i].ln(),
+            frequency_hz[i + 1].ln(),
+        );
         let (y0, y1, y2) = (a.ln(), b.ln(), c.ln());
         let (x, y) = parabola_vertex((x0, y0), (x1, y1), (x2, y2)).unwrap_or((x1, y1));
-        out.push(Extremum { kind, frequency_hz: x.exp(), magnitude: y.exp() });
+        out.push(Extremum {
+            kind,
+            frequency_hz: x.exp(),
+            magnitude: y.exp(),
+        });
     }
     out
 }
@@ -76,6 +84,10 @@ mod tests {
         let peaks = find_extrema(&f, &m);
         assert_eq!(peaks.len(), 1);
         assert_eq!(peaks[0].kind, ExtremumKind::Peak);
-        assert!((peaks[0].frequency_hz - 0.9975).abs() < 2e-3, "{:?}", peaks[0]);
+        assert!(
+            (peaks[0].frequency_hz - 0.9975).abs() < 2e-3,
+            "{:?}",
+            peaks[0]
+        );
     }
 }

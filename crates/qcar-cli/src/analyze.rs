@@ -22,8 +22,16 @@ pub fn report(model: &Model) -> Result<String, Failure> {
     if let Some(case) = &model.case {
         out.push_str(&format!("case {case}\n"));
     }
-    let masses = model.coords.iter().filter(|c| c.kind == CoordKind::Mass).count();
-    let nodes = model.coords.iter().filter(|c| c.kind == CoordKind::Node).count();
+    let masses = model
+        .coords
+        .iter()
+        .filter(|c| c.kind == CoordKind::Mass)
+        .count();
+    let nodes = model
+        .coords
+        .iter()
+        .filter(|c| c.kind == CoordKind::Node)
+        .count();
     out.push_str(&format!(
         "{} free coordinates ({masses} with mass, {nodes} massless), {} prescribed; {} elements; {} inputs; {} outputs\n",
         model.n_free,
@@ -38,7 +46,11 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         num(s.from_hz, 6),
         num(s.to_hz, 6),
         s.points,
-        if s.spacing == Spacing::Log { "log" } else { "lin" }
+        if s.spacing == Spacing::Log {
+            "log"
+        } else {
+            "lin"
+        }
     ));
 
     let frf = crate::frf::compute(model, &model.sweep)?;
@@ -46,11 +58,20 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         let mags: Vec<f64> = r.values.iter().map(|v| v.norm()).collect();
         out.push_str(&format!("\n{} / {}\n", r.output, r.input));
         let extrema = find_extrema(&frf.frequency_hz, &mags);
-        for (kind, title) in [(ExtremumKind::Peak, "peaks"), (ExtremumKind::Notch, "notches")] {
+        for (kind, title) in [
+            (ExtremumKind::Peak, "peaks"),
+            (ExtremumKind::Notch, "notches"),
+        ] {
             let rows: Vec<Vec<String>> = extrema
                 .iter()
                 .filter(|e| e.kind == kind)
-                .map(|e| vec![num(e.frequency_hz, 4), num(e.magnitude, 4), format!("{:.1}", e.db())])
+                .map(|e| {
+                    vec![
+                        num(e.frequency_hz, 4),
+                        num(e.magnitude, 4),
+                        format!("{:.1}", e.db()),
+                    ]
+                })
                 .collect();
             if rows.is_empty() {
                 out.push_str(&format!("  {title}: none in the sweep\n"));
@@ -59,12 +80,20 @@ pub fn report(model: &Model) -> Result<String, Failure> {
                 out.push_str(&table(&["f [Hz]", "|T|", "dB"], &rows, 4));
             }
         }
-        let ends = [(frf.frequency_hz.first(), mags.first()), (frf.frequency_hz.last(), mags.last())];
+        let ends = [
+            (frf.frequency_hz.first(), mags.first()),
+            (frf.frequency_hz.last(), mags.last()),
+        ];
         let ends: Vec<String> = ends
             .into_iter()
             .filter_map(|(f, m)| {
                 let (f, m) = (*f?, *m?);
-                Some(format!("{} at {} Hz ({:.1} dB)", num(m, 4), num(f, 4), 20.0 * m.log10()))
+                Some(format!(
+                    "{} at {} Hz ({:.1} dB)",
+                    num(m, 4),
+                    num(f, 4),
+                    20.0 * m.log10()
+                ))
             })
             .collect();
         out.push_str(&format!("  |T| at the sweep ends: {}\n", ends.join(", ")));

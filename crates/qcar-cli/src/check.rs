@@ -32,7 +32,11 @@ pub fn report(model: &Model) -> String {
             .map(|e| quantity(e.coefficient, Dim::Known(e.coefficient_dim())))
             .unwrap_or_else(|| "-".into())
     };
-    out.push_str(&format!("\ncoordinates: {} free, {} prescribed\n", model.n_free, model.n_prescribed()));
+    out.push_str(&format!(
+        "\ncoordinates: {} free, {} prescribed\n",
+        model.n_free,
+        model.n_prescribed()
+    ));
     let rows: Vec<Vec<String>> = model
         .coords
         .iter()
@@ -43,7 +47,11 @@ pub fn report(model: &Model) -> String {
                 CoordKind::Node => "node",
                 CoordKind::Input => "input",
             };
-            let motion = if c.dim.exps().is_none() { "rotation" } else { "translation" };
+            let motion = if c.dim.exps().is_none() {
+                "rotation"
+            } else {
+                "translation"
+            };
             vec![c.name.clone(), kind.into(), motion.into(), mass_of(i)]
         })
         .collect();
@@ -54,7 +62,11 @@ pub fn report(model: &Model) -> String {
         .elements
         .iter()
         .map(|e| {
-            let loss = if e.loss != 0.0 { num(e.loss, 6) } else { String::new() };
+            let loss = if e.loss != 0.0 {
+                num(e.loss, 6)
+            } else {
+                String::new()
+            };
             vec![
                 e.name.clone(),
                 e.kind.keyword().into(),
@@ -64,7 +76,11 @@ pub fn report(model: &Model) -> String {
             ]
         })
         .collect();
-    out.push_str(&table(&["name", "kind", "coefficient", "loss", "d"], &rows, 2));
+    out.push_str(&table(
+        &["name", "kind", "coefficient", "loss", "d"],
+        &rows,
+        2,
+    ));
 
     out.push_str(&format!("\ninputs: {}\n", model.inputs.len()));
     let rows: Vec<Vec<String>> = model
@@ -72,7 +88,11 @@ pub fn report(model: &Model) -> String {
         .iter()
         .map(|i| match &i.kind {
             InputKind::Displacement { coord } => {
-                vec![i.name.clone(), "displacement".into(), model.coords[*coord].name.clone()]
+                vec![
+                    i.name.clone(),
+                    "displacement".into(),
+                    model.coords[*coord].name.clone(),
+                ]
             }
             InputKind::Force { form: f } => vec![i.name.clone(), "force".into(), form(model, f)],
         })
@@ -101,7 +121,11 @@ pub fn report(model: &Model) -> String {
         num(s.from_hz, 6),
         num(s.to_hz, 6),
         s.points,
-        if s.spacing == Spacing::Log { "log" } else { "lin" }
+        if s.spacing == Spacing::Log {
+            "log"
+        } else {
+            "lin"
+        }
     ));
 
     if !model.params.is_empty() {
@@ -122,7 +146,11 @@ pub fn report(model: &Model) -> String {
     }
     if !model.lets.is_empty() {
         out.push_str("\nlets:\n");
-        let rows: Vec<Vec<String>> = model.lets.iter().map(|p| vec![p.name.clone(), quantity(p.value, p.dim)]).collect();
+        let rows: Vec<Vec<String>> = model
+            .lets
+            .iter()
+            .map(|p| vec![p.name.clone(), quantity(p.value, p.dim)])
+            .collect();
         out.push_str(&table(&["name", "value"], &rows, 2));
     }
     if !model.case_names.is_empty() {

@@ -15,7 +15,11 @@ pub struct Sources {
 
 impl Sources {
     pub fn new(main_name: String, main_text: String) -> Self {
-        Sources { main_name, main_text, command_line: String::new() }
+        Sources {
+            main_name,
+            main_text,
+            command_line: String::new(),
+        }
     }
 
     pub fn main_text(&self) -> &str {
@@ -62,8 +66,12 @@ pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color
         Severity::Error => ReportKind::Error,
         Severity::Warning => ReportKind::Warning,
     };
-    let clamp = |r: std::ops::Range<usize>| r.start.min(text.len())..r.end.min(text.len()).max(r.start.min(text.len()));
-    let config = Config::default().with_index_type(IndexType::Byte).with_color(color);
+    let clamp = |r: std::ops::Range<usize>| {
+        r.start.min(text.len())..r.end.min(text.len()).max(r.start.min(text.len()))
+    };
+    let config = Config::default()
+        .with_index_type(IndexType::Byte)
+        .with_color(color);
     let id = name.to_string();
     let mut report = Report::build(kind, (id.clone(), clamp(span.range())))
         .with_config(config)
@@ -83,6 +91,9 @@ pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color
         (name.to_string(), text.to_string()),
         ("<command line>".to_string(), sources.command_line.clone()),
     ]);
-    report.finish().write(cache, &mut buf).expect("writing to a Vec cannot fail");
+    report
+        .finish()
+        .write(cache, &mut buf)
+        .expect("writing to a Vec cannot fail");
     String::from_utf8_lossy(&buf).into_owned()
 }

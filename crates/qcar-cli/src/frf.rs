@@ -27,7 +27,8 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
         FrfFormat::Table => table(model, &frf, &selected),
     };
     match &args.output_file {
-        Some(path) => std::fs::write(path, text).map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
+        Some(path) => std::fs::write(path, text)
+            .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
         None => std::io::stdout().lock().write_all(text.as_bytes())?,
     }
     Ok(())
@@ -35,10 +36,20 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
 
 /// Runs the sweep, warning about frequencies where `Z_ff` is singular.
 pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failure> {
-    let frf = qcar::frequency_response(model, &sweep.frequencies_hz()).map_err(|e| Failure::Numerical(e.to_string()))?;
+    let frf = qcar::frequency_response(model, &sweep.frequencies_hz())
+        .map_err(|e| Failure::Numerical(e.to_string()))?;
     if !frf.singular_hz.is_empty() {
-        let list: Vec<String> = frf.singular_hz.iter().take(5).map(|f| format!("{} Hz", num(*f, 8))).collect();
-        let more = if frf.singular_hz.len() > 5 { format!(" and {} more", frf.singular_hz.len() - 5) } else { String::new() };
+        let list: Vec<String> = frf
+            .singular_hz
+            .iter()
+            .take(5)
+            .map(|f| format!("{} Hz", num(*f, 8)))
+            .collect();
+        let more = if frf.singular_hz.len() > 5 {
+            format!(" and {} more", frf.singular_hz.len() - 5)
+        } else {
+            String::new()
+        };
         eprintln!(
             "warning: the dynamic stiffness is singular at {}{more} (an undamped resonance on the grid, or a floating coordinate at 0 Hz); the responses there are NaN",
             list.join(", ")
@@ -104,7 +115,11 @@ fn json(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {
 }
 
 fn column_prefix(model: &Model, r: &qcar::Response) -> String {
-    if model.inputs.len() > 1 { format!("{}:{}", r.input, r.output) } else { r.output.clone() }
+    if model.inputs.len() > 1 {
+        format!("{}:{}", r.input, r.output)
+    } else {
+        r.output.clone()
+    }
 }
 
 fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) -> String {

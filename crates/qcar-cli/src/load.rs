@@ -14,7 +14,8 @@ pub struct Loaded {
 
 pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
     let path = &args.model;
-    let bytes = std::fs::read(path).map_err(|e| Failure::Usage(format!("cannot read {}: {e}", path.display())))?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| Failure::Usage(format!("cannot read {}: {e}", path.display())))?;
     let text = match String::from_utf8(bytes) {
         Ok(text) => text,
         Err(e) => {
@@ -31,13 +32,22 @@ pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
     let mut overrides = Vec::new();
     for set in &args.set {
         let Some((name, value)) = set.split_once('=') else {
-            return Err(Failure::Usage(format!("--set {set}: expected NAME=EXPR, e.g. --set mis=0.5kg")));
+            return Err(Failure::Usage(format!(
+                "--set {set}: expected NAME=EXPR, e.g. --set mis=0.5kg"
+            )));
         };
         let name = name.trim();
         let value_expr = qcar::syntax::parse_expr(value, FileId::COMMAND_LINE).map_err(|d| {
-            Failure::Usage(format!("--set {set}: {} (in `{}`)", d.message, value.trim()))
+            Failure::Usage(format!(
+                "--set {set}: {} (in `{}`)",
+                d.message,
+                value.trim()
+            ))
         })?;
-        overrides.push(Override { name: name.to_string(), value: value_expr });
+        overrides.push(Override {
+            name: name.to_string(),
+            value: value_expr,
+        });
     }
     sources.set_command_line(args.set.join(" "));
     let options = CompileOptions {
@@ -46,7 +56,9 @@ pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
         default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
     };
     let parsed = qcar::parse(sources.main_text(), FileId::MAIN);
-    let result = parsed.map_err(|d| vec![d]).and_then(|file| qcar::compile(&file, &options));
+    let result = parsed
+        .map_err(|d| vec![d])
+        .and_then(|file| qcar::compile(&file, &options));
     match result {
         Ok(model) => {
             print_diagnostics(&sources, &model.warnings, args.diagnostic_format);
@@ -65,7 +77,9 @@ pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
 
 /// An unspanned error (unknown `--case`, `--set` name) as one line with its hint.
 fn command_line_error(diagnostics: &[Diagnostic]) -> Option<String> {
-    let d = diagnostics.iter().find(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))?;
+    let d = diagnostics
+        .iter()
+        .find(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))?;
     let mut line = d.message.clone();
     if let Some(hint) = d.hints.first() {
         line.push_str(&format!(" ({hint})"));

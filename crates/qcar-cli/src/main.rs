@@ -16,7 +16,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
-#[command(name = "qcar", version, about = "Compile and analyse linear lumped mechanical networks (.qcar models)")]
+#[command(
+    name = "qcar",
+    version,
+    about = "Compile and analyse linear lumped mechanical networks (.qcar models)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -23,17 +23,23 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                     model.n_coords()
                 )));
             }
-            let text = serde_json::to_string_pretty(&json(model)).expect("JSON values serialise") + "\n";
+            let text =
+                serde_json::to_string_pretty(&json(model)).expect("JSON values serialise") + "\n";
             match &args.output_file {
-                Some(path) => std::fs::write(path, text).map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
+                Some(path) => std::fs::write(path, text)
+                    .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
                 None => std::io::stdout().lock().write_all(text.as_bytes())?,
             }
         }
         MatrixFormat::Mtx => {
-            let prefix = args.output_file.clone().unwrap_or_else(|| PathBuf::from(&model.name));
+            let prefix = args
+                .output_file
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(&model.name));
             for (suffix, text) in mtx_files(model) {
                 let path = PathBuf::from(format!("{}_{suffix}", prefix.display()));
-                std::fs::write(&path, text).map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?;
+                std::fs::write(&path, text)
+                    .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?;
                 println!("wrote {}", path.display());
             }
         }
@@ -67,9 +73,17 @@ pub fn input_column(model: &Model, kind: &InputKind) -> Vec<f64> {
 fn json(model: &Model) -> serde_json::Value {
     let n = model.n_coords();
     let m = &model.matrices;
-    let real = |mat: &qcar::faer::sparse::SparseColMat<usize, f64>| dense_real(n, mat.triplet_iter().map(|t| (t.row, t.col, *t.val)));
-    let k_re = dense_real(n, m.stiffness.triplet_iter().map(|t| (t.row, t.col, t.val.re)));
-    let k_im = dense_real(n, m.stiffness.triplet_iter().map(|t| (t.row, t.col, t.val.im)));
+    let real = |mat: &qcar::faer::sparse::SparseColMat<usize, f64>| {
+        dense_real(n, mat.triplet_iter().map(|t| (t.row, t.col, *t.val)))
+    };
+    let k_re = dense_real(
+        n,
+        m.stiffness.triplet_iter().map(|t| (t.row, t.col, t.val.re)),
+    );
+    let k_im = dense_real(
+        n,
+        m.stiffness.triplet_iter().map(|t| (t.row, t.col, t.val.im)),
+    );
     let coords: Vec<serde_json::Value> = model
         .coords
         .iter()
@@ -107,7 +121,12 @@ fn json(model: &Model) -> serde_json::Value {
     })
 }
 
-fn mtx_real(n: usize, entries: impl Iterator<Item = (usize, usize, f64)>, nnz: usize, ncols: usize) -> String {
+fn mtx_real(
+    n: usize,
+    entries: impl Iterator<Item = (usize, usize, f64)>,
+    nnz: usize,
+    ncols: usize,
+) -> String {
     let mut s = format!("%%MatrixMarket matrix coordinate real general\n{n} {ncols} {nnz}\n");
     for (i, j, v) in entries {
         let _ = writeln!(s, "{} {} {:e}", i + 1, j + 1, v);
@@ -119,20 +138,42 @@ fn mtx_files(model: &Model) -> Vec<(&'static str, String)> {
     let n = model.n_coords();
     let m = &model.matrices;
     let real = |mat: &qcar::faer::sparse::SparseColMat<usize, f64>| {
-        mtx_real(n, mat.triplet_iter().map(|t| (t.row, t.col, *t.val)), mat.symbolic().compute_nnz(), n)
+        mtx_real(
+            n,
+            mat.triplet_iter().map(|t| (t.row, t.col, *t.val)),
+            mat.symbolic().compute_nnz(),
+            n,
+        )
     };
-    let mut k = format!("%%MatrixMarket matrix coordinate complex general\n{n} {n} {}\n", m.stiffness.symbolic().compute_nnz());
+    let mut k = format!(
+        "%%MatrixMarket matrix coordinate complex general\n{n} {n} {}\n",
+        m.stiffness.symbolic().compute_nnz()
+    );
     for t in m.stiffness.triplet_iter() {
         let v: &c64 = t.val;
         let _ = writeln!(k, "{} {} {:e} {:e}", t.row + 1, t.col + 1, v.re, v.im);
     }
-    let columns: Vec<Vec<f64>> = model.inputs.iter().map(|i| input_column(model, &i.kind)).collect();
+    let columns: Vec<Vec<f64>> = model
+        .inputs
+        .iter()
+        .map(|i| input_column(model, &i.kind))
+        .collect();
     let b_entries: Vec<(usize, usize, f64)> = columns
         .iter()
         .enumerate()
-        .flat_map(|(j, col)| col.iter().enumerate().filter(|(_, v)| **v != 0.0).map(move |(i, v)| (i, j, *v)))
+        .flat_map(|(j, col)| {
+            col.iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(move |(i, v)| (i, j, *v))
+        })
         .collect();
-    let b = mtx_real(n, b_entries.iter().copied(), b_entries.len(), model.inputs.len());
+    let b = mtx_real(
+        n,
+        b_entries.iter().copied(),
+        b_entries.len(),
+        model.inputs.len(),
+    );
     let mut coords = String::from("# index name kind (free coordinates first, then prescribed)\n");
     for (i, c) in model.coords.iter().enumerate() {
         let kind = match c.kind {

@@ -13,7 +13,8 @@ pub fn assemble(n: usize, elements: &[Element]) -> Matrices {
     for element in elements {
         for &(i, ci) in &element.form.terms {
             for &(j, cj) in &element.form.terms {
-                let v = element.coefficient * ci * cj;
+                // `ci * cj` first: multiplication commutes exactly, so the matrix is exactly symmetric.
+                let v = element.coefficient * (ci * cj);
                 match element.kind.matrix() {
                     MatrixKind::Mass => mass.push(Triplet::new(i, j, v)),
                     MatrixKind::Damping => damping.push(Triplet::new(i, j, v)),

@@ -949,7 +949,9 @@ impl<'a> Compiler<'a> {
                             };
                             let dim = self.coord_dim(i).exps();
                             let mass = self.mass_value(i, value);
-                            mass.map(|q| (q.value, LinearForm::coordinate(self.coord_index[i]), dim))
+                            mass.map(|q| {
+                                (q.value, LinearForm::coordinate(self.coord_index[i]), dim)
+                            })
                         }
                         Some(at) => {
                             let form = self.eval_form(at, "the form a mass moves with");
