@@ -33,12 +33,12 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         .filter(|c| c.kind == CoordKind::Node)
         .count();
     out.push_str(&format!(
-        "{} free coordinates ({masses} with mass, {nodes} massless), {} prescribed; {} elements; {} inputs; {} outputs\n",
-        model.n_free,
+        "{} ({masses} with mass, {nodes} massless), {} prescribed; {}; {}; {}\n",
+        count(model.n_free, "free coordinate"),
         model.n_prescribed(),
-        model.elements.len(),
-        model.inputs.len(),
-        model.outputs.len()
+        count(model.elements.len(), "element"),
+        count(model.inputs.len(), "input"),
+        count(model.outputs.len(), "output"),
     ));
     let s = &model.sweep;
     out.push_str(&format!(
@@ -77,7 +77,7 @@ pub fn report(model: &Model) -> Result<String, Failure> {
                 out.push_str(&format!("  {title}: none in the sweep\n"));
             } else {
                 out.push_str(&format!("  {title}:\n"));
-                out.push_str(&table(&["f [Hz]", "|T|", "dB"], &rows, 4));
+                out.push_str(&table(&["f [Hz]", "magnitude", "dB"], &rows, 4));
             }
         }
         let ends = [
@@ -96,7 +96,16 @@ pub fn report(model: &Model) -> Result<String, Failure> {
                 ))
             })
             .collect();
-        out.push_str(&format!("  |T| at the sweep ends: {}\n", ends.join(", ")));
+        out.push_str(&format!("  at the sweep ends: {}\n", ends.join(", ")));
     }
     Ok(out)
+}
+
+/// `1 input`, `2 inputs`.
+fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }

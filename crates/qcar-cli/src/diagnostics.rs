@@ -73,11 +73,17 @@ pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color
         .with_index_type(IndexType::Byte)
         .with_color(color);
     let id = name.to_string();
+    // A label on the primary span names the culprit; otherwise the message does.
+    let primary = d
+        .labels
+        .iter()
+        .find(|l| l.span == span)
+        .map_or(d.message.as_str(), |l| l.message.as_str());
     let mut report = Report::build(kind, (id.clone(), clamp(span.range())))
         .with_config(config)
         .with_message(&d.message)
-        .with_label(Label::new((id, clamp(span.range()))).with_message(&d.message));
-    for label in &d.labels {
+        .with_label(Label::new((id, clamp(span.range()))).with_message(primary));
+    for label in d.labels.iter().filter(|l| l.span != span) {
         let (lname, ltext) = sources.get(label.span.file);
         let r = label.span.range();
         let r = r.start.min(ltext.len())..r.end.min(ltext.len());

@@ -9,6 +9,7 @@ use qcar::syntax::{Diagnostic, FileId};
 /// A compiled model plus the sources its diagnostics point into.
 pub struct Loaded {
     pub model: Model,
+    #[allow(dead_code)] // kept for analyses that report located numerical trouble
     pub sources: Sources,
 }
 

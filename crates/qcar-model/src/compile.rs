@@ -347,14 +347,15 @@ impl<'a> Compiler<'a> {
                     chain.join(" -> ")
                 ),
             );
-            for (n, s) in &self.active[pos..] {
+            for (n, s) in &self.active[pos + 1..] {
                 d = d.with_label(*s, format!("`{n}` is used here"));
             }
+            d = d.with_label(use_span, format!("and `{name}` here, closing the cycle"));
             self.diags.push(d.with_hint(
                 "params and lets must not refer to themselves, directly or through others",
             ));
             // Poison every member of the cycle so the error is reported once.
-            for (n, _) in self.active[pos..].to_vec() {
+            for n in chain {
                 self.cache.insert(n, None);
             }
             return None;
@@ -552,7 +553,7 @@ impl<'a> Compiler<'a> {
             match lookup_unit(name) {
                 Some((s, e)) if factor.power.unsigned_abs() <= 12 => {
                     scale *= s.powi(factor.power);
-                    exps = exps.add(e.scale(factor.power as i8));
+                    exps = exps + e.scale(factor.power as i8);
                 }
                 Some(_) => {
                     let d = Diagnostic::error(factor.name.span, "unit power out of range");
@@ -834,11 +835,11 @@ impl<'a> Compiler<'a> {
             }
             (BinaryOp::Mul, S(a), S(b)) => Some(S(Quantity {
                 value: a.value * b.value,
-                dim: a.dim.mul(b.dim),
+                dim: a.dim * b.dim,
             })),
             (BinaryOp::Mul, S(s), F(f)) | (BinaryOp::Mul, F(f), S(s)) => Some(F(Form {
                 form: f.form.scale(s.value),
-                dim: s.dim.mul(f.dim),
+                dim: s.dim * f.dim,
             })),
             (BinaryOp::Mul, F(_), F(_)) => not_linear(self, "a product of two forms"),
             (BinaryOp::Div, _, S(b)) if b.value == 0.0 => {
@@ -849,11 +850,11 @@ impl<'a> Compiler<'a> {
             }
             (BinaryOp::Div, S(a), S(b)) => Some(S(Quantity {
                 value: a.value / b.value,
-                dim: a.dim.div(b.dim),
+                dim: a.dim / b.dim,
             })),
             (BinaryOp::Div, F(f), S(s)) => Some(F(Form {
                 form: f.form.scale(1.0 / s.value),
-                dim: f.dim.div(s.dim),
+                dim: f.dim / s.dim,
             })),
             (BinaryOp::Div, _, F(_)) => not_linear(self, "a division by a form"),
             (BinaryOp::Pow, S(a), S(b)) => {
@@ -1248,14 +1249,24 @@ impl<'a> Compiler<'a> {
         if q.dim.fits(need) {
             return true;
         }
-        let d = Diagnostic::error(
+        let found = q.dim.exps();
+        let mut d = Diagnostic::error(
             expr.span,
-            format!("{what} must be in {need}; this is in {}", q.dim),
+            format!("{what} must be in {need}; this is in {found}"),
         )
-        .with_hint(format!(
-            "`{key}` of this element is in {need}; this is {}",
-            q.dim
-        ));
+        .with_label(expr.span, format!("this is in {found}"));
+        let kind_of = |e: Exps| match e.0 {
+            [1, 0, -2] => Some("a stiffness (a spring's k)"),
+            [1, 0, -1] => Some("a damping coefficient (a damper's c)"),
+            [1, 0, 0] => Some("a mass (an inerter's b or a mass)"),
+            _ => None,
+        };
+        d = match kind_of(found) {
+            Some(kind) => d.with_hint(format!("{found} is {kind}; `{key}` here is in {need}")),
+            None => d.with_hint(format!(
+                "write `{key}` in {need}, e.g. with a unit on the number"
+            )),
+        };
         self.diags.push(d);
         false
     }
@@ -1346,6 +1357,14 @@ impl<'a> Compiler<'a> {
                 dim: Dim::Free,
             }),
         };
+        // Evaluate the coefficients even if a terminal failed, to report their errors too.
+        if p.is_none() || q.is_none() {
+            for key in keys {
+                if let Some(expr) = found.get(key) {
+                    self.eval_scalar(expr, "a coefficient");
+                }
+            }
+        }
         let (p, q) = (p?, q?);
         let Some(dim) = p.dim.unify(q.dim) else {
             let d = Diagnostic::error(

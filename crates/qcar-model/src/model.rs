@@ -142,9 +142,7 @@ pub fn coefficient_exps(kind: ElementKind, form_dim: Exps) -> Exps {
         MatrixKind::Damping => 1,
         MatrixKind::Mass => 2,
     };
-    Exps::ENERGY
-        .add(Exps::TIME.scale(time_power))
-        .sub(form_dim.scale(2))
+    Exps::ENERGY + Exps::TIME.scale(time_power) - form_dim.scale(2)
 }
 
 impl Element {

@@ -20,14 +20,6 @@ impl Exps {
     /// Energy, kg*m^2/s^2: what `coefficient * d^2` must be, with a stiffness.
     pub const ENERGY: Exps = Exps([1, 2, -2]);
 
-    pub fn add(self, o: Exps) -> Exps {
-        Exps([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
-    }
-
-    pub fn sub(self, o: Exps) -> Exps {
-        Exps([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
-    }
-
     pub fn scale(self, n: i8) -> Exps {
         Exps([self.0[0] * n, self.0[1] * n, self.0[2] * n])
     }
@@ -78,6 +70,46 @@ impl fmt::Display for Exps {
     }
 }
 
+impl std::ops::Add for Exps {
+    type Output = Exps;
+    /// The dimension of a product.
+    fn add(self, o: Exps) -> Exps {
+        Exps([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
+    }
+}
+
+impl std::ops::Sub for Exps {
+    type Output = Exps;
+    /// The dimension of a quotient.
+    fn sub(self, o: Exps) -> Exps {
+        Exps([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
+    }
+}
+
+impl std::ops::Mul for Dim {
+    type Output = Dim;
+    /// The dimension of a product; a free factor counts as a pure number.
+    #[allow(clippy::suspicious_arithmetic_impl)] // exponents add when values multiply
+    fn mul(self, o: Dim) -> Dim {
+        match (self, o) {
+            (Dim::Free, Dim::Free) => Dim::Free,
+            (a, b) => Dim::Known(a.exps() + b.exps()),
+        }
+    }
+}
+
+impl std::ops::Div for Dim {
+    type Output = Dim;
+    /// The dimension of a quotient; a free operand counts as a pure number.
+    #[allow(clippy::suspicious_arithmetic_impl)] // exponents subtract when values divide
+    fn div(self, o: Dim) -> Dim {
+        match (self, o) {
+            (Dim::Free, Dim::Free) => Dim::Free,
+            (a, b) => Dim::Known(a.exps() - b.exps()),
+        }
+    }
+}
+
 /// The dimension of a value: known exponents, or free (a bare number).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
 pub enum Dim {
@@ -93,20 +125,6 @@ impl Dim {
         match self {
             Dim::Free => Exps::NONE,
             Dim::Known(e) => e,
-        }
-    }
-
-    pub fn mul(self, o: Dim) -> Dim {
-        match (self, o) {
-            (Dim::Free, Dim::Free) => Dim::Free,
-            (a, b) => Dim::Known(a.exps().add(b.exps())),
-        }
-    }
-
-    pub fn div(self, o: Dim) -> Dim {
-        match (self, o) {
-            (Dim::Free, Dim::Free) => Dim::Free,
-            (a, b) => Dim::Known(a.exps().sub(b.exps())),
         }
     }
 
@@ -211,8 +229,8 @@ mod tests {
     #[test]
     fn free_dimension_acts_as_pure_number_in_products() {
         let kn_per_m = Dim::Known(Exps([1, 0, -2]));
-        assert_eq!(Dim::Free.mul(kn_per_m), kn_per_m);
-        assert_eq!(Dim::Free.mul(Dim::Free), Dim::Free);
+        assert_eq!(Dim::Free * kn_per_m, kn_per_m);
+        assert_eq!(Dim::Free * Dim::Free, Dim::Free);
         assert_eq!(Dim::Free.unify(kn_per_m), Some(kn_per_m));
         assert_eq!(Dim::NONE.unify(kn_per_m), None);
         assert!(Dim::Free.fits(Exps::MASS));
