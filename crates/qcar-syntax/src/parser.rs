@@ -21,7 +21,9 @@ pub const MAX_NESTING: usize = 256;
 /// Parses a whole `.qcar` file.
 pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Diagnostic> {
     check_nesting(source, file)?;
-    let mut pairs = QcarParser::parse(Rule::file, source).map_err(|e| syntax_error(e, file))?;
+    pest::set_error_detail(true);
+    let mut pairs =
+        QcarParser::parse(Rule::file, source).map_err(|e| syntax_error(e, source, file))?;
     let file_pair = pairs.next().expect("the file rule always yields one pair");
     let lower = Lower { file };
     let stmts = file_pair
@@ -35,12 +37,13 @@ pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Diagnostic> {
 /// Parses a lone expression, as given to `--set NAME=EXPR` on the command line.
 pub fn parse_expr(source: &str, file: FileId) -> Result<Expr, Diagnostic> {
     check_nesting(source, file)?;
+    pest::set_error_detail(true);
     // Parse `param _ = EXPR` so the expression grammar is exactly the file's.
     let wrapped = format!("param _ = {source}");
     let offset = "param _ = ".len();
     let shift = |d: Diagnostic| shift_diagnostic(d, offset);
-    let mut pairs =
-        QcarParser::parse(Rule::file, &wrapped).map_err(|e| shift(syntax_error(e, file)))?;
+    let mut pairs = QcarParser::parse(Rule::file, &wrapped)
+        .map_err(|e| shift(syntax_error(e, &wrapped, file)))?;
     let file_pair = pairs.next().expect("the file rule always yields one pair");
     let stmts: Vec<_> = file_pair
         .into_inner()
@@ -142,29 +145,123 @@ fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
     Ok(())
 }
 
-fn syntax_error(error: pest::error::Error<Rule>, file: FileId) -> Diagnostic {
+/// The statement keywords, for "unknown statement" suggestions.
+const STATEMENTS: &[&str] = &[
+    "model", "param", "let", "input", "force", "node", "mass", "point", "spring", "damper",
+    "inerter", "lever", "output", "sweep", "case",
+];
+
+fn syntax_error(error: pest::error::Error<Rule>, source: &str, file: FileId) -> Diagnostic {
     use pest::error::{ErrorVariant, InputLocation};
     let (start, end) = match error.location {
         InputLocation::Pos(p) => (p, p),
         InputLocation::Span((s, e)) => (s, e),
     };
+    // A line that starts with a word that is no statement keyword.
+    let rest = &source[start.min(source.len())..];
+    let word_len = rest
+        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .unwrap_or(rest.len());
+    let at_line_start = source[..start.min(source.len())]
+        .trim_end_matches([' ', '\t'])
+        .ends_with('\n')
+        || source[..start.min(source.len())].trim().is_empty();
+    if word_len > 0
+        && at_line_start
+        && rest.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+    {
+        let word = &rest[..word_len];
+        if !STATEMENTS.contains(&word) {
+            let d = Diagnostic::error(
+                Span::new(file, start, start + word_len),
+                format!("unknown statement `{word}`"),
+            );
+            return match crate::suggest(word, STATEMENTS.iter().copied()) {
+                Some(s) => d.with_hint(format!("did you mean `{s}`?")),
+                None => d.with_hint(format!(
+                    "a statement starts with one of: {}",
+                    STATEMENTS.join(", ")
+                )),
+            };
+        }
+    }
+    // pest's detailed attempts know the farthest position reached and the literal tokens
+    // expected there (`=`, `)`, `..`), which its rule-level error does not.
+    if let Some(attempts) = error.parse_attempts()
+        && attempts.max_position >= start
+    {
+        let mut words: Vec<String> = attempts
+            .expected_tokens()
+            .iter()
+            .map(|t| t.to_string())
+            .filter(|t| !t.trim().is_empty() && !t.starts_with('[') && !t.starts_with('^'))
+            .map(|t| format!("`{t}`"))
+            .collect();
+        for stack in &attempts.call_stacks {
+            let rule = stack.deepest.get_rule().copied().or(stack.parent);
+            if let Some(w) = rule.and_then(rule_words) {
+                words.push(w.to_string());
+            }
+        }
+        words.sort_unstable();
+        words.dedup();
+        // The words a newline or a comment could continue with are noise here.
+        words.retain(|w| {
+            !matches!(
+                w.as_str(),
+                "`\\n`" | "`\\r\\n`" | "`\r`" | "`#`" | "`\\`" | "`;`"
+            )
+        });
+        // Character ranges are the insides of names and numbers; signs, `(` and `.` the
+        // start of an expression; arithmetic symbols are "an operator".
+        words.retain(|w| !(w.len() == 6 && w[1..].contains("..")));
+        let has_expression = words.iter().any(|w| w == "an expression");
+        for w in &mut words {
+            if matches!(w.as_str(), "`*`" | "`/`" | "`^`")
+                || (!has_expression && matches!(w.as_str(), "`+`" | "`-`"))
+            {
+                *w = "an operator".into();
+            }
+        }
+        if has_expression {
+            words.retain(|w| !matches!(w.as_str(), "`(`" | "`+`" | "`-`" | "`.`"));
+        }
+        words.retain(|w| w != "`.`" && w != "`_`");
+        words.sort_unstable();
+        words.dedup();
+        if words.len() > 1 {
+            words.retain(|w| w != "a statement" && w != "end of file");
+        }
+        if !words.is_empty() {
+            let at = attempts.max_position;
+            return Diagnostic::error(Span::new(file, at, at), expected(&words));
+        }
+    }
     let message = match &error.variant {
         ErrorVariant::ParsingError { positives, .. } => {
-            let mut words: Vec<&str> = positives.iter().filter_map(|r| rule_words(*r)).collect();
+            let mut words: Vec<String> = positives
+                .iter()
+                .filter_map(|r| rule_words(*r))
+                .map(str::to_string)
+                .collect();
             words.sort_unstable();
             words.dedup();
-            match words.as_slice() {
-                [] => "syntax error".to_string(),
-                [one] => format!("expected {one}"),
-                many => {
-                    let (last, rest) = many.split_last().unwrap();
-                    format!("expected {} or {}", rest.join(", "), last)
-                }
-            }
+            expected(&words)
         }
         ErrorVariant::CustomError { message } => message.clone(),
     };
     Diagnostic::error(Span::new(file, start, end.max(start)), message)
+}
+
+fn expected(words: &[String]) -> String {
+    match words {
+        [] => "syntax error".to_string(),
+        [one] => format!("expected {one}"),
+        many => {
+            let (last, rest) = many.split_last().unwrap();
+            format!("expected {} or {}", rest.join(", "), last)
+        }
+    }
 }
 
 /// Pest rule names in words, for "expected ..." messages.
@@ -481,5 +578,111 @@ impl Lower {
             }
         }
         Spanned::new(Unit { factors }, span)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse_ok(src: &str) -> SourceFile {
+        parse(src, FileId::MAIN).unwrap_or_else(|d| panic!("{src}: {d:?}"))
+    }
+
+    #[test]
+    fn units_bind_to_numbers_without_spaces_inside() {
+        let file = parse_ok("let x = 2.2 kN*s/m\nlet y = 1.2 m * z\nlet w = 2100 kg*m^2");
+        let unit = |i: usize| match &file.stmts[i].kind {
+            StmtKind::Let { value, .. } => value.clone(),
+            _ => unreachable!(),
+        };
+        let ExprKind::Number {
+            value,
+            unit: Some(u),
+        } = unit(0).kind
+        else {
+            panic!()
+        };
+        assert_eq!(value, 2.2);
+        let factors: Vec<(&str, i32)> = u
+            .node
+            .factors
+            .iter()
+            .map(|f| (f.name.text.as_str(), f.power))
+            .collect();
+        assert_eq!(factors, [("kN", 1), ("s", 1), ("m", -1)]);
+        // `1.2 m * z` is (1.2 m) * z.
+        let ExprKind::Binary {
+            op: BinaryOp::Mul,
+            lhs,
+            ..
+        } = unit(1).kind
+        else {
+            panic!()
+        };
+        assert!(matches!(lhs.kind, ExprKind::Number { unit: Some(_), .. }));
+        let ExprKind::Number { unit: Some(u), .. } = unit(2).kind else {
+            panic!()
+        };
+        assert_eq!(u.node.factors[1].power, 2);
+    }
+
+    #[test]
+    fn the_languages_statement_forms_parse() {
+        let src = "model m \"desc\"\nparam a = 1\nlet b = -a^2 + 3*(a - 1)\ninput y\nforce F at x\nnode n\n\
+                   mass x = 2 kg\nmass e = 1 kg at 2*x - n\npoint p = x - y\nspring s (x, y) k = 1, loss = 0.1\n\
+                   damper d (x) c = 1\ninerter i (x, ground) b = 1\nlever l (y, x) ratio = 3, mass = 1 g\n\
+                   output o = vel(x)\nsweep 0.1 Hz .. 1 kHz, 200 points, lin\ncase c { a = 2,\n  b = 3 }\n";
+        let file = parse_ok(src);
+        assert_eq!(file.stmts.len(), 16);
+        let StmtKind::Sweep { spacing, .. } = &file.stmts[14].kind else {
+            panic!()
+        };
+        assert_eq!(spacing.as_ref().unwrap().node, Spacing::Lin);
+        let StmtKind::Case { overrides, .. } = &file.stmts[15].kind else {
+            panic!()
+        };
+        assert_eq!(overrides.len(), 2);
+    }
+
+    #[test]
+    fn power_binds_tighter_than_unary_minus() {
+        let file = parse_ok("let b = -a^2");
+        let StmtKind::Let { value, .. } = &file.stmts[0].kind else {
+            panic!()
+        };
+        assert!(matches!(
+            value.kind,
+            ExprKind::Unary {
+                op: UnaryOp::Neg,
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn syntax_errors_say_what_was_expected_and_where() {
+        let err = parse("param a 1", FileId::MAIN).unwrap_err();
+        assert_eq!(err.span.unwrap().start, 8);
+        assert!(err.message.contains("expected"), "{}", err.message);
+        let err = parse("model m \"unterminated\n", FileId::MAIN).unwrap_err();
+        assert!(err.span.is_some());
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_not_overflowed() {
+        let src = format!("let a = {}1{}", "(".repeat(100_000), ")".repeat(100_000));
+        let err = parse(&src, FileId::MAIN).unwrap_err();
+        assert!(err.message.contains("nested"), "{}", err.message);
+        let src = format!("let a = {}1", "-".repeat(100_000));
+        assert!(parse(&src, FileId::MAIN).is_err());
+    }
+
+    #[test]
+    fn command_line_expressions_keep_their_own_offsets() {
+        let e = parse_expr("0.5 kg", FileId::COMMAND_LINE).unwrap();
+        assert_eq!((e.span.start, e.span.end), (0, 6));
+        assert!(parse_expr("1 +", FileId::COMMAND_LINE).is_err());
+        assert!(parse_expr("1\nmass x = 1", FileId::COMMAND_LINE).is_err());
     }
 }
