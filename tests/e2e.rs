@@ -381,3 +381,102 @@ fn a_resonance_on_the_grid_is_a_warning_not_a_crash() {
         "NaN is written as null"
     );
 }
+
+#[test]
+fn poles_zeros_and_modes_tables_of_every_shipped_model() {
+    for model in shipped_models() {
+        let mut text = String::new();
+        for what in ["poles", "modes"] {
+            let out = qcar(&[what, &model]);
+            assert!(
+                out.status.success(),
+                "qcar {what} {model}: {}",
+                stderr(&out)
+            );
+            text.push_str(&format!("$ qcar {what} {model}\n{}\n", stdout(&out)));
+        }
+        let check = stdout(&qcar(&["matrices", &model]));
+        let doc: serde_json::Value = serde_json::from_str(&check).unwrap();
+        let inputs: Vec<String> = doc["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| i["name"].as_str().unwrap().to_string())
+            .collect();
+        let frf: serde_json::Value = serde_json::from_str(&stdout(&qcar(&[
+            "frf", &model, "--points", "2", "--format", "json",
+        ])))
+        .unwrap();
+        let mut outputs: Vec<String> = frf["responses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["output"].as_str().unwrap().to_string())
+            .collect();
+        outputs.dedup();
+        for output in &outputs {
+            for input in &inputs {
+                let out = qcar(&["zeros", &model, "--output", output, "--input", input]);
+                assert!(
+                    out.status.success(),
+                    "qcar zeros {model} {output}/{input}: {}",
+                    stderr(&out)
+                );
+                text.push_str(&format!(
+                    "$ qcar zeros {model} --output {output} --input {input}\n{}\n",
+                    stdout(&out)
+                ));
+            }
+        }
+        insta::with_settings!({ description => format!("poles, modes and zeros of {model}"), omit_expression => true }, {
+            insta::assert_snapshot!(snapshot_name(&model, "eigen"), text);
+        });
+    }
+}
+
+#[test]
+fn poles_zeros_and_modes_json_have_the_documented_keys() {
+    let model = "models/paper/quarter_car_2dof.qcar";
+    let doc: serde_json::Value =
+        serde_json::from_str(&stdout(&qcar(&["poles", model, "--format", "json"]))).unwrap();
+    let poles = doc["poles"].as_array().unwrap();
+    assert_eq!(poles.len(), 2);
+    for key in [
+        "re",
+        "im",
+        "natural_frequency_hz",
+        "damped_frequency_hz",
+        "damping_ratio",
+    ] {
+        assert!(poles[0][key].is_f64(), "{key}");
+    }
+    // re, im in rad/s: the paper's -0.316 +/- 1.02i Hz.
+    assert!((poles[0]["re"].as_f64().unwrap() / std::f64::consts::TAU + 0.316).abs() < 0.005);
+    assert!((poles[0]["damped_frequency_hz"].as_f64().unwrap() - 1.02).abs() < 0.005);
+
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&qcar(&[
+        "zeros", model, "--output", "T", "--format", "json",
+    ])))
+    .unwrap();
+    assert_eq!(
+        (doc["output"].as_str(), doc["input"].as_str()),
+        (Some("T"), Some("road"))
+    );
+    let z = &doc["zeros"][0];
+    assert!(
+        (z["re"].as_f64().unwrap() + 10.0).abs() < 1e-6
+            && z["frequency_hz"].as_f64().unwrap() > 1.59
+    );
+
+    let doc: serde_json::Value =
+        serde_json::from_str(&stdout(&qcar(&["modes", model, "--format", "json"]))).unwrap();
+    let mode = &doc["modes"][0];
+    assert!(mode["frequency_hz"].is_f64() && mode["modal_mass"].is_f64());
+    assert!(mode["shape"]["body"].is_f64() && mode["shape"]["wheel"].is_f64());
+    assert!(mode["participation"]["road"].is_f64());
+    assert!(mode["kinetic_energy_fraction"]["body"].as_f64().unwrap() > 0.99);
+
+    // A channel that does not exist is a usage error.
+    let out = qcar(&["zeros", model, "--output", "X"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+}

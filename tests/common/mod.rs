@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod networks;
+
 use qcar::c64;
 use qcar::faer::Mat;
 use qcar::faer::linalg::solvers::Solve;

@@ -11,7 +11,7 @@ use faer::c64;
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, Triplet};
-use qcar_model::{InputKind, LinearForm, Model, OutputKind};
+use qcar_model::{InputKind, LinearForm, MatrixKind, Model, OutputKind};
 use std::f64::consts::TAU;
 
 /// The response of one output to one input over a frequency grid.
@@ -207,6 +207,32 @@ fn column<T: Copy>(
     let rows = mat.symbolic().row_idx_of_col_raw(col);
     let vals = mat.val_of_col(col);
     rows.iter().zip(vals).map(|(r, v)| (*r, *v))
+}
+
+/// An output as `factor * s^power * (row . x)` over all coordinates, `s = i w`:
+/// displacement `(form, 0, 1)`, velocity `(form, 1, 1)`, acceleration `(form, 2, 1)`, and
+/// an element's force `(d, p, coefficient)` with `p` = 0, 1, 2 for a spring (complex
+/// coefficient `k (1 + i loss)`), a damper, and an inertial element.
+pub fn output_row<'m>(
+    model: &'m Model,
+    output: &'m qcar_model::Output,
+) -> (&'m LinearForm, u32, c64) {
+    let one = c64::new(1.0, 0.0);
+    match &output.kind {
+        OutputKind::Displacement(form) => (form, 0, one),
+        OutputKind::Velocity(form) => (form, 1, one),
+        OutputKind::Acceleration(form) => (form, 2, one),
+        OutputKind::Force { element } => {
+            let e = &model.elements[*element];
+            match e.kind.matrix() {
+                MatrixKind::Stiffness => {
+                    (&e.form, 0, c64::new(e.coefficient, e.coefficient * e.loss))
+                }
+                MatrixKind::Damping => (&e.form, 1, c64::new(e.coefficient, 0.0)),
+                MatrixKind::Mass => (&e.form, 2, c64::new(e.coefficient, 0.0)),
+            }
+        }
+    }
 }
 
 /// Evaluates `form` on the full coordinate vector `[x_f; y]`.

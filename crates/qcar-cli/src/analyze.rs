@@ -5,6 +5,7 @@ use crate::text::{num, table};
 use crate::{Failure, ModelArgs};
 use qcar::analysis::{ExtremumKind, find_extrema};
 use qcar::model::{CoordKind, Model, Spacing};
+use std::f64::consts::TAU;
 
 pub fn run(args: &ModelArgs) -> Result<(), Failure> {
     let loaded = load(args)?;
@@ -53,10 +54,40 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         }
     ));
 
+    let poles = qcar::analysis::poles(model).map_err(|e| Failure::Numerical(e.to_string()))?;
+    out.push_str("\npoles (one of each pair, Im >= 0)\n");
+    out.push_str(&crate::eigen::poles_table(model, &poles)?);
+    let modes = qcar::analysis::modes(model).map_err(|e| Failure::Numerical(e.to_string()))?;
+    out.push_str("\nundamped modes\n");
+    out.push_str(&crate::eigen::modes_table(model, &modes));
+
     let frf = crate::frf::compute(model, &model.sweep)?;
     for r in &frf.responses {
         let mags: Vec<f64> = r.values.iter().map(|v| v.norm()).collect();
         out.push_str(&format!("\n{} / {}\n", r.output, r.input));
+        let (o, i) = qcar::analysis::channel(model, &r.output, Some(&r.input))
+            .map_err(|e| Failure::Numerical(e.to_string()))?;
+        match qcar::analysis::zeros(model, o, i) {
+            Ok(zeros) if zeros.is_empty() => out.push_str("  zeros: none\n"),
+            Ok(zeros) => {
+                let list: Vec<String> = zeros
+                    .iter()
+                    .map(|z| {
+                        if z.s.norm() == 0.0 {
+                            "0 Hz".to_string()
+                        } else if z.s.im.abs() < 1e-9 * z.s.norm() {
+                            format!("real, Re/2pi = {} Hz", num(z.s.re / TAU, 5))
+                        } else {
+                            let zeta = -z.s.re / z.s.norm();
+                            let zeta = if zeta.abs() < 5e-4 { 0.0 } else { zeta };
+                            format!("{} Hz (zeta {zeta:.3})", num(z.frequency_hz(), 5))
+                        }
+                    })
+                    .collect();
+                out.push_str(&format!("  zeros: {}\n", list.join(", ")));
+            }
+            Err(e) => out.push_str(&format!("  zeros: {e}\n")),
+        }
         let extrema = find_extrema(&frf.frequency_hz, &mags);
         for (kind, title) in [
             (ExtremumKind::Peak, "peaks"),

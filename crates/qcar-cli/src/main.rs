@@ -6,6 +6,7 @@
 mod analyze;
 mod check;
 mod diagnostics;
+mod eigen;
 mod frf;
 mod load;
 mod matrices;
@@ -36,6 +37,40 @@ enum Command {
     Frf(FrfArgs),
     /// The main job: a one-screen summary of the model and its responses.
     Analyze(ModelArgs),
+    /// Poles: roots of det(l^2 M + l C + K), one of each pair (Im >= 0).
+    Poles(EigenArgs),
+    /// Zeros (antiresonances) of one output/input channel.
+    Zeros(ZerosArgs),
+    /// Undamped modes of (Re K, M): frequencies, shapes, modal masses, participation.
+    Modes(EigenArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct EigenArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
+    pub format: TableFormat,
+}
+
+#[derive(Args, Debug)]
+pub struct ZerosArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// The output of the channel.
+    #[arg(long)]
+    pub output: String,
+    /// The input of the channel (default: the model's only input).
+    #[arg(long)]
+    pub input: Option<String>,
+    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
+    pub format: TableFormat,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableFormat {
+    Table,
+    Json,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -69,7 +104,7 @@ pub struct MatricesArgs {
     pub format: MatrixFormat,
     /// JSON: the output file (default stdout). mtx: the path prefix of the files
     /// (default: the model's name), written as PREFIX_M.mtx, PREFIX_C.mtx, PREFIX_K.mtx,
-    /// PREFIX_B.mtx and PREFIX_coords.txt.
+    /// PREFIX_B.mtx, PREFIX_coords.txt and PREFIX_inputs.txt.
     #[arg(short = 'o', long = "output-file", value_name = "PATH")]
     pub output_file: Option<PathBuf>,
 }
@@ -140,6 +175,9 @@ fn main() -> ExitCode {
         Command::Matrices(args) => matrices::run(args),
         Command::Frf(args) => frf::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Poles(args) => eigen::run_poles(args),
+        Command::Zeros(args) => eigen::run_zeros(args),
+        Command::Modes(args) => eigen::run_modes(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

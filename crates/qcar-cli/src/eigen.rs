@@ -1,0 +1,207 @@
+//! `qcar poles`, `qcar zeros`, `qcar modes`: tables for people (Hz, damping ratio, the
+//! dominant mass) and JSON for other tools (rad/s for `re`, `im`; Hz where the key says so).
+
+use crate::load::load;
+use crate::text::{num, table};
+use crate::{EigenArgs, Failure, TableFormat, ZerosArgs};
+use qcar::analysis::{self, Mode, Pole, Zero};
+use qcar::model::Model;
+use std::f64::consts::TAU;
+
+fn numerical(e: analysis::EigenError) -> Failure {
+    match e {
+        analysis::EigenError::UnknownChannel(m) => Failure::Usage(m),
+        other => Failure::Numerical(other.to_string()),
+    }
+}
+
+pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
+    let loaded = load(&args.model)?;
+    let model = &loaded.model;
+    let poles = analysis::poles(model).map_err(numerical)?;
+    match args.format {
+        TableFormat::Json => println!("{}", pretty(&poles_json(&poles))),
+        TableFormat::Table => print!("{}", poles_table(model, &poles)?),
+    }
+    Ok(())
+}
+
+pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
+    let loaded = load(&args.model)?;
+    let model = &loaded.model;
+    let (o, i) =
+        analysis::channel(model, &args.output, args.input.as_deref()).map_err(numerical)?;
+    let zeros = analysis::zeros(model, o, i).map_err(numerical)?;
+    let (output, input) = (&model.outputs[o].name, &model.inputs[i].name);
+    match args.format {
+        TableFormat::Json => println!("{}", pretty(&zeros_json(output, input, &zeros))),
+        TableFormat::Table => {
+            println!("zeros of {output} / {input}");
+            print!("{}", zeros_table(&zeros));
+        }
+    }
+    Ok(())
+}
+
+pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
+    let loaded = load(&args.model)?;
+    let model = &loaded.model;
+    let modes = analysis::modes(model).map_err(numerical)?;
+    match args.format {
+        TableFormat::Json => println!("{}", pretty(&modes_json(model, &modes))),
+        TableFormat::Table => print!("{}", modes_table(model, &modes)),
+    }
+    Ok(())
+}
+
+fn pretty(v: &serde_json::Value) -> String {
+    serde_json::to_string_pretty(v).expect("JSON values serialise")
+}
+
+pub fn poles_json(poles: &[Pole]) -> serde_json::Value {
+    let list: Vec<serde_json::Value> = poles
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "re": p.lambda.re,
+                "im": p.lambda.im,
+                "natural_frequency_hz": p.natural_frequency_hz(),
+                "damped_frequency_hz": p.damped_frequency_hz(),
+                "damping_ratio": p.damping_ratio(),
+            })
+        })
+        .collect();
+    serde_json::json!({ "poles": list })
+}
+
+pub fn zeros_json(output: &str, input: &str, zeros: &[Zero]) -> serde_json::Value {
+    let list: Vec<serde_json::Value> = zeros
+        .iter()
+        .map(
+            |z| serde_json::json!({ "re": z.s.re, "im": z.s.im, "frequency_hz": z.frequency_hz() }),
+        )
+        .collect();
+    serde_json::json!({ "output": output, "input": input, "zeros": list })
+}
+
+pub fn modes_json(model: &Model, modes: &[Mode]) -> serde_json::Value {
+    let list: Vec<serde_json::Value> = modes
+        .iter()
+        .map(|m| {
+            let shape: serde_json::Map<String, serde_json::Value> = m
+                .shape
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (model.coords[i].name.clone(), (*v).into()))
+                .collect();
+            let participation: serde_json::Map<String, serde_json::Value> = m
+                .participation
+                .iter()
+                .zip(&model.inputs)
+                .map(|(p, i)| (i.name.clone(), (*p).into()))
+                .collect();
+            let energy: serde_json::Map<String, serde_json::Value> = m
+                .kinetic_energy_fraction
+                .iter()
+                .map(|(e, f)| (model.elements[*e].name.clone(), (*f).into()))
+                .collect();
+            serde_json::json!({
+                "frequency_hz": m.frequency_hz,
+                "shape": shape,
+                "modal_mass": m.modal_mass,
+                "participation": participation,
+                "kinetic_energy_fraction": energy,
+            })
+        })
+        .collect();
+    serde_json::json!({ "modes": list })
+}
+
+/// `f [Hz]`, damping ratio, `Re/2pi`, `Im/2pi` and the dominant mass of each pole.
+pub fn poles_table(model: &Model, poles: &[Pole]) -> Result<String, Failure> {
+    let mut rows = Vec::new();
+    for p in poles {
+        let shape = analysis::pole_shape(model, p).map_err(numerical)?;
+        let dominant = analysis::dominant_mass(model, &shape)
+            .map_or("-".to_string(), |e| model.elements[e].name.clone());
+        rows.push(vec![
+            num(p.natural_frequency_hz(), 4),
+            num(p.damped_frequency_hz(), 4),
+            format!(
+                "{:.4}",
+                if p.damping_ratio().abs() < 5e-5 {
+                    0.0
+                } else {
+                    p.damping_ratio()
+                }
+            ),
+            num(p.lambda.re / TAU, 4),
+            dominant,
+        ]);
+    }
+    if rows.is_empty() {
+        return Ok("  no poles\n".into());
+    }
+    Ok(table(
+        &["f_n [Hz]", "f_d [Hz]", "zeta", "Re/2pi [Hz]", "dominant"],
+        &rows,
+        2,
+    ))
+}
+
+pub fn zeros_table(zeros: &[Zero]) -> String {
+    if zeros.is_empty() {
+        return "  no finite zeros\n".into();
+    }
+    let rows: Vec<Vec<String>> = zeros
+        .iter()
+        .map(|z| {
+            vec![
+                num(z.frequency_hz(), 5),
+                num(z.s.re / TAU, 4),
+                num(z.s.im / TAU, 5),
+            ]
+        })
+        .collect();
+    table(&["f [Hz]", "Re/2pi [Hz]", "Im/2pi [Hz]"], &rows, 2)
+}
+
+pub fn modes_table(model: &Model, modes: &[Mode]) -> String {
+    if modes.is_empty() {
+        return "  no modes\n".into();
+    }
+    let mut header = vec![
+        "f [Hz]".to_string(),
+        "modal mass [kg]".to_string(),
+        "dominant".to_string(),
+        "energy".to_string(),
+    ];
+    header.extend(
+        model
+            .inputs
+            .iter()
+            .map(|i| format!("participation {}", i.name)),
+    );
+    let rows: Vec<Vec<String>> = modes
+        .iter()
+        .map(|m| {
+            let (dominant, share) = m
+                .kinetic_energy_fraction
+                .iter()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(("-".to_string(), 0.0), |(e, f)| {
+                    (model.elements[*e].name.clone(), *f)
+                });
+            let mut row = vec![
+                num(m.frequency_hz, 5),
+                num(m.modal_mass, 4),
+                dominant,
+                format!("{:.0} %", 100.0 * share),
+            ];
+            row.extend(m.participation.iter().map(|p| num(*p, 4)));
+            row
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    table(&header, &rows, 2)
+}
