@@ -387,12 +387,10 @@ pub fn reference_responses(net: &Net, freq_hz: f64) -> Vec<(String, String, c64,
                 .zip(&x)
                 .fold(c64::new(0.0, 0.0), |acc, (c, xi)| acc + *xi * *c)
         };
-        let terms = |f: &Form| {
-            f.iter()
-                .zip(&x)
-                .map(|(c, xi)| (*xi * *c).norm())
-                .sum::<f64>()
-        };
+        // Round-off in any component of x is relative to the largest one (a coordinate
+        // the input cannot reach still gets a leak of eps * max|x|).
+        let x_max = x.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let terms = |f: &Form| f.iter().map(|c| c.abs()).sum::<f64>() * x_max;
         for (name, _, o) in &net.outputs {
             let (v, size) = match o {
                 Output::Disp(f) => (eval(f), terms(f)),
