@@ -151,7 +151,15 @@ fn mtx_files(model: &Model) -> Vec<(&'static str, String)> {
     );
     for t in m.stiffness.triplet_iter() {
         let v: &c64 = t.val;
-        let _ = writeln!(k, "{} {} {:e} {:e}", t.row + 1, t.col + 1, v.re, v.im);
+        // `+ 0.0` writes a negative zero as 0.
+        let _ = writeln!(
+            k,
+            "{} {} {:e} {:e}",
+            t.row + 1,
+            t.col + 1,
+            v.re + 0.0,
+            v.im + 0.0
+        );
     }
     let columns: Vec<Vec<f64>> = model
         .inputs

@@ -554,6 +554,24 @@ impl<'a> Compiler<'a> {
                 Some((s, e)) if factor.power.unsigned_abs() <= 12 => {
                     scale *= s.powi(factor.power);
                     exps = exps + e.scale(factor.power as i8);
+                    if let Some(sym) = self.symbols.get(name) {
+                        // `0.96 ms` is 0.96 milliseconds even when the model has a param `ms`.
+                        let d = Diagnostic::warning(
+                            factor.name.span,
+                            format!(
+                                "`{name}` here is the unit, not the {} `{name}`",
+                                sym.decl
+                                    .what()
+                                    .trim_start_matches("a ")
+                                    .trim_start_matches("an ")
+                            ),
+                        )
+                        .with_label(sym.span, format!("`{name}` declared here"))
+                        .with_hint(format!(
+                            "to multiply by it, write `* {name}`; to silence this, rename it"
+                        ));
+                        self.diags.push(d);
+                    }
                 }
                 Some(_) => {
                     let d = Diagnostic::error(factor.name.span, "unit power out of range");
@@ -593,9 +611,10 @@ impl<'a> Compiler<'a> {
         let name = ident.text.as_str();
         match name {
             "pi" => {
+                // A pure number like a bare literal: `2*pi*f0` has f0's dimension.
                 return Some(Value::Scalar(Quantity {
                     value: std::f64::consts::PI,
-                    dim: Dim::NONE,
+                    dim: Dim::Free,
                 }));
             }
             "ground" => {
@@ -1073,6 +1092,7 @@ impl<'a> Compiler<'a> {
             }
         }
 
+        self.check_unselected_cases(file, options);
         self.warn_unused_params();
 
         let coords: Vec<Coordinate> = {
@@ -1205,6 +1225,42 @@ impl<'a> Compiler<'a> {
                 })
             })
             .collect()
+    }
+
+    /// Evaluates the values of every case not selected, so their mistakes show without
+    /// `--case`: each must evaluate and have its param's dimension.
+    fn check_unselected_cases(&mut self, file: &'a ast::SourceFile, options: &CompileOptions) {
+        for stmt in &file.stmts {
+            let StmtKind::Case { name, overrides } = &stmt.kind else {
+                continue;
+            };
+            if options.case.as_deref() == Some(name.text.as_str()) {
+                continue;
+            }
+            for arg in overrides {
+                let Some(choice) = self.params.get(arg.name.text.as_str()).copied() else {
+                    continue;
+                };
+                let (Some(default), Some(value)) = (
+                    self.eval_scalar(choice.default, "a param's value"),
+                    self.eval_scalar(&arg.value, "a case value"),
+                ) else {
+                    continue;
+                };
+                if let (Dim::Known(d), Dim::Known(v)) = (default.dim, value.dim)
+                    && d != v
+                {
+                    let diag = Diagnostic::error(
+                        arg.value.span,
+                        format!(
+                            "`{}` is in {d}, but case `{}` sets it in {v}",
+                            arg.name.text, name.text
+                        ),
+                    );
+                    self.diags.push(diag);
+                }
+            }
+        }
     }
 
     fn warn_unused_params(&mut self) {
@@ -1511,12 +1567,28 @@ impl<'a> Compiler<'a> {
                         ),
                         None => Diagnostic::error(arg.span, format!("unknown element `{name}`")),
                     };
-                    if self.symbols.contains_key(name)
-                        && !element_of.contains_key(name)
-                        && matches!(self.symbols[name].decl, Decl::Element | Decl::Coord(_))
-                    {
-                        // The element exists but failed to compile; its error is already reported.
-                        return None;
+                    match self.symbols.get(name).map(|s| s.decl) {
+                        // The element (or the mass on this coordinate) failed to compile:
+                        // its error is already reported.
+                        Some(Decl::Element) => return None,
+                        Some(Decl::Coord(i)) if self.coords[i].kind == CoordKind::Mass => {
+                            return None;
+                        }
+                        Some(Decl::Coord(i)) => {
+                            d.message = format!(
+                                "`{name}` is a massless {}: no force of its own to observe",
+                                if self.coords[i].kind == CoordKind::Node {
+                                    "node"
+                                } else {
+                                    "input"
+                                }
+                            );
+                            d = d
+                                .with_hint("name an element that acts on it, e.g. `force(SPRING)`");
+                            self.diags.push(d);
+                            return None;
+                        }
+                        _ => {}
                     }
                     if let Some(s) = suggest(name, element_of.keys().copied()) {
                         d = d.with_hint(format!("did you mean `{s}`?"));

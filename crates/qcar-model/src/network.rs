@@ -34,7 +34,11 @@ impl Network {
                 .iter()
                 .map(|&(i, _)| NodeIndex::new(i + 1))
                 .collect();
-            if grounded[e] {
+            // An element whose `d` changes under a rigid translation of every coordinate
+            // (its coefficients do not sum to zero) also holds against ground.
+            let sum: f64 = element.form.terms.iter().map(|&(_, c)| c).sum();
+            let size: f64 = element.form.terms.iter().map(|&(_, c)| c.abs()).sum();
+            if grounded[e] || sum.abs() > 1e-12 * size {
                 ends.push(NodeIndex::new(0));
             }
             for pair in ends.windows(2) {
