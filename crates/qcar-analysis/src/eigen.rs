@@ -754,6 +754,9 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
     let kr = Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)].re);
     let (vq, mq, vn) = split_symmetric(&sys.m, 1e-12)?;
     let nq = vq.ncols();
+    if nq == 0 {
+        return Ok(Vec::new()); // nothing carries mass: no modes
+    }
     // Condense M's null space statically: x = V_q q + V_n r, r = -K_nn^{-1} K_nq q.
     let k_qq = vq.transpose() * &kr * &vq;
     let (k_hat, r_of_q) = if vn.ncols() > 0 {

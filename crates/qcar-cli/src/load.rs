@@ -57,9 +57,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
         default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
     };
     let parsed = qcar::parse(sources.main_text(), FileId::MAIN);
-    let result = parsed
-        .map_err(|d| vec![d])
-        .and_then(|file| qcar::compile(&file, &options));
+    let result = parsed.and_then(|file| qcar::compile(&file, &options));
     match result {
         Ok(model) => {
             print_diagnostics(&sources, &model.warnings, args.diagnostic_format);

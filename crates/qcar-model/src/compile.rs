@@ -554,7 +554,10 @@ impl<'a> Compiler<'a> {
                 Some((s, e)) if factor.power.unsigned_abs() <= 12 => {
                     scale *= s.powi(factor.power);
                     exps = exps + e.scale(factor.power as i8);
-                    if let Some(sym) = self.symbols.get(name) {
+                    if unit.factors.len() == 1
+                        && factor.power == 1
+                        && let Some(sym) = self.symbols.get(name)
+                    {
                         // `0.96 ms` is 0.96 milliseconds even when the model has a param `ms`.
                         let d = Diagnostic::warning(
                             factor.name.span,
@@ -582,6 +585,10 @@ impl<'a> Compiler<'a> {
                     let mut d =
                         Diagnostic::error(factor.name.span, format!("unknown unit `{name}`"));
                     if self.symbols.contains_key(name) || name == "pi" {
+                        // Meant as the name: count it as used, so it is not also "unused".
+                        if let Some((k, _)) = self.symbols.get_key_value(name) {
+                            self.used.insert(k);
+                        }
                         d = d.with_hint(format!(
                             "`{name}` is a name, not a unit: write `* {name}` to multiply by it"
                         ));

@@ -18,20 +18,88 @@ struct QcarParser;
 /// parsing, so that no input can overflow the parser's stack.
 pub const MAX_NESTING: usize = 256;
 
+/// More operators than this on one line are refused (each deepens the expression tree).
+pub const MAX_OPERATORS: usize = 4096;
+
 /// Parses a whole `.qcar` file.
-pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Diagnostic> {
-    check_nesting(source, file)?;
+///
+/// On a syntax error the file is parsed again statement by statement, so that every
+/// statement with a syntax error gets its own diagnostic, not just the first one.
+pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
+    check_nesting(source, file).map_err(|d| vec![d])?;
     pest::set_error_detail(true);
-    let mut pairs =
-        QcarParser::parse(Rule::file, source).map_err(|e| syntax_error(e, source, file))?;
+    let mut pairs = match QcarParser::parse(Rule::file, source) {
+        Ok(pairs) => pairs,
+        Err(e) => {
+            let first = syntax_error(e, source, file);
+            return Err(recover_errors(source, file).unwrap_or_else(|| vec![first]));
+        }
+    };
     let file_pair = pairs.next().expect("the file rule always yields one pair");
     let lower = Lower { file };
     let stmts = file_pair
         .into_inner()
         .filter(|p| p.as_rule() != Rule::EOI)
         .map(|p| lower.stmt(p))
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, _>>()
+        .map_err(|d| vec![d])?;
     Ok(SourceFile { stmts })
+}
+
+/// At most this many syntax errors are reported for one file.
+const MAX_SYNTAX_ERRORS: usize = 50;
+
+/// Parses each statement on its own and collects the syntax errors, with spans in the
+/// whole file. `None` if every statement parses alone (the error is between them).
+fn recover_errors(source: &str, file: FileId) -> Option<Vec<Diagnostic>> {
+    let mut errors = Vec::new();
+    for (start, end) in statement_chunks(source) {
+        let chunk = &source[start..end];
+        if let Err(e) = QcarParser::parse(Rule::file, chunk) {
+            let mut d = syntax_error(e, chunk, file);
+            if let Some(span) = &mut d.span {
+                span.start += start as u32;
+                span.end += start as u32;
+            }
+            errors.push(d);
+            if errors.len() == MAX_SYNTAX_ERRORS {
+                break;
+            }
+        }
+    }
+    (!errors.is_empty()).then_some(errors)
+}
+
+/// Byte ranges of the statements: lines, joined where a `\` continues them or a
+/// bracket or brace is still open (a `case` block spans lines).
+fn statement_chunks(source: &str) -> Vec<(usize, usize)> {
+    let bytes = source.as_bytes();
+    let mut chunks = Vec::new();
+    let (mut start, mut depth, mut in_comment, mut in_string) = (0, 0i64, false, false);
+    for (i, &b) in bytes.iter().enumerate() {
+        match b {
+            b'\n' => {
+                in_comment = false;
+                in_string = false;
+                let continued = i > 0 && bytes[i - 1] == b'\\'
+                    || (i > 1 && bytes[i - 1] == b'\r' && bytes[i - 2] == b'\\');
+                if depth <= 0 && !continued {
+                    chunks.push((start, i));
+                    start = i + 1;
+                    depth = 0;
+                }
+            }
+            _ if in_comment => {}
+            b'"' => in_string = !in_string,
+            _ if in_string => {}
+            b'#' => in_comment = true,
+            b'{' => depth += 1,
+            b'}' => depth -= 1,
+            _ => {}
+        }
+    }
+    chunks.push((start, source.len()));
+    chunks
 }
 
 /// Parses a lone expression, as given to `--set NAME=EXPR` on the command line.
@@ -117,11 +185,27 @@ fn shift_expr(expr: &mut Expr, offset: usize) {
 fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
     let mut depth = 0usize;
     let mut signs = 0usize;
+    // Operators on one line: a chain `1 + 1 + ...` is as deep a tree as its length.
+    let mut operators = 0usize;
     let mut in_comment = false;
-    for (i, b) in source.bytes().enumerate() {
+    let bytes = source.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == b'\n' && !(i > 0 && bytes[i - 1] == b'\\') {
+            operators = 0;
+        }
         if in_comment {
             in_comment = b != b'\n';
             continue;
+        }
+        if matches!(b, b'+' | b'-' | b'*' | b'/' | b'^') {
+            operators += 1;
+            if operators > MAX_OPERATORS {
+                return Err(Diagnostic::error(
+                    Span::new(file, i, i + 1),
+                    format!("more than {MAX_OPERATORS} operators on one line"),
+                )
+                .with_hint("split the expression with `let` statements"));
+            }
         }
         match b {
             b'#' => in_comment = true,
@@ -157,6 +241,20 @@ fn syntax_error(error: pest::error::Error<Rule>, source: &str, file: FileId) -> 
         InputLocation::Pos(p) => (p, p),
         InputLocation::Span((s, e)) => (s, e),
     };
+    // An opening quote with no closing one on its line.
+    let line_start = source[..start.min(source.len())]
+        .rfind('\n')
+        .map_or(0, |i| i + 1);
+    let line_end = source[line_start..]
+        .find('\n')
+        .map_or(source.len(), |i| line_start + i);
+    let line = &source[line_start..line_end];
+    let code = line.split('#').next().unwrap_or("");
+    if code.matches('"').count() % 2 == 1 {
+        let quote = line_start + code.rfind('"').unwrap_or(0);
+        return Diagnostic::error(Span::new(file, quote, line_end), "unterminated string")
+            .with_hint("close the string with `\"` on the same line");
+    }
     // A line that starts with a word that is no statement keyword.
     let rest = &source[start.min(source.len())..];
     let word_len = rest
@@ -662,17 +760,30 @@ mod tests {
 
     #[test]
     fn syntax_errors_say_what_was_expected_and_where() {
-        let err = parse("param a 1", FileId::MAIN).unwrap_err();
+        let err = &parse("param a 1", FileId::MAIN).unwrap_err()[0];
         assert_eq!(err.span.unwrap().start, 8);
         assert!(err.message.contains("expected"), "{}", err.message);
-        let err = parse("model m \"unterminated\n", FileId::MAIN).unwrap_err();
-        assert!(err.span.is_some());
+        let err = &parse("model m \"unterminated\n", FileId::MAIN).unwrap_err()[0];
+        assert_eq!(err.message, "unterminated string");
+        assert_eq!(err.span.unwrap().start, 8);
+    }
+
+    #[test]
+    fn every_statement_with_a_syntax_error_is_reported() {
+        let src =
+            "param a 1\nmass x = 2 kg\nspring s (x k = 1\ncase c {\n  a = 2,\n  b = \n}\nfoo bar\n";
+        let errors = parse(src, FileId::MAIN).unwrap_err();
+        let lines: Vec<usize> = errors
+            .iter()
+            .map(|d| crate::line_col(src, d.span.unwrap().start as usize).0)
+            .collect();
+        assert_eq!(lines, [1, 3, 6, 8], "{errors:?}");
     }
 
     #[test]
     fn deep_nesting_is_refused_not_overflowed() {
         let src = format!("let a = {}1{}", "(".repeat(100_000), ")".repeat(100_000));
-        let err = parse(&src, FileId::MAIN).unwrap_err();
+        let err = &parse(&src, FileId::MAIN).unwrap_err()[0];
         assert!(err.message.contains("nested"), "{}", err.message);
         let src = format!("let a = {}1", "-".repeat(100_000));
         assert!(parse(&src, FileId::MAIN).is_err());
