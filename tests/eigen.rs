@@ -558,3 +558,55 @@ fn random_networks_poles_zeros_and_modes_agree_with_dense_computations() {
         check_modes(seed, &net, &model);
     }
 }
+
+/// An overdamped hysteretic oscillator: both roots of l^2 + 40 l + 100 (1 + 0.1 i) are
+/// physical (decaying, first-order), though the loss pushes one below the real axis.
+#[test]
+fn overdamped_hysteretic_roots_are_both_reported() {
+    let source = "input y\nmass m = 1 kg\nspring s (y, m) k = 100 N/m, loss = 0.1\ndamper d (y, m) c = 40 N*s/m\noutput x = m";
+    let model = qcar::compile_str(source, &CompileOptions::default()).unwrap();
+    let poles = analysis::poles(&model).unwrap();
+    let k = c64::new(100.0, 10.0);
+    let disc = (c64::new(1600.0, 0.0) - k * 4.0).sqrt();
+    let mut exact = [
+        (c64::new(-40.0, 0.0) + disc) / 2.0,
+        (c64::new(-40.0, 0.0) - disc) / 2.0,
+    ];
+    exact.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+    assert_eq!(poles.len(), 2, "{poles:?}");
+    for (p, e) in poles.iter().zip(exact) {
+        assert!((p.lambda - e).norm() < 1e-9 * e.norm(), "{p:?} vs {e}");
+    }
+    // A lightly damped hysteretic oscillator keeps one root of its pair, the Im > 0 one.
+    let source = "input y\nmass m = 1 kg\nspring s (y, m) k = 100 N/m, loss = 0.1\noutput x = m";
+    let model = qcar::compile_str(source, &CompileOptions::default()).unwrap();
+    let poles = analysis::poles(&model).unwrap();
+    let root = (-k).sqrt(); // +/- i 10 sqrt(1 + 0.1 i); the physical one has Im > 0, Re < 0
+    let exact = if root.im > 0.0 { root } else { -root };
+    assert_eq!(poles.len(), 1, "{poles:?}");
+    assert!(
+        (poles[0].lambda - exact).norm() < 1e-9 * exact.norm() && exact.im > 0.0 && exact.re < 0.0
+    );
+}
+
+/// A free-free pair: a double rigid-body root at 0 (counted exactly) and the elastic
+/// root i sqrt(k (1/m1 + 1/m2)).
+#[test]
+fn free_free_network_has_a_double_root_at_the_origin() {
+    let source =
+        "mass a = 1 kg\nmass b = 2 kg\nspring s (a, b) k = 100\nforce f at a\noutput x = b";
+    let model = qcar::compile_str(source, &CompileOptions::default()).unwrap();
+    let poles = analysis::poles(&model).unwrap();
+    assert_eq!(poles.len(), 3, "{poles:?}");
+    assert_eq!(
+        (poles[0].lambda, poles[1].lambda),
+        (c64::new(0.0, 0.0), c64::new(0.0, 0.0))
+    );
+    let w = (100.0_f64 * 1.5).sqrt();
+    assert!(
+        (poles[2].lambda - c64::new(0.0, w)).norm() < 1e-9 * w,
+        "{poles:?}"
+    );
+    // x_b / F_a = k / (s^2 (m1 m2 s^2 + k (m1 + m2))): no finite zeros.
+    assert!(analysis::zeros(&model, 0, 0).unwrap().is_empty());
+}

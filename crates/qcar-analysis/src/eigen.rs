@@ -7,17 +7,22 @@
 //!   linearisation has a nonsingular right-hand matrix, so faer's QZ returns only finite
 //!   eigenvalues.
 //! - Zeros of a channel: the finite roots of the bordered pencil
-//!   `[[Z_ff(s), Z_fp(s) e_in], [o_f(s)^T, o_p(s)]]`, by QZ on its linearisation. Its
-//!   infinite eigenvalues are told apart from finite ones by the transfer function itself:
-//!   at a true zero `|T|` is tiny against its value a little way off; near infinity it is
-//!   not.
+//!   `[[Z_ff(s), Z_fp(s) e_in], [o_f(s)^T, o_p(s)]]`. Exact powers of `s` come out of its
+//!   border first, the multiplicity of the root at the origin is counted from ranks, and
+//!   the other roots come from QZ on the linearisation (eigenvalues with
+//!   `|beta| <= 1e-13 |alpha|` or beyond `1e8` times the root scale are infinite),
+//!   polished by Newton on `det P`. Each is kept only if `T` itself vanishes there: at a
+//!   true zero `|T|` is tiny against its value a little way off, while a spurious root
+//!   (a perturbed infinite one, or a pole that cancels) does not make it vanish.
 //! - Modes: undamped natural frequencies and shapes of `(Re K_ff, M_ff)`, massless
 //!   directions condensed statically (exact for the undamped problem).
 //!
 //! Convention: of each pair of roots only the one with `Im(l) >= 0` is reported (real
 //! roots all). With hysteretic springs the roots do not come in conjugate pairs; the
-//! `Im >= 0` roots are the physical, positive-frequency branch, and a first-order root
-//! that the loss factor pushes just below the real axis is kept too.
+//! physical ones are followed from the lossless problem, where they are exactly the
+//! `Im >= 0` half, as the loss factors grow to their values: the positive-frequency
+//! branch of each oscillatory root, and every first-order root, also one that the loss
+//! pushes below the real axis.
 
 use crate::frf::output_row;
 use faer::linalg::solvers::{GeneralizedEigen, Solve};
@@ -213,24 +218,12 @@ fn root_scale(m: f64, c: f64, k: f64) -> f64 {
 /// factor `max_loss`, roots just below the real axis (|Im| <= max_loss |l|) too.
 fn upper_half(roots: Vec<c64>, max_loss: f64) -> Vec<c64> {
     let tol = 1e-9 + max_loss;
-    let mut kept: Vec<c64> = roots
-        .into_iter()
-        .filter(|l| l.im >= -tol * l.norm())
-        .map(|l| {
-            if l.im.abs() <= 1e-12 * l.norm() {
-                c64::new(l.re, 0.0)
-            } else {
-                l
-            }
-        })
-        .collect();
-    kept.sort_by(|a, b| {
-        a.norm()
-            .total_cmp(&b.norm())
-            .then(a.im.total_cmp(&b.im))
-            .then(a.re.total_cmp(&b.re))
-    });
-    kept
+    sort_roots(
+        roots
+            .into_iter()
+            .filter(|l| l.im >= -tol * l.norm())
+            .collect(),
+    )
 }
 
 fn max_loss(model: &Model) -> f64 {
@@ -278,11 +271,115 @@ fn congruence(x: &Mat<f64>, a: &Mat<c64>, y: &Mat<f64>) -> Mat<c64> {
 /// The poles of the model, sorted by natural frequency.
 pub fn poles(model: &Model) -> Result<Vec<Pole>, EigenError> {
     let sys = dense_free(model)?;
-    let roots = quadratic_roots_symmetric(&sys)?;
-    Ok(upper_half(roots, max_loss(model))
+    let nf = model.n_free;
+    // Rigid-body roots at the origin, counted exactly (QZ returns a k-fold root only to
+    // ~eps^(1/k)); the candidates nearest the origin stand for them.
+    let (nm, nc, nk) = (
+        frobenius(&sys.m, f64::abs),
+        frobenius(&sys.c, f64::abs),
+        frobenius(&sys.k, |z: c64| z.norm()),
+    );
+    let gamma = root_scale(nm, nc, nk);
+    let delta = 1.0 / (nk + gamma * nc + gamma * gamma * nm).max(f64::MIN_POSITIVE);
+    let at_origin = origin_multiplicity(
+        &Mat::from_fn(nf, nf, |i, j| cx(sys.m[(i, j)] * gamma * gamma * delta)),
+        &Mat::from_fn(nf, nf, |i, j| cx(sys.c[(i, j)] * gamma * delta)),
+        &Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)] * delta),
+    )?;
+    let roots_at = |t: f64| -> Result<Vec<c64>, EigenError> {
+        let scaled = DenseSystem {
+            m: sys.m.clone(),
+            c: sys.c.clone(),
+            k: Mat::from_fn(nf, nf, |i, j| {
+                c64::new(sys.k[(i, j)].re, t * sys.k[(i, j)].im)
+            }),
+        };
+        let mut roots = quadratic_roots_symmetric(&scaled)?;
+        roots.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+        Ok(roots.split_off(at_origin.min(roots.len())))
+    };
+    let mut roots = track_physical(roots_at, max_loss(model), nf <= TRACKING_LIMIT)?;
+    roots.extend(std::iter::repeat_n(c64::new(0.0, 0.0), at_origin));
+    Ok(sort_roots(roots)
         .into_iter()
         .map(|lambda| Pole { lambda })
         .collect())
+}
+
+/// Above this many free coordinates roots are not tracked from the lossless problem
+/// (see `track_physical`); the `Im >= -max_loss |l|` rule decides instead.
+const TRACKING_LIMIT: usize = 400;
+
+/// The physical roots of a pencil whose stiffness has a loss part scaled by `t`: at
+/// `t = 0` (no loss) the pencil is real, its roots come in conjugate pairs and the
+/// physical ones are exactly the `Im >= 0` half (real roots all); they are followed in
+/// 16 steps to `t = 1` by nearest match. This keeps an overdamped root that the loss
+/// pushes below the real axis, and drops the negative-frequency partner of a lightly
+/// damped one. Without loss only `t = 1` is solved; without `track` (large models) the
+/// `Im >= -max_loss |l|` rule decides.
+fn track_physical(
+    roots_at: impl Fn(f64) -> Result<Vec<c64>, EigenError>,
+    max_loss: f64,
+    track: bool,
+) -> Result<Vec<c64>, EigenError> {
+    if max_loss == 0.0 || !track {
+        return Ok(upper_half(roots_at(1.0)?, max_loss));
+    }
+    let mut tracked = upper_half(roots_at(0.0)?, 0.0);
+    const STEPS: usize = 16;
+    for step in 1..=STEPS {
+        let pool = roots_at(step as f64 / STEPS as f64)?;
+        // Greedy matching, closest pairs first, each pool root used once.
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(tracked.len() * pool.len());
+        for (i, a) in tracked.iter().enumerate() {
+            for (j, b) in pool.iter().enumerate() {
+                pairs.push(((a - b).norm() / a.norm().max(b.norm()).max(1e-300), i, j));
+            }
+        }
+        pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut next: Vec<Option<c64>> = vec![None; tracked.len()];
+        let mut used = vec![false; pool.len()];
+        for (distance, i, j) in pairs {
+            // A root moves a little per step; one with no root nearby was spurious.
+            if distance > 0.2 {
+                break;
+            }
+            if next[i].is_none() && !used[j] {
+                next[i] = Some(pool[j]);
+                used[j] = true;
+            }
+        }
+        tracked = next.into_iter().flatten().collect();
+    }
+    Ok(tracked)
+}
+
+/// Roots by magnitude, then imaginary and real part; near-real ones made real.
+fn sort_roots(roots: Vec<c64>) -> Vec<c64> {
+    let mut roots: Vec<c64> = roots
+        .into_iter()
+        .map(|l| {
+            if l.im.abs() <= 1e-12 * l.norm() {
+                c64::new(l.re, 0.0)
+            } else {
+                l
+            }
+        })
+        .map(|l| {
+            if l.re.abs() <= 1e-12 * l.norm() {
+                c64::new(0.0, l.im)
+            } else {
+                l
+            }
+        })
+        .collect();
+    roots.sort_by(|a, b| {
+        a.norm()
+            .total_cmp(&b.norm())
+            .then(a.im.total_cmp(&b.im))
+            .then(a.re.total_cmp(&b.re))
+    });
+    roots
 }
 
 /// All finite roots of `det(l^2 M + l C + K)` for symmetric `M`, `C` (real) and `K`,
@@ -501,17 +598,15 @@ pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, Ei
     }) {
         return Err(EigenError::IdenticallyZero);
     }
-    let (a, b) = companion(&ms, &cs, &ks);
-    let mut candidates = pencil_eigenvalues(&a, &b, 1e-13)?;
-    // Roots at the origin: QZ returns a k-fold root there only to ~eps^(1/k), so its
-    // multiplicity is counted exactly instead, from the ranks of block Toeplitz
-    // matrices, and the k candidates nearest the origin stand for it. Poles at the
-    // origin (a floating network) cancel as many.
     // Rank decisions need the border on the block's scale: the input's column and the
     // output's row come in their own units (a unit force against kN/m stiffnesses).
     // Scaling a row or a column leaves the roots where they are.
     let (mut mb, mut cb, mut kb) = (ms.clone(), cs.clone(), ks.clone());
     balance_border(&mut mb, &mut cb, &mut kb, 1.0);
+    // Roots at the origin: QZ returns a k-fold root there only to ~eps^(1/k), so its
+    // multiplicity is counted exactly instead, from the ranks of block Toeplitz
+    // matrices, and the k candidates nearest the origin stand for it. Poles at the
+    // origin (a floating network) cancel as many.
     let in_pencil = origin_multiplicity(&mb, &cb, &kb)?;
     let sys = dense_free(model)?;
     let nf = model.n_free;
@@ -520,24 +615,30 @@ pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, Ei
         &Mat::from_fn(nf, nf, |i, j| cx(sys.c[(i, j)] * gamma * delta)),
         &Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)] * delta),
     )?;
-    candidates.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
     let at_origin = (in_pencil + at_origin).saturating_sub(poles_at_origin);
+    // The candidates with the loss scaled by t (see `track_physical`).
+    let roots_at = |t: f64| -> Result<Vec<c64>, EigenError> {
+        let kt = Mat::from_fn(n, n, |i, j| c64::new(ks[(i, j)].re, t * ks[(i, j)].im));
+        let (a, b) = companion(&ms, &cs, &kt);
+        let mut mu = pencil_eigenvalues(&a, &b, 1e-13)?;
+        mu.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
+        Ok(mu
+            .into_iter()
+            .skip(in_pencil)
+            .filter(|mu| mu.re.is_finite() && mu.im.is_finite() && mu.norm() <= 1e8)
+            .map(|mu| mu * gamma)
+            .collect())
+    };
+    let candidates = track_physical(roots_at, max_loss(model), n <= TRACKING_LIMIT)?;
     let mut found = Vec::new();
-    for mu in candidates.into_iter().skip(in_pencil) {
-        let s = mu * gamma;
-        if !(s.re.is_finite() && s.im.is_finite()) || mu.norm() > 1e8 {
-            continue;
-        }
+    for s in candidates {
         let s = polish(&m, &c, &k, s);
         if is_true_zero(model, output, input, s, gamma) {
             found.push(s);
         }
     }
     found.extend(std::iter::repeat_n(c64::new(0.0, 0.0), at_origin));
-    Ok(upper_half(found, max_loss(model))
-        .into_iter()
-        .map(|s| Zero { s })
-        .collect())
+    Ok(sort_roots(found).into_iter().map(|s| Zero { s }).collect())
 }
 
 /// A few Newton steps on `det P(s)` (`d/ds log det P = tr(P^-1 P')`), kept only if they
@@ -846,7 +947,14 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
 /// input (`r = -K_ff^{-1} K_fp e`, the static response), `F` for a force.
 fn input_influences(model: &Model, sys: &DenseSystem) -> Result<Vec<Vec<f64>>, EigenError> {
     let nf = model.n_free;
-    let kr = Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)].re);
+    // A tiny shift keeps the static solve finite where a part of the network floats
+    // (its static response to the input is then ~0, as it should be for participation).
+    let shift = 1e-12
+        * frobenius(&Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)].re), f64::abs)
+            .max(f64::MIN_POSITIVE);
+    let kr = Mat::from_fn(nf, nf, |i, j| {
+        sys.k[(i, j)].re + if i == j { shift } else { 0.0 }
+    });
     let lu = kr.partial_piv_lu();
     let mats = &model.matrices;
     let mut out = Vec::new();
@@ -920,7 +1028,7 @@ pub fn channel(
 pub fn pole_shape(model: &Model, pole: &Pole) -> Result<Vec<c64>, EigenError> {
     let sys = dense_free(model)?;
     let nf = model.n_free;
-    let s = pole.lambda * c64::new(1.0 + 1e-9, 1e-9);
+    let s = pole.lambda * c64::new(1.0 + 1e-9, 1e-9) + c64::new(1e-9, 1e-9);
     let z = Mat::from_fn(nf, nf, |i, j| {
         cx(sys.m[(i, j)]) * s * s + cx(sys.c[(i, j)]) * s + sys.k[(i, j)]
     });

@@ -9,7 +9,7 @@ use std::f64::consts::TAU;
 
 pub fn run(args: &ModelArgs) -> Result<(), Failure> {
     let loaded = load(args)?;
-    print!("{}", report(&loaded.model)?);
+    crate::emit(&report(&loaded.model)?)?;
     Ok(())
 }
 
@@ -34,7 +34,7 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         .filter(|c| c.kind == CoordKind::Node)
         .count();
     out.push_str(&format!(
-        "{} ({masses} with mass, {nodes} massless), {} prescribed; {}; {}; {}\n",
+        "{} ({masses} masses, {nodes} nodes), {} prescribed; {}; {}; {}\n",
         count(model.n_free, "free coordinate"),
         model.n_prescribed(),
         count(model.elements.len(), "element"),
@@ -54,12 +54,19 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         }
     ));
 
-    let poles = qcar::analysis::poles(model).map_err(|e| Failure::Numerical(e.to_string()))?;
+    // A summary shows what it can: an analysis that cannot run says why in its place.
     out.push_str("\npoles (one of each pair, Im >= 0)\n");
-    out.push_str(&crate::eigen::poles_table(model, &poles)?);
-    let modes = qcar::analysis::modes(model).map_err(|e| Failure::Numerical(e.to_string()))?;
+    match qcar::analysis::poles(model) {
+        Ok(poles) => out.push_str(
+            &crate::eigen::poles_table(model, &poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
+        ),
+        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+    }
     out.push_str("\nundamped modes\n");
-    out.push_str(&crate::eigen::modes_table(model, &modes));
+    match qcar::analysis::modes(model) {
+        Ok(modes) => out.push_str(&crate::eigen::modes_table(model, &modes)),
+        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+    }
 
     let frf = crate::frf::compute(model, &model.sweep)?;
     for r in &frf.responses {
@@ -86,7 +93,10 @@ pub fn report(model: &Model) -> Result<String, Failure> {
                     .collect();
                 out.push_str(&format!("  zeros: {}\n", list.join(", ")));
             }
-            Err(e) => out.push_str(&format!("  zeros: {e}\n")),
+            Err(qcar::analysis::EigenError::IdenticallyZero) => {
+                out.push_str("  zeros: the output does not respond to this input\n")
+            }
+            Err(e) => out.push_str(&format!("  zeros: not computed: {e}\n")),
         }
         let extrema = find_extrema(&frf.frequency_hz, &mags);
         for (kind, title) in [

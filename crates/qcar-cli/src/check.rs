@@ -8,7 +8,7 @@ use qcar::model::{CoordKind, ElementKind, InputKind, Model, OutputKind, Spacing,
 
 pub fn run(args: &ModelArgs) -> Result<(), Failure> {
     let loaded = load(args)?;
-    print!("{}", report(&loaded.model));
+    crate::emit(&report(&loaded.model))?;
     Ok(())
 }
 

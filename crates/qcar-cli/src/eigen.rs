@@ -20,8 +20,8 @@ pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
     let model = &loaded.model;
     let poles = analysis::poles(model).map_err(numerical)?;
     match args.format {
-        TableFormat::Json => println!("{}", pretty(&poles_json(&poles))),
-        TableFormat::Table => print!("{}", poles_table(model, &poles)?),
+        TableFormat::Json => crate::emit(&pretty(&poles_json(&poles)))?,
+        TableFormat::Table => crate::emit(&poles_table(model, &poles)?)?,
     }
     Ok(())
 }
@@ -31,16 +31,27 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
     let model = &loaded.model;
     let (o, i) =
         analysis::channel(model, &args.output, args.input.as_deref()).map_err(numerical)?;
-    let zeros = analysis::zeros(model, o, i).map_err(numerical)?;
     let (output, input) = (&model.outputs[o].name, &model.inputs[i].name);
+    // An output that this input cannot move is an answer, not a failure.
+    let (zeros, identically_zero) = match analysis::zeros(model, o, i) {
+        Ok(zeros) => (zeros, false),
+        Err(analysis::EigenError::IdenticallyZero) => (Vec::new(), true),
+        Err(e) => return Err(numerical(e)),
+    };
     match args.format {
-        TableFormat::Json => println!("{}", pretty(&zeros_json(output, input, &zeros))),
-        TableFormat::Table => {
-            println!("zeros of {output} / {input}");
-            print!("{}", zeros_table(&zeros));
+        TableFormat::Json => {
+            let mut doc = zeros_json(output, input, &zeros);
+            doc["identically_zero"] = identically_zero.into();
+            crate::emit(&pretty(&doc))
         }
+        TableFormat::Table if identically_zero => crate::emit(&format!(
+            "{output} does not respond to {input}: the transfer function is identically zero\n"
+        )),
+        TableFormat::Table => crate::emit(&format!(
+            "zeros of {output} / {input}\n{}",
+            zeros_table(&zeros)
+        )),
     }
-    Ok(())
 }
 
 pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
@@ -48,14 +59,14 @@ pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
     let model = &loaded.model;
     let modes = analysis::modes(model).map_err(numerical)?;
     match args.format {
-        TableFormat::Json => println!("{}", pretty(&modes_json(model, &modes))),
-        TableFormat::Table => print!("{}", modes_table(model, &modes)),
+        TableFormat::Json => crate::emit(&pretty(&modes_json(model, &modes)))?,
+        TableFormat::Table => crate::emit(&modes_table(model, &modes))?,
     }
     Ok(())
 }
 
 fn pretty(v: &serde_json::Value) -> String {
-    serde_json::to_string_pretty(v).expect("JSON values serialise")
+    serde_json::to_string_pretty(v).expect("JSON values serialise") + "\n"
 }
 
 pub fn poles_json(poles: &[Pole]) -> serde_json::Value {

@@ -6,7 +6,6 @@ use crate::{Failure, FrfArgs, FrfFormat};
 use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
 use qcar::syntax::suggest;
-use std::io::Write;
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
@@ -29,7 +28,7 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     match &args.output_file {
         Some(path) => std::fs::write(path, text)
             .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
-        None => std::io::stdout().lock().write_all(text.as_bytes())?,
+        None => crate::emit(&text)?,
     }
     Ok(())
 }

@@ -6,7 +6,6 @@ use crate::{Failure, MatricesArgs, MatrixFormat};
 use qcar::c64;
 use qcar::model::{CoordKind, InputKind, Model};
 use std::fmt::Write as _;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Dense JSON is refused above this many coordinates (use `--format mtx`).
@@ -28,7 +27,7 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
             match &args.output_file {
                 Some(path) => std::fs::write(path, text)
                     .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
-                None => std::io::stdout().lock().write_all(text.as_bytes())?,
+                None => crate::emit(&text)?,
             }
         }
         MatrixFormat::Mtx => {
@@ -40,7 +39,7 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                 let path = PathBuf::from(format!("{}_{suffix}", prefix.display()));
                 std::fs::write(&path, text)
                     .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?;
-                println!("wrote {}", path.display());
+                crate::emit(&format!("wrote {}\n", path.display()))?;
             }
         }
     }

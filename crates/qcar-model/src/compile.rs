@@ -1687,3 +1687,201 @@ pub fn validate_sweep(sweep: &Sweep) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Compiles `body` after a small valid preamble; returns (line, message) of each
+    /// error, lines counted in `body`.
+    fn errors(body: &str) -> Vec<(usize, String)> {
+        let preamble =
+            "input road\nmass body = 10 kg\nspring s0 (road, body) k = 1 kN/m\noutput x = body\n";
+        let source = format!("{preamble}{body}");
+        let file = match qcar_syntax::parse(&source, qcar_syntax::FileId::MAIN) {
+            Ok(f) => f,
+            Err(d) => return located(&source, &d, 4),
+        };
+        match compile(&file, &CompileOptions::default()) {
+            Ok(_) => Vec::new(),
+            Err(d) => located(&source, &d, 4),
+        }
+    }
+
+    fn located(source: &str, diags: &[Diagnostic], skip: usize) -> Vec<(usize, String)> {
+        diags
+            .iter()
+            .filter(|d| d.is_error())
+            .map(|d| {
+                let line = d.span.map_or(0, |s| {
+                    qcar_syntax::line_col(source, s.start as usize).0 - skip
+                });
+                (line, d.message.clone())
+            })
+            .collect()
+    }
+
+    fn warnings(body: &str) -> Vec<String> {
+        let source = format!(
+            "input road\nmass body = 10 kg\nspring s0 (road, body) k = 1 kN/m\noutput x = body\n{body}"
+        );
+        crate::compile_str(&source, &CompileOptions::default())
+            .expect("compiles")
+            .warnings
+            .into_iter()
+            .map(|d| d.message)
+            .collect()
+    }
+
+    #[track_caller]
+    fn assert_error(body: &str, line: usize, needle: &str) {
+        let errs = errors(body);
+        assert!(
+            errs.iter().any(|(l, m)| *l == line && m.contains(needle)),
+            "expected `{needle}` on line {line} of\n{body}\ngot {errs:?}"
+        );
+    }
+
+    #[test]
+    fn each_semantic_check_reports_at_its_line() {
+        assert_error("mass m2 = 1 kgs", 1, "unknown unit `kgs`");
+        assert_error("spring s1 (road, bdy) k = 1", 1, "unknown name `bdy`");
+        assert_error("mass body = 2 kg", 1, "`body` is declared twice");
+        assert_error(
+            "damper d (road, body) c = 1 kN/m",
+            1,
+            "a damper's c must be in N*s/m; this is in N/m",
+        );
+        assert_error(
+            "spring s1 (road, body) k = 2 kg",
+            1,
+            "a spring's k must be in N/m",
+        );
+        assert_error(
+            "inerter i (road, body) b = 2 N/m",
+            1,
+            "an inerter's b must be in kg",
+        );
+        assert_error("let a = 1 kg + 1 m", 1, "cannot add kg and m");
+        assert_error("mass m2 = -1 kg", 1, "negative");
+        assert_error("mass m2 = 0 kg", 1, "is zero");
+        assert_error("let a = 1e300 * 1e300", 1, "evaluates to inf");
+        assert_error("let z = 0\nlet a = 1 / z", 2, "division by zero");
+        assert_error("let a = b\nlet b = a", 2, "depends on itself");
+        assert_error(
+            "spring s1 (body, body) k = 1",
+            1,
+            "connects a point to itself",
+        );
+        assert_error("spring s1 (road * body) k = 1", 1, "not linear");
+        assert_error("spring s1 (body + 1) k = 1", 1, "not linear");
+        assert_error("spring s1 (body / body) k = 1", 1, "not linear");
+        assert_error("output y = nothing", 1, "unknown name `nothing`");
+        assert_error("output f = force(nothing)", 1, "unknown element `nothing`");
+        assert_error("node n\noutput f = force(n)", 2, "massless node");
+        assert_error(
+            "lever l (road, body) mass = 1 kg",
+            1,
+            "missing `ratio = ...`",
+        );
+        assert_error("lever l (road, body) ratio = 2", 1, "missing `mass = ...`");
+        assert_error("sweep 10 Hz .. 1 Hz, 10 points", 1, "must go up");
+        assert_error("sweep 1 Hz .. 10 Hz, 0 points", 1, "whole number");
+        assert_error(
+            "sweep 0 Hz .. 10 Hz, 10 points, log",
+            1,
+            "log sweep cannot start at 0 Hz",
+        );
+        assert_error("sweep 1 kg .. 10 Hz, 10 points", 1, "must be in Hz");
+        assert_error("input road", 1, "`road` is declared twice");
+        assert_error("case c { nope = 1 }", 1, "not a param");
+        assert_error(
+            "param p = 1 kg\ncase c { p = 1 N }",
+            2,
+            "`p` is in kg, but case `c` sets it in N",
+        );
+        assert_error(
+            "spring s1 (road, body) k = 1, q = 2",
+            1,
+            "has no argument `q`",
+        );
+        assert_error("spring s1 (road, body)", 1, "missing `k = ...`");
+        assert_error("let a = sqrt(1 kg)", 1, "square root of kg");
+        assert_error("let a = sqrt(-1)", 1, "negative");
+        assert_error("let a = foo(1)", 1, "unknown function `foo`");
+        assert_error("let a = vel(body)", 1, "may only be a whole output");
+        assert_error("mass ground = 1 kg", 1, "reserved");
+        assert_error("force f at road", 1, "acts on no free coordinate");
+        assert_error(
+            "spring s1 (road, body, body) k = 1",
+            1,
+            "one or two terminals",
+        );
+        assert_error("let a = 2 ^ (1 kg)", 1, "exponent must be dimensionless");
+        assert_error(
+            "mass r = 2 kg*m^2\nspring t (r, body) k = 1",
+            2,
+            "differ in dimension",
+        );
+    }
+
+    #[test]
+    fn several_errors_are_all_reported() {
+        let errs =
+            errors("mass m2 = 1 kgs\nspring s1 (road, bdy) k = 1\ndamper d (road, body) c = 1 N/m");
+        let lines: Vec<usize> = errs.iter().map(|(l, _)| *l).collect();
+        assert_eq!(lines, [1, 2, 3], "{errs:?}");
+    }
+
+    #[test]
+    fn warnings_do_not_fail_the_compile() {
+        assert!(
+            warnings("param spare = 2")
+                .iter()
+                .any(|w| w.contains("never used"))
+        );
+        assert!(
+            warnings("damper d (road, body) c = 0")
+                .iter()
+                .any(|w| w.contains("c = 0"))
+        );
+        assert!(
+            warnings("mass free = 1 kg\ndamper d (body, free) c = 1")
+                .iter()
+                .any(|w| w.contains("no spring path"))
+        );
+    }
+
+    #[test]
+    fn bare_numbers_take_the_slot_s_dimension_and_units_scale() {
+        let model = crate::compile_str(
+            "param m = 2000 g\ninput road\nmass body = m\nspring s (road, body) k = 3 * 2 kN/m\ndamper d (road, body) c = 50\noutput x = body",
+            &CompileOptions::default(),
+        )
+        .unwrap();
+        let k = model.elements.iter().find(|e| e.name == "s").unwrap();
+        assert_eq!(k.coefficient, 6000.0);
+        let m = model.elements.iter().find(|e| e.name == "body").unwrap();
+        assert_eq!(m.coefficient, 2.0);
+        let d = model.elements.iter().find(|e| e.name == "d").unwrap();
+        assert_eq!(d.coefficient, 50.0);
+    }
+
+    #[test]
+    fn a_rotation_is_a_coordinate_with_an_inertia() {
+        let model = crate::compile_str(
+            "input road\nmass z = 1000 kg\nmass pitch = 2100 kg*m^2\npoint front = z + 1.2 m * pitch\nspring s (road, front) k = 20 kN/m\nspring r (pitch) k = 5 kN*m\noutput x = front",
+            &CompileOptions::default(),
+        )
+        .unwrap();
+        let pitch = model.coords.iter().find(|c| c.name == "pitch").unwrap();
+        assert_eq!(pitch.dim, Dim::NONE);
+        let s = model.elements.iter().find(|e| e.name == "s").unwrap();
+        assert_eq!(
+            s.form
+                .coefficient(model.coord_index("pitch").unwrap())
+                .abs(),
+            1.2
+        );
+    }
+}
