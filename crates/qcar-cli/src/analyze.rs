@@ -34,8 +34,14 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         .filter(|c| c.kind == CoordKind::Node)
         .count();
     out.push_str(&format!(
-        "{} ({masses} masses, {nodes} nodes), {} prescribed; {}; {}; {}\n",
+        "{} ({}, {}), {} prescribed; {}; {}; {}\n",
         count(model.n_free, "free coordinate"),
+        if masses == 1 {
+            "1 mass".to_string()
+        } else {
+            format!("{masses} masses")
+        },
+        count(nodes, "node"),
         model.n_prescribed(),
         count(model.elements.len(), "element"),
         count(model.inputs.len(), "input"),
