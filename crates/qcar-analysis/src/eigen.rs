@@ -38,7 +38,7 @@ type DeflatedPencil = (Mat<c64>, Mat<c64>, Mat<c64>, usize);
 type Split = (Mat<f64>, Vec<f64>, Mat<f64>);
 
 /// Dense eigen-analysis is refused above this many free coordinates.
-pub const DENSE_EIGEN_LIMIT: usize = 3000;
+pub const DENSE_EIGEN_LIMIT: usize = 1000;
 
 /// A root `l` of the characteristic equation, in rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]

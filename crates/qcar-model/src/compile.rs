@@ -1632,11 +1632,15 @@ impl<'a> Compiler<'a> {
         let (f0, f1) = (freq(self, from), freq(self, to));
         let n = self.eval_scalar(points, "a number of points");
         let (f0, f1, n) = (f0?, f1?, n?);
-        if !n.dim.fits(Exps::NONE) || n.value.fract() != 0.0 || n.value < 1.0 || n.value > 1e8 {
+        if !n.dim.fits(Exps::NONE)
+            || n.value.fract() != 0.0
+            || n.value < 1.0
+            || n.value > MAX_POINTS as f64
+        {
             let d = Diagnostic::error(
                 points.span,
                 format!(
-                    "the number of points must be a whole number from 1 to 100000000, not {}",
+                    "the number of points must be a whole number from 1 to {MAX_POINTS}, not {}",
                     n.value
                 ),
             );
@@ -1662,10 +1666,19 @@ impl<'a> Compiler<'a> {
     }
 }
 
+/// The most frequencies one sweep may have (each costs a sparse factorisation).
+pub const MAX_POINTS: usize = 10_000_000;
+
 /// Checks a frequency grid: positive point count, increasing, log sweeps above 0 Hz.
 pub fn validate_sweep(sweep: &Sweep) -> Result<(), String> {
     if sweep.points == 0 {
         return Err("a sweep needs at least one point".into());
+    }
+    if sweep.points > MAX_POINTS {
+        return Err(format!(
+            "a sweep has at most {MAX_POINTS} points, not {}",
+            sweep.points
+        ));
     }
     if !(sweep.from_hz.is_finite() && sweep.to_hz.is_finite()) {
         return Err("sweep frequencies must be finite".into());
