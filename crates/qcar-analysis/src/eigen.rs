@@ -27,7 +27,7 @@
 use crate::frf::output_row;
 use faer::linalg::solvers::{GeneralizedEigen, Solve};
 use faer::{Mat, Side, c64};
-use qcar_model::{ElementKind, InputKind, Model};
+use qcar_model::{InputKind, Model};
 use std::f64::consts::TAU;
 
 /// A quadratic matrix pencil `(M, C, K)` of `s^2 M + s C + K`.
@@ -906,27 +906,7 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
             .iter()
             .map(|g| shape.iter().zip(g).map(|(a, b)| a * b).sum())
             .collect();
-        let mut energies: Vec<(usize, f64)> = model
-            .elements
-            .iter()
-            .enumerate()
-            .filter(|(_, e)| {
-                matches!(
-                    e.kind,
-                    ElementKind::Mass | ElementKind::Lever | ElementKind::Inerter
-                )
-            })
-            .map(|(i, e)| {
-                let d: f64 = e
-                    .form
-                    .terms
-                    .iter()
-                    .filter(|(c, _)| *c < nf)
-                    .map(|&(c, v)| v * shape[c])
-                    .sum();
-                (i, e.coefficient * d * d)
-            })
-            .collect();
+        let mut energies = inertial_energies(model, |c| cx(shape[c]));
         let total: f64 = energies.iter().map(|(_, e)| e).sum();
         if total > 0.0 {
             energies.iter_mut().for_each(|(_, e)| *e /= total);
@@ -1048,27 +1028,31 @@ pub fn pole_shape(model: &Model, pole: &Pole) -> Result<Vec<c64>, EigenError> {
 /// The inertial element (mass, lever, inerter) that carries most kinetic energy in a
 /// shape over the free coordinates; `None` if no inertial element moves.
 pub fn dominant_mass(model: &Model, shape: &[c64]) -> Option<usize> {
+    inertial_energies(model, |c| shape[c])
+        .into_iter()
+        .filter(|(_, e)| *e > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
+/// `|b| |d . x|^2` of every inertial element (mass, lever, inerter) for a shape `x` over
+/// the free coordinates (prescribed ones held at zero): its share of kinetic energy,
+/// unnormalised.
+fn inertial_energies(model: &Model, shape: impl Fn(usize) -> c64) -> Vec<(usize, f64)> {
     let nf = model.n_free;
     model
         .elements
         .iter()
         .enumerate()
-        .filter(|(_, e)| {
-            matches!(
-                e.kind,
-                ElementKind::Mass | ElementKind::Lever | ElementKind::Inerter
-            )
-        })
+        .filter(|(_, e)| e.kind.is_inertial())
         .map(|(i, e)| {
             let d = e
                 .form
                 .terms
                 .iter()
                 .filter(|(c, _)| *c < nf)
-                .fold(c64::new(0.0, 0.0), |acc, &(c, v)| acc + shape[c] * v);
+                .fold(cx(0.0), |acc, &(c, v)| acc + shape(c) * v);
             (i, e.coefficient.abs() * d.norm_sqr())
         })
-        .filter(|(_, e)| *e > 0.0)
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| i)
+        .collect()
 }

@@ -4,7 +4,7 @@ use crate::load::load;
 use crate::text::{num, table};
 use crate::{Failure, ModelArgs};
 use qcar::analysis::{ExtremumKind, find_extrema};
-use qcar::model::{CoordKind, Model, Spacing};
+use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
 pub fn run(args: &ModelArgs) -> Result<(), Failure> {
@@ -47,18 +47,7 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         count(model.inputs.len(), "input"),
         count(model.outputs.len(), "output"),
     ));
-    let s = &model.sweep;
-    out.push_str(&format!(
-        "sweep {} Hz .. {} Hz, {} points, {}\n",
-        num(s.from_hz, 6),
-        num(s.to_hz, 6),
-        s.points,
-        if s.spacing == Spacing::Log {
-            "log"
-        } else {
-            "lin"
-        }
-    ));
+    out.push_str(&format!("sweep {}\n", model.sweep));
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
     out.push_str("\npoles (one of each pair, Im >= 0)\n");

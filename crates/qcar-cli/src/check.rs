@@ -4,7 +4,7 @@ use crate::load::load;
 use crate::text::{form, num, quantity, table};
 use crate::{Failure, ModelArgs};
 use qcar::model::units::Dim;
-use qcar::model::{CoordKind, ElementKind, InputKind, Model, OutputKind, Spacing, ValueSource};
+use qcar::model::{CoordKind, ElementKind, InputKind, Model, OutputKind, ValueSource};
 
 pub fn run(args: &ModelArgs) -> Result<(), Failure> {
     let loaded = load(args)?;
@@ -115,18 +115,7 @@ pub fn report(model: &Model) -> String {
         .collect();
     out.push_str(&table(&["name", "kind", "of"], &rows, 2));
 
-    let s = &model.sweep;
-    out.push_str(&format!(
-        "\nsweep: {} Hz .. {} Hz, {} points, {}\n",
-        num(s.from_hz, 6),
-        num(s.to_hz, 6),
-        s.points,
-        if s.spacing == Spacing::Log {
-            "log"
-        } else {
-            "lin"
-        }
-    ));
+    out.push_str(&format!("\nsweep: {}\n", model.sweep));
 
     if !model.params.is_empty() {
         out.push_str("\nparams:\n");

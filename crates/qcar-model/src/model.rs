@@ -94,6 +94,11 @@ impl ElementKind {
         }
     }
 
+    /// Whether the element adds to the mass matrix (a mass, lever or inerter).
+    pub fn is_inertial(self) -> bool {
+        self.matrix() == MatrixKind::Mass
+    }
+
     /// Which matrix the element adds to.
     pub fn matrix(self) -> MatrixKind {
         match self {
@@ -203,6 +208,21 @@ pub struct Sweep {
     pub to_hz: f64,
     pub points: usize,
     pub spacing: Spacing,
+}
+
+impl std::fmt::Display for Sweep {
+    /// `0.1 Hz .. 1000 Hz, 2000 points, log`, as the `sweep` line writes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let spacing = match self.spacing {
+            Spacing::Log => "log",
+            Spacing::Lin => "lin",
+        };
+        write!(
+            f,
+            "{} Hz .. {} Hz, {} points, {spacing}",
+            self.from_hz, self.to_hz, self.points
+        )
+    }
 }
 
 impl Sweep {
