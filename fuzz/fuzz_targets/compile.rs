@@ -1,7 +1,11 @@
 //! Fuzz target: parse + compile arbitrary bytes, and run the analyses on whatever
 //! compiles. Any panic, crash or hang is a bug.
 //!
-//! `cargo install cargo-fuzz && cargo +nightly fuzz run compile` (from the repository root).
+//! From the repository root, with cargo-fuzz installed (`cargo install cargo-fuzz`) and a
+//! nightly toolchain (or `RUSTC_BOOTSTRAP=1` on stable):
+//! `cargo fuzz run compile fuzz/corpus fuzz/corpus_seed -- -max_total_time=120`.
+//! libFuzzer writes new inputs into the first directory (ignored by git); the second
+//! holds the shipped models as seeds.
 
 #![no_main]
 
