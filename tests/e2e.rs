@@ -237,13 +237,17 @@ fn matrices_json_and_matrix_market() {
         .iter()
         .map(|c| c["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["tread1", "tread2", "wheel", "base", "body", "road"]);
+    assert_eq!(
+        names,
+        ["wheel", "base", "body", "tire.m[1]", "tire.m[2]", "road"]
+    );
     assert_eq!(doc["n_free"], 5);
     let m = |i: usize, j: usize| doc["M"][i][j].as_f64().unwrap();
     let (a, mis) = (2.17, 0.5);
-    assert!((m(4, 4) - (454.0 + a * a * mis)).abs() < 1e-9);
-    assert!((m(3, 4) + a * (a - 1.0) * mis).abs() < 1e-12 && m(3, 4) == m(4, 3));
-    assert!((doc["K_im"][0][0].as_f64().unwrap() - 2.0 * 3.0 * 176e3 * 0.1).abs() < 1e-6);
+    let (base, body, tread1) = (1, 2, 3);
+    assert!((m(body, body) - (454.0 + a * a * mis)).abs() < 1e-9);
+    assert!((m(base, body) + a * (a - 1.0) * mis).abs() < 1e-12 && m(base, body) == m(body, base));
+    assert!((doc["K_im"][tread1][tread1].as_f64().unwrap() - 2.0 * 3.0 * 176e3 * 0.1).abs() < 1e-6);
     assert_eq!(doc["inputs"][0]["column"][5], 1.0);
 
     let dir = std::env::temp_dir().join(format!("qcar-mtx-{}", std::process::id()));

@@ -19,7 +19,12 @@ const WORDS: &[&str] = &[
 
 /// Parse, compile and, if that works, run every analysis; report nothing, panic never.
 fn exercise(source: &str) {
-    let Ok(model) = qcar::compile_str(source, &CompileOptions::default()) else {
+    // As if the text were a file in models/paper, so that its imports resolve.
+    let Ok(model) = common::compile_text_at(
+        "models/paper/mutated.qcar",
+        source,
+        &CompileOptions::default(),
+    ) else {
         return;
     };
     if model.n_free > 40 {

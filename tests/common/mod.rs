@@ -20,6 +20,46 @@ pub fn read_model(relative: &str) -> String {
         .unwrap_or_else(|e| panic!("{relative}: {e}"))
 }
 
+/// Reads `import`ed files relative to the importing file, as the CLI does.
+pub struct RepoLoader {
+    pub paths: Vec<PathBuf>,
+}
+
+impl qcar::model::SourceLoader for RepoLoader {
+    fn load(&mut self, path: &str, from: qcar::FileId) -> Result<(qcar::FileId, String), String> {
+        let base = self.paths[from.0 as usize].parent().unwrap().to_path_buf();
+        let full = std::fs::canonicalize(base.join(path)).map_err(|e| e.to_string())?;
+        if let Some(i) = self
+            .paths
+            .iter()
+            .position(|p| std::fs::canonicalize(p).ok().as_ref() == Some(&full))
+        {
+            return Ok((
+                qcar::FileId(i as u32),
+                std::fs::read_to_string(&full).unwrap(),
+            ));
+        }
+        self.paths.push(full.clone());
+        Ok((
+            qcar::FileId(self.paths.len() as u32 - 1),
+            std::fs::read_to_string(&full).map_err(|e| e.to_string())?,
+        ))
+    }
+}
+
+/// Compiles source text as if it were the file `relative` (imports resolve next to it).
+pub fn compile_text_at(
+    relative: &str,
+    source: &str,
+    options: &CompileOptions,
+) -> Result<Model, Vec<qcar::Diagnostic>> {
+    let file = qcar::parse(source, qcar::FileId::MAIN)?;
+    let mut loader = RepoLoader {
+        paths: vec![repo_root().join(relative)],
+    };
+    qcar::model::compile_with_loader(&file, options, Some(&mut loader))
+}
+
 /// Compiles a shipped model under a case and `NAME=EXPR` overrides.
 pub fn compile_model(relative: &str, case: Option<&str>, set: &[(&str, &str)]) -> Model {
     let source = read_model(relative);
@@ -34,7 +74,7 @@ pub fn compile_model(relative: &str, case: Option<&str>, set: &[(&str, &str)]) -
             .collect(),
         default_name: None,
     };
-    qcar::compile_str(&source, &options).unwrap_or_else(|d| panic!("{relative}: {d:#?}"))
+    compile_text_at(relative, &source, &options).unwrap_or_else(|d| panic!("{relative}: {d:#?}"))
 }
 
 /// The response of `output` to `input` at one frequency (Hz), through the library.

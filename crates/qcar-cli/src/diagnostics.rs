@@ -6,24 +6,23 @@ use ariadne::{Config, IndexType, Label, Report, ReportKind};
 use qcar::syntax::{Diagnostic, FileId, Severity, line_col};
 use std::io::IsTerminal;
 
-/// The texts diagnostics point into, by file id.
+/// The texts diagnostics point into: file `FileId(i)` is `files[i]` (the model first,
+/// then its imports), and the command line.
 pub struct Sources {
-    main_name: String,
-    main_text: String,
+    pub files: Vec<(String, String)>,
     command_line: String,
 }
 
 impl Sources {
     pub fn new(main_name: String, main_text: String) -> Self {
         Sources {
-            main_name,
-            main_text,
+            files: vec![(main_name, main_text)],
             command_line: String::new(),
         }
     }
 
     pub fn main_text(&self) -> &str {
-        &self.main_text
+        &self.files[0].1
     }
 
     pub fn set_command_line(&mut self, text: String) {
@@ -31,10 +30,9 @@ impl Sources {
     }
 
     fn get(&self, file: FileId) -> (&str, &str) {
-        if file == FileId::COMMAND_LINE {
-            ("<command line>", &self.command_line)
-        } else {
-            (&self.main_name, &self.main_text)
+        match self.files.get(file.0 as usize) {
+            Some((name, text)) if file != FileId::COMMAND_LINE => (name, text),
+            _ => ("<command line>", &self.command_line),
         }
     }
 }
@@ -93,10 +91,9 @@ pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color
         report = report.with_help(hint);
     }
     let mut buf = Vec::new();
-    let cache = ariadne::sources([
-        (name.to_string(), text.to_string()),
-        ("<command line>".to_string(), sources.command_line.clone()),
-    ]);
+    let mut all: Vec<(String, String)> = sources.files.clone();
+    all.push(("<command line>".to_string(), sources.command_line.clone()));
+    let cache = ariadne::sources(all);
     report
         .finish()
         .write(cache, &mut buf)

@@ -57,7 +57,12 @@ pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
         default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
     };
     let parsed = qcar::parse(sources.main_text(), FileId::MAIN);
-    let result = parsed.and_then(|file| qcar::compile(&file, &options));
+    let mut loader = FileLoader {
+        sources: &mut sources,
+        paths: vec![path.clone()],
+    };
+    let result = parsed
+        .and_then(|file| qcar::model::compile_with_loader(&file, &options, Some(&mut loader)));
     match result {
         Ok(model) => {
             print_diagnostics(&sources, &model.warnings, args.diagnostic_format);
@@ -71,6 +76,39 @@ pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
             print_diagnostics(&sources, &diagnostics, args.diagnostic_format);
             Err(Failure::Invalid)
         }
+    }
+}
+
+/// Reads imported files relative to the file that imports them, each once.
+struct FileLoader<'s> {
+    sources: &'s mut Sources,
+    /// The path of each file, by file id.
+    paths: Vec<std::path::PathBuf>,
+}
+
+impl qcar::model::SourceLoader for FileLoader<'_> {
+    fn load(&mut self, path: &str, from: FileId) -> Result<(FileId, String), String> {
+        let base = self
+            .paths
+            .get(from.0 as usize)
+            .and_then(|p| p.parent())
+            .unwrap_or(std::path::Path::new("."));
+        let full = base.join(path);
+        let canonical =
+            std::fs::canonicalize(&full).map_err(|e| format!("{}: {e}", full.display()))?;
+        for (i, p) in self.paths.iter().enumerate() {
+            if std::fs::canonicalize(p).ok().as_ref() == Some(&canonical) {
+                return Ok((FileId(i as u32), self.sources.files[i].1.clone()));
+            }
+        }
+        let text =
+            std::fs::read_to_string(&canonical).map_err(|e| format!("{}: {e}", full.display()))?;
+        let id = FileId(self.paths.len() as u32);
+        self.paths.push(full.clone());
+        self.sources
+            .files
+            .push((full.display().to_string(), text.clone()));
+        Ok((id, text))
     }
 }
 

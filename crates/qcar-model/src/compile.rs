@@ -35,8 +35,31 @@ pub struct Override {
 }
 
 /// Compiles a parsed file. On success the model carries its warnings; on failure every
-/// diagnostic found (errors and warnings) comes back.
+/// diagnostic found (errors and warnings) comes back. Components, loops and indexed names
+/// are expanded first; an `import` needs [`compile_with_loader`].
 pub fn compile(file: &ast::SourceFile, options: &CompileOptions) -> Result<Model, Vec<Diagnostic>> {
+    compile_with_loader(file, options, None)
+}
+
+/// [`compile`], with a loader for the files that `import`s name.
+pub fn compile_with_loader(
+    file: &ast::SourceFile,
+    options: &CompileOptions,
+    loader: Option<&mut dyn crate::elaborate::SourceLoader>,
+) -> Result<Model, Vec<Diagnostic>> {
+    let (flat, set) = crate::elaborate::elaborate(file, options, loader)?;
+    let options = CompileOptions {
+        set,
+        ..options.clone()
+    };
+    compile_flat(&flat, &options)
+}
+
+/// Compiles a file in the core language (no components, loops or indexed names).
+pub(crate) fn compile_flat(
+    file: &ast::SourceFile,
+    options: &CompileOptions,
+) -> Result<Model, Vec<Diagnostic>> {
     let mut cx = Compiler::new(options);
     cx.declare(file);
     cx.choose_param_values(file, options);
@@ -152,21 +175,35 @@ impl<'a> Compiler<'a> {
                     self.let_order.push(&name.text);
                     (name, Decl::Let(value))
                 }
-                StmtKind::Input { name } => (name, self.add_coord(name, CoordKind::Input, None)),
-                StmtKind::Node { name } => (name, self.add_coord(name, CoordKind::Node, None)),
+                StmtKind::Input { name } => {
+                    (&name.ident, self.add_coord(name, CoordKind::Input, None))
+                }
+                StmtKind::Node { name } => {
+                    (&name.ident, self.add_coord(name, CoordKind::Node, None))
+                }
                 StmtKind::Mass {
                     name,
                     value,
                     at: None,
-                } => (name, self.add_coord(name, CoordKind::Mass, Some(value))),
+                } => (
+                    &name.ident,
+                    self.add_coord(name, CoordKind::Mass, Some(value)),
+                ),
                 StmtKind::Mass {
                     name, at: Some(_), ..
-                } => (name, Decl::Element),
-                StmtKind::Point { name, form } => (name, Decl::Point(form)),
-                StmtKind::Element { name, .. } => (name, Decl::Element),
-                StmtKind::Force { name, .. } => (name, Decl::Force),
-                StmtKind::Output { name, .. } => (name, Decl::Output),
-                StmtKind::Model { .. } | StmtKind::Sweep { .. } | StmtKind::Case { .. } => {
+                } => (&name.ident, Decl::Element),
+                StmtKind::Point { name, form } => (&name.ident, Decl::Point(form)),
+                StmtKind::Element { name, .. } => (&name.ident, Decl::Element),
+                StmtKind::Force { name, .. } => (&name.ident, Decl::Force),
+                StmtKind::Output { name, .. } => (&name.ident, Decl::Output),
+                // Elaboration has already expanded these (see `elaborate`).
+                StmtKind::Model { .. }
+                | StmtKind::Sweep { .. }
+                | StmtKind::Case { .. }
+                | StmtKind::Import { .. }
+                | StmtKind::Component { .. }
+                | StmtKind::Use { .. }
+                | StmtKind::For { .. } => {
                     continue;
                 }
             };
@@ -954,10 +991,17 @@ impl<'a> Compiler<'a> {
                     name = Some(n.text.clone());
                     description = d.as_ref().map(|d| d.node.clone());
                 }
-                StmtKind::Param { name, .. }
-                | StmtKind::Let { name, .. }
-                | StmtKind::Point { name, .. } => {
+                StmtKind::Param { name, .. } | StmtKind::Let { name, .. } => {
                     // Evaluate every one so errors show even where unused.
+                    if self
+                        .symbols
+                        .get(name.text.as_str())
+                        .is_some_and(|s| s.span == name.span)
+                    {
+                        self.eval_named(&name.text, name.span);
+                    }
+                }
+                StmtKind::Point { name, .. } => {
                     if self
                         .symbols
                         .get(name.text.as_str())
@@ -1084,7 +1128,13 @@ impl<'a> Compiler<'a> {
                     sweep_span = Some(stmt.span);
                     sweep = self.sweep(from, to, points, spacing.as_ref());
                 }
-                StmtKind::Input { .. } | StmtKind::Node { .. } | StmtKind::Case { .. } => {}
+                StmtKind::Input { .. }
+                | StmtKind::Node { .. }
+                | StmtKind::Case { .. }
+                | StmtKind::Import { .. }
+                | StmtKind::Component { .. }
+                | StmtKind::Use { .. }
+                | StmtKind::For { .. } => {}
             }
         }
 

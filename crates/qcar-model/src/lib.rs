@@ -6,6 +6,7 @@
 
 mod assembly;
 mod compile;
+mod elaborate;
 mod eval;
 mod form;
 mod model;
@@ -13,7 +14,10 @@ mod network;
 pub mod units;
 
 pub use assembly::assemble;
-pub use compile::{CompileOptions, Override, compile, validate_sweep};
+pub use compile::{
+    CompileOptions, MAX_POINTS, Override, compile, compile_with_loader, validate_sweep,
+};
+pub use elaborate::SourceLoader;
 pub use eval::{Form, Quantity, Value};
 pub use form::LinearForm;
 pub use model::*;

@@ -15,6 +15,27 @@ pub struct Ident {
     pub span: Span,
 }
 
+/// A declared name, optionally indexed (`m[i]`). Derefs to its identifier; after
+/// elaboration (which evaluates the index into the text, `m[3]`) `index` is `None`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeclName {
+    pub ident: Ident,
+    pub index: Option<Box<Expr>>,
+}
+
+impl std::ops::Deref for DeclName {
+    type Target = Ident;
+    fn deref(&self) -> &Ident {
+        &self.ident
+    }
+}
+
+impl From<Ident> for DeclName {
+    fn from(ident: Ident) -> Self {
+        DeclName { ident, index: None }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stmt {
     pub kind: StmtKind,
@@ -33,28 +54,28 @@ pub enum StmtKind {
     /// `let NAME = EXPR`
     Let { name: Ident, value: Expr },
     /// `input NAME`
-    Input { name: Ident },
+    Input { name: DeclName },
     /// `force NAME at FORM`
-    Force { name: Ident, at: Expr },
+    Force { name: DeclName, at: Expr },
     /// `node NAME`
-    Node { name: Ident },
+    Node { name: DeclName },
     /// `mass NAME = EXPR [at FORM]`
     Mass {
-        name: Ident,
+        name: DeclName,
         value: Expr,
         at: Option<Expr>,
     },
     /// `point NAME = FORM`
-    Point { name: Ident, form: Expr },
+    Point { name: DeclName, form: Expr },
     /// `spring|damper|inerter|lever NAME (FORM[, FORM]) key = EXPR, ...`
     Element {
         kind: Spanned<ElementKind>,
-        name: Ident,
+        name: DeclName,
         terminals: Vec<Expr>,
         args: Vec<Arg>,
     },
     /// `output NAME = FORM | vel(FORM) | acc(FORM) | force(ELEMENT)`
-    Output { name: Ident, value: Expr },
+    Output { name: DeclName, value: Expr },
     /// `sweep FROM .. TO, N points[, log|lin]`
     Sweep {
         from: Expr,
@@ -64,6 +85,36 @@ pub enum StmtKind {
     },
     /// `case NAME { PARAM = EXPR, ... }`
     Case { name: Ident, overrides: Vec<Arg> },
+    /// `import "PATH"`: a library of components, the path relative to this file.
+    Import { path: Spanned<String> },
+    /// `component NAME (PARAM [= DEFAULT], ...) (PORT, ...) { STMTS }`
+    Component {
+        name: Ident,
+        params: Vec<ComponentParam>,
+        ports: Vec<Ident>,
+        body: Vec<Stmt>,
+    },
+    /// `use COMPONENT INSTANCE (PARAM = EXPR, ...) (FORM, ...)`
+    Use {
+        component: Ident,
+        name: DeclName,
+        args: Vec<Arg>,
+        ports: Vec<Expr>,
+    },
+    /// `for VAR in FROM .. TO { STMTS }`: inclusive; empty when TO < FROM.
+    For {
+        var: Ident,
+        from: Expr,
+        to: Expr,
+        body: Vec<Stmt>,
+    },
+}
+
+/// A component's parameter and its default.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ComponentParam {
+    pub name: Ident,
+    pub default: Option<Expr>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -231,8 +231,25 @@ fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
 
 /// The statement keywords, for "unknown statement" suggestions.
 const STATEMENTS: &[&str] = &[
-    "model", "param", "let", "input", "force", "node", "mass", "point", "spring", "damper",
-    "inerter", "lever", "output", "sweep", "case",
+    "model",
+    "param",
+    "let",
+    "input",
+    "force",
+    "node",
+    "mass",
+    "point",
+    "spring",
+    "damper",
+    "inerter",
+    "lever",
+    "output",
+    "sweep",
+    "case",
+    "import",
+    "component",
+    "use",
+    "for",
 ];
 
 fn syntax_error(error: pest::error::Error<Rule>, source: &str, file: FileId) -> Diagnostic {
@@ -400,7 +417,18 @@ fn rule_words(rule: Rule) -> Option<&'static str> {
         | Rule::kw_point
         | Rule::kw_output
         | Rule::kw_sweep
-        | Rule::kw_case => "a statement",
+        | Rule::kw_case
+        | Rule::import_stmt
+        | Rule::component_stmt
+        | Rule::use_stmt
+        | Rule::for_stmt
+        | Rule::kw_import
+        | Rule::kw_component
+        | Rule::kw_use
+        | Rule::kw_for => "a statement",
+        Rule::kw_in => "`in`",
+        Rule::decl_name => "a name",
+        Rule::block => "`{`",
         Rule::kw_at => "`at`",
         Rule::kw_points => "`points`",
         Rule::spacing | Rule::log | Rule::lin => "`log` or `lin`",
@@ -461,6 +489,11 @@ impl Lower {
                     | Rule::kw_case
                     | Rule::kw_at
                     | Rule::kw_points
+                    | Rule::kw_import
+                    | Rule::kw_component
+                    | Rule::kw_use
+                    | Rule::kw_for
+                    | Rule::kw_in
             )
         });
         let mut next = || inner.next().expect("grammar guarantees this child");
@@ -483,23 +516,23 @@ impl Lower {
                 value: self.expr(next())?,
             },
             Rule::input_stmt => StmtKind::Input {
-                name: self.ident(next()),
+                name: self.decl_name(next())?,
             },
             Rule::force_stmt => StmtKind::Force {
-                name: self.ident(next()),
+                name: self.decl_name(next())?,
                 at: self.expr(next())?,
             },
             Rule::node_stmt => StmtKind::Node {
-                name: self.ident(next()),
+                name: self.decl_name(next())?,
             },
             Rule::mass_stmt => {
-                let name = self.ident(next());
+                let name = self.decl_name(next())?;
                 let value = self.expr(next())?;
                 let at = inner.next().map(|p| self.expr(p)).transpose()?;
                 StmtKind::Mass { name, value, at }
             }
             Rule::point_stmt => StmtKind::Point {
-                name: self.ident(next()),
+                name: self.decl_name(next())?,
                 form: self.expr(next())?,
             },
             Rule::element_stmt => {
@@ -511,7 +544,7 @@ impl Lower {
                     Some(Rule::inerter) => ElementKind::Inerter,
                     _ => ElementKind::Lever,
                 };
-                let name = self.ident(next());
+                let name = self.decl_name(next())?;
                 let terminals = next()
                     .into_inner()
                     .map(|p| self.expr(p))
@@ -531,7 +564,7 @@ impl Lower {
                 }
             }
             Rule::output_stmt => StmtKind::Output {
-                name: self.ident(next()),
+                name: self.decl_name(next())?,
                 value: self.expr(next())?,
             },
             Rule::sweep_stmt => {
@@ -558,9 +591,81 @@ impl Lower {
                 let overrides = inner.map(|a| self.arg(a)).collect::<Result<_>>()?;
                 StmtKind::Case { name, overrides }
             }
+            Rule::import_stmt => {
+                let s = next();
+                let span = self.span(&s);
+                let body = s.into_inner().next().map_or("", |b| b.as_str());
+                StmtKind::Import {
+                    path: Spanned::new(body.to_string(), span),
+                }
+            }
+            Rule::component_stmt => {
+                let name = self.ident(next());
+                let params = next()
+                    .into_inner()
+                    .map(|p| {
+                        let mut inner = p.into_inner();
+                        let name = self.ident(inner.next().unwrap());
+                        let default = inner.next().map(|e| self.expr(e)).transpose()?;
+                        Ok(ComponentParam { name, default })
+                    })
+                    .collect::<Result<_>>()?;
+                let ports = next().into_inner().map(|p| self.ident(p)).collect();
+                let body = self.block(next())?;
+                StmtKind::Component {
+                    name,
+                    params,
+                    ports,
+                    body,
+                }
+            }
+            Rule::use_stmt => {
+                let component = self.ident(next());
+                let name = self.decl_name(next())?;
+                let args = next()
+                    .into_inner()
+                    .map(|a| self.arg(a))
+                    .collect::<Result<_>>()?;
+                let ports = next()
+                    .into_inner()
+                    .map(|e| self.expr(e))
+                    .collect::<Result<_>>()?;
+                StmtKind::Use {
+                    component,
+                    name,
+                    args,
+                    ports,
+                }
+            }
+            Rule::for_stmt => {
+                let var = self.ident(next());
+                let from = self.expr(next())?;
+                let to = self.expr(next())?;
+                let body = self.block(next())?;
+                StmtKind::For {
+                    var,
+                    from,
+                    to,
+                    body,
+                }
+            }
             other => unreachable!("not a statement rule: {other:?}"),
         };
         Ok(Stmt { kind, span })
+    }
+
+    fn block(&self, pair: Pair<'_, Rule>) -> Result<Vec<Stmt>> {
+        pair.into_inner().map(|p| self.stmt(p)).collect()
+    }
+
+    fn decl_name(&self, pair: Pair<'_, Rule>) -> Result<DeclName> {
+        let mut inner = pair.into_inner();
+        let ident = self.ident(inner.next().unwrap());
+        let index = inner.next().map(|e| self.expr(e)).transpose()?;
+        Ok(DeclName {
+            ident,
+            index: index.map(Box::new),
+        })
     }
 
     fn arg(&self, pair: Pair<'_, Rule>) -> Result<Arg> {
