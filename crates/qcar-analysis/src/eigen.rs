@@ -481,7 +481,17 @@ fn quadratic_roots_symmetric(sys: &DenseSystem) -> Result<Vec<c64>, EigenError> 
             a[(2 * nq + i, 2 * nq + j)] = -k_r[(nq + i, nq + j)];
         }
     }
-    let mu = pencil_eigenvalues(&a, &b, 1e-14)?;
+    // B is nonsingular here (identity, the diagonal of M's range, C on the damped
+    // massless directions), so the roots are the eigenvalues of B^-1 A. faer's complex QZ
+    // can fail to converge on these pencils (seen on a 50-segment tire chain); its
+    // standard eigen-solver on B^-1 A does not.
+    let a = b.partial_piv_lu().solve(&a);
+    let mu = if a.nrows() == 0 {
+        Vec::new()
+    } else {
+        a.eigenvalues()
+            .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?
+    };
     Ok(mu.into_iter().map(|mu| mu * gamma).collect())
 }
 
