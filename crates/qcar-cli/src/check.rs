@@ -24,11 +24,18 @@ pub fn report(model: &Model) -> String {
         out.push_str(&format!("case {case}\n"));
     }
 
+    // The mass on each coordinate, found in one pass (a lookup per row would be
+    // quadratic in the model's size).
+    let mut masses: Vec<Option<&qcar::model::Element>> = vec![None; model.n_coords()];
+    for e in &model.elements {
+        if let (ElementKind::Mass, [(i, c)]) = (e.kind, e.form.terms.as_slice())
+            && *c == 1.0
+        {
+            masses[*i] = Some(e);
+        }
+    }
     let mass_of = |i: usize| {
-        model
-            .elements
-            .iter()
-            .find(|e| e.kind == ElementKind::Mass && e.form.terms == [(i, 1.0)])
+        masses[i]
             .map(|e| quantity(e.coefficient, Dim::Known(e.coefficient_dim())))
             .unwrap_or_else(|| "-".into())
     };
