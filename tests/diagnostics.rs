@@ -50,8 +50,17 @@ fn every_invalid_model_fails_with_a_located_diagnostic() {
             .lines()
             .find(|l| l.contains("error"))
             .unwrap_or_else(|| panic!("{file}: no error\n{short}"));
-        let located =
-            first.starts_with(&format!("{file}:")) || first.starts_with(&format!("error: {file}:"));
+        // (An error inside an imported library is located in the library's file.)
+        let location = first
+            .trim_start_matches("error: ")
+            .split(": ")
+            .next()
+            .unwrap_or("");
+        let parts: Vec<&str> = location.rsplitn(3, ':').collect();
+        let located = parts.len() == 3
+            && parts[2].ends_with(".qcar")
+            && parts[0].parse::<usize>().is_ok()
+            && parts[1].parse::<usize>().is_ok();
         assert!(located, "{file}: not located: {first}");
         let (_, rich) = check(&file, "rich");
         let source = std::fs::read(root().join(&file)).unwrap();
