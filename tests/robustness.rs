@@ -129,26 +129,25 @@ proptest! {
 
     #[test]
     fn mutated_models_never_panic(seed in any::<u64>()) {
-        let models = shipped_models();
-        let mut rng = Rng(seed);
-        let mut source = models[rng.below(models.len())].clone();
-        for _ in 0..1 + rng.below(4) {
-            source = mutate(&source, &mut rng);
-        }
-        exercise(&source);
+        exercise(&mutated(&shipped_models(), seed));
     }
+}
+
+/// One of the models, picked and edit 1 to 4 times by the generator seeded with `seed`.
+fn mutated(models: &[String], seed: u64) -> String {
+    let mut rng = Rng(seed);
+    let mut source = models[rng.below(models.len())].clone();
+    for _ in 0..1 + rng.below(4) {
+        source = mutate(&source, &mut rng);
+    }
+    source
 }
 
 #[test]
 fn hundreds_of_fixed_mutations_never_panic() {
     let models = shipped_models();
     for seed in 0..400u64 {
-        let mut rng = Rng(seed);
-        let mut source = models[rng.below(models.len())].clone();
-        for _ in 0..1 + rng.below(4) {
-            source = mutate(&source, &mut rng);
-        }
-        exercise(&source);
+        exercise(&mutated(&models, seed));
     }
 }
 
