@@ -133,7 +133,7 @@ proptest! {
     }
 }
 
-/// One of the models, picked and edit 1 to 4 times by the generator seeded with `seed`.
+/// One of the models, picked and edited 1 to 4 times by the generator seeded with `seed`.
 fn mutated(models: &[String], seed: u64) -> String {
     let mut rng = Rng(seed);
     let mut source = models[rng.below(models.len())].clone();
