@@ -244,13 +244,47 @@ fn apply(form: &LinearForm, x_free: &Mat<c64>, col: usize, y: &[c64]) -> c64 {
     })
 }
 
+impl SweepSystem<'_> {
+    /// Every response (output-major: for each output, one value per input) at one
+    /// frequency `omega` (rad/s); `None` where `Z_ff` is singular. `scratch` holds the
+    /// values of `Z_ff` between calls.
+    pub fn responses_at(&self, omega: f64, scratch: &mut Vec<c64>) -> Option<Vec<c64>> {
+        let model = self.model;
+        let x = self.solve(omega, scratch)?;
+        let n_in = model.inputs.len();
+        let np = model.n_prescribed();
+        let mut out = vec![c64::new(0.0, 0.0); model.outputs.len() * n_in];
+        let mut y = vec![c64::new(0.0, 0.0); np];
+        for (j, input) in model.inputs.iter().enumerate() {
+            // Prescribed displacements for this input: unit amplitude on its coordinate.
+            y.iter_mut().for_each(|v| *v = c64::new(0.0, 0.0));
+            if let InputKind::Displacement { coord } = input.kind {
+                y[coord - model.n_free] = c64::new(1.0, 0.0);
+            }
+            for (o, output) in model.outputs.iter().enumerate() {
+                out[o * n_in + j] = match &output.kind {
+                    OutputKind::Displacement(form) => apply(form, &x, j, &y),
+                    OutputKind::Velocity(form) => apply(form, &x, j, &y) * c64::new(0.0, omega),
+                    OutputKind::Acceleration(form) => {
+                        apply(form, &x, j, &y) * c64::new(-omega * omega, 0.0)
+                    }
+                    OutputKind::Force { element } => {
+                        let e = &model.elements[*element];
+                        e.impedance(omega) * apply(&e.form, &x, j, &y)
+                    }
+                };
+            }
+        }
+        Some(out)
+    }
+}
+
 /// The sweep over the given frequencies (Hz).
 pub fn frequency_response(
     model: &Model,
     frequency_hz: &[f64],
 ) -> Result<FrequencyResponse, FrfError> {
     let system = SweepSystem::new(model)?;
-    let n_in = model.inputs.len();
     let mut responses: Vec<Response> = model
         .outputs
         .iter()
@@ -263,36 +297,19 @@ pub fn frequency_response(
         })
         .collect();
     let mut singular_hz = Vec::new();
-    let mut values = Vec::new();
-    let np = model.n_prescribed();
+    let mut scratch = Vec::new();
     for &f in frequency_hz {
-        let omega = TAU * f;
-        let Some(x) = system.solve(omega, &mut values) else {
-            singular_hz.push(f);
-            for r in &mut responses {
-                r.values.push(c64::new(f64::NAN, f64::NAN));
+        match system.responses_at(TAU * f, &mut scratch) {
+            Some(values) => {
+                for (r, v) in responses.iter_mut().zip(values) {
+                    r.values.push(v);
+                }
             }
-            continue;
-        };
-        for (j, input) in model.inputs.iter().enumerate() {
-            // Prescribed displacements for this input: unit amplitude on its coordinate.
-            let mut y = vec![c64::new(0.0, 0.0); np];
-            if let InputKind::Displacement { coord } = input.kind {
-                y[coord - model.n_free] = c64::new(1.0, 0.0);
-            }
-            for (o, output) in model.outputs.iter().enumerate() {
-                let value = match &output.kind {
-                    OutputKind::Displacement(form) => apply(form, &x, j, &y),
-                    OutputKind::Velocity(form) => apply(form, &x, j, &y) * c64::new(0.0, omega),
-                    OutputKind::Acceleration(form) => {
-                        apply(form, &x, j, &y) * c64::new(-omega * omega, 0.0)
-                    }
-                    OutputKind::Force { element } => {
-                        let e = &model.elements[*element];
-                        e.impedance(omega) * apply(&e.form, &x, j, &y)
-                    }
-                };
-                responses[o * n_in + j].values.push(value);
+            None => {
+                singular_hz.push(f);
+                for r in &mut responses {
+                    r.values.push(c64::new(f64::NAN, f64::NAN));
+                }
             }
         }
     }
