@@ -5,13 +5,22 @@
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
 
+mod compare;
 mod eigen;
 mod frf;
 mod peaks;
+mod solve1d;
+mod tune;
 
+pub use compare::{Band, Comparison, RatioPoint, compare};
 pub use eigen::{
     DENSE_EIGEN_LIMIT, EigenError, Mode, Pole, Zero, channel, dominant_mass, modes, pole_shape,
     poles, transfer_at, zeros,
 };
 pub use frf::{FrequencyResponse, FrfError, Response, SweepSystem, frequency_response, output_row};
-pub use peaks::{Extremum, ExtremumKind, find_extrema};
+pub use peaks::{
+    ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, channel_extrema, find_extrema,
+    refined_extrema,
+};
+pub use solve1d::{brent_min, brent_root};
+pub use tune::{TUNE_TOL, TuneError, TuneTarget, Tuned, root_frequencies, tune};

@@ -1,4 +1,12 @@
-//! Resonance peaks and antiresonance notches of a sampled magnitude curve.
+//! Resonance peaks and antiresonance notches of a response: found on the sweep's grid,
+//! then refined by Brent's minimiser on the exact response between the grid neighbours,
+//! so the frequency is accurate to far better than the grid spacing.
+
+use crate::frf::{FrfError, SweepSystem};
+use crate::solve1d::brent_min;
+use faer::c64;
+use qcar_model::Model;
+use std::f64::consts::TAU;
 
 /// Whether an extremum is a peak (local maximum of |T|) or a notch (local minimum).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,7 +30,26 @@ impl Extremum {
 
 /// Local maxima and minima of `magnitude` over the grid, each refined by a parabola
 /// through the three samples around it in (log f, log |T|). Grid ends are not extrema.
+/// [`refined_extrema`] refines on the exact response instead.
 pub fn find_extrema(frequency_hz: &[f64], magnitude: &[f64]) -> Vec<Extremum> {
+    grid_extrema(frequency_hz, magnitude)
+        .into_iter()
+        .map(|(i, e)| {
+            let x = |k: usize| frequency_hz[k].ln();
+            let y = |k: usize| magnitude[k].ln();
+            let (x, y) = parabola_vertex((x(i - 1), y(i - 1)), (x(i), y(i)), (x(i + 1), y(i + 1)))
+                .unwrap_or((x(i), y(i)));
+            Extremum {
+                frequency_hz: x.exp(),
+                magnitude: y.exp(),
+                ..e
+            }
+        })
+        .collect()
+}
+
+/// The grid samples that are local maxima or minima of `magnitude`, with their index.
+fn grid_extrema(frequency_hz: &[f64], magnitude: &[f64]) -> Vec<(usize, Extremum)> {
     let n = frequency_hz.len().min(magnitude.len());
     let mut out = Vec::new();
     for i in 1..n.saturating_sub(1) {
@@ -37,18 +64,14 @@ pub fn find_extrema(frequency_hz: &[f64], magnitude: &[f64]) -> Vec<Extremum> {
         } else {
             continue;
         };
-        let (x0, x1, x2) = (
-            frequency_hz[i - 1].ln(),
-            frequency_hz[i].ln(),
-            frequency_hz[i + 1].ln(),
-        );
-        let (y0, y1, y2) = (a.ln(), b.ln(), c.ln());
-        let (x, y) = parabola_vertex((x0, y0), (x1, y1), (x2, y2)).unwrap_or((x1, y1));
-        out.push(Extremum {
-            kind,
-            frequency_hz: x.exp(),
-            magnitude: y.exp(),
-        });
+        out.push((
+            i,
+            Extremum {
+                kind,
+                frequency_hz: frequency_hz[i],
+                magnitude: b,
+            },
+        ));
     }
     out
 }
@@ -67,6 +90,93 @@ fn parabola_vertex(p0: (f64, f64), p1: (f64, f64), p2: (f64, f64)) -> Option<(f6
     }
     let y = p1.1 + d1 * (x - p1.0) + a * (x - p0.0) * (x - p1.0);
     Some((x, y))
+}
+
+/// Tolerance of refined frequencies in `ln f`, i.e. relative in frequency.
+pub const REFINE_TOL: f64 = 1e-10;
+
+/// One output/input channel of a model, evaluated at any frequency: the sparse system is
+/// set up once and each evaluation is one numeric factorisation.
+#[derive(Debug)]
+pub struct ChannelResponse<'m> {
+    system: SweepSystem<'m>,
+    index: usize,
+    scratch: Vec<c64>,
+}
+
+impl<'m> ChannelResponse<'m> {
+    /// The channel of output `output` and input `input` (indices into the model's lists).
+    pub fn new(model: &'m Model, output: usize, input: usize) -> Result<Self, FrfError> {
+        Ok(ChannelResponse {
+            system: SweepSystem::new(model)?,
+            index: output * model.inputs.len() + input,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// `T` at `frequency_hz`; NaN where the dynamic stiffness is singular.
+    pub fn value(&mut self, frequency_hz: f64) -> c64 {
+        self.system
+            .responses_at(TAU * frequency_hz, &mut self.scratch)
+            .map_or(c64::new(f64::NAN, f64::NAN), |v| v[self.index])
+    }
+
+    /// `|T|` at `frequency_hz`; NaN where the dynamic stiffness is singular.
+    pub fn magnitude(&mut self, frequency_hz: f64) -> f64 {
+        self.value(frequency_hz).norm()
+    }
+}
+
+/// The grid's extrema (see [`find_extrema`]), each refined on `magnitude` (a function of
+/// the frequency in Hz) between its grid neighbours to [`REFINE_TOL`] relative.
+/// `frequency_hz` must be increasing.
+pub fn refined_extrema(
+    frequency_hz: &[f64],
+    samples: &[f64],
+    mut magnitude: impl FnMut(f64) -> f64,
+) -> Vec<Extremum> {
+    let mut out: Vec<Extremum> = Vec::new();
+    for (i, grid) in grid_extrema(frequency_hz, samples) {
+        let (lo, hi) = (frequency_hz[i - 1].ln(), frequency_hz[i + 1].ln());
+        let sign = match grid.kind {
+            ExtremumKind::Peak => -1.0,
+            ExtremumKind::Notch => 1.0,
+        };
+        let (x, fx) = brent_min(|x| sign * magnitude(x.exp()), lo, hi, REFINE_TOL);
+        // The refined point is never worse than the grid's sample.
+        let (frequency_hz, value) = if sign * samples[i] < fx {
+            (frequency_hz[i], samples[i])
+        } else {
+            (x.exp(), sign * fx)
+        };
+        let e = Extremum {
+            kind: grid.kind,
+            frequency_hz,
+            magnitude: value,
+        };
+        // Two grid extrema can refine to the same point on a flat top; keep one.
+        if out.last().is_some_and(|p| {
+            p.kind == e.kind && (p.frequency_hz - e.frequency_hz).abs() <= 1e-9 * e.frequency_hz
+        }) {
+            continue;
+        }
+        out.push(e);
+    }
+    out
+}
+
+/// The refined peaks and notches of one channel over `frequency_hz` (increasing).
+pub fn channel_extrema(
+    model: &Model,
+    output: usize,
+    input: usize,
+    frequency_hz: &[f64],
+) -> Result<Vec<Extremum>, FrfError> {
+    let mut channel = ChannelResponse::new(model, output, input)?;
+    let samples: Vec<f64> = frequency_hz.iter().map(|&f| channel.magnitude(f)).collect();
+    Ok(refined_extrema(frequency_hz, &samples, |f| {
+        channel.magnitude(f)
+    }))
 }
 
 #[cfg(test)]
@@ -88,6 +198,48 @@ mod tests {
             (peaks[0].frequency_hz - 0.9975).abs() < 2e-3,
             "{:?}",
             peaks[0]
+        );
+    }
+}
+
+#[cfg(test)]
+mod refine_tests {
+    use super::*;
+
+    fn sdof(r: f64) -> f64 {
+        1.0 / ((1.0 - r * r).powi(2) + (0.1 * r).powi(2)).sqrt()
+    }
+
+    #[test]
+    fn refines_far_below_the_grid_spacing() {
+        // The peak of 1/|1 - r^2 + 0.1 i r| is at r = sqrt(1 - 0.1^2/2).
+        let f: Vec<f64> = (0..60).map(|i| 0.5 + i as f64 * 0.025).collect();
+        let m: Vec<f64> = f.iter().map(|&r| sdof(r)).collect();
+        let peaks = refined_extrema(&f, &m, sdof);
+        assert_eq!(peaks.len(), 1);
+        let exact = (1.0f64 - 0.005).sqrt();
+        assert!(
+            (peaks[0].frequency_hz / exact - 1.0).abs() < 1e-7,
+            "{:?}",
+            peaks[0]
+        );
+        let top = 1.0 / (0.1 * (1.0f64 - 0.0025).sqrt());
+        assert!((peaks[0].magnitude / top - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_notch_at_an_exact_zero() {
+        // |1 - r^2| vanishes at r = 1: a kink, not a parabola.
+        let t = |r: f64| (1.0 - r * r).abs() / (1.0 + r * r);
+        let f: Vec<f64> = (0..41).map(|i| 0.5 + i as f64 * 0.0371).collect();
+        let m: Vec<f64> = f.iter().map(|&r| t(r)).collect();
+        let notches = refined_extrema(&f, &m, t);
+        assert_eq!(notches.len(), 1);
+        assert_eq!(notches[0].kind, ExtremumKind::Notch);
+        assert!(
+            (notches[0].frequency_hz - 1.0).abs() < 1e-8,
+            "{:?}",
+            notches[0]
         );
     }
 }

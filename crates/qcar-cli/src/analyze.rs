@@ -2,14 +2,55 @@
 
 use crate::load::load;
 use crate::text::{num, table};
-use crate::{Failure, ModelArgs};
+use crate::{AnalyzeArgs, Failure, PlotKind, Scale, SweepArgs};
 use qcar::analysis::{ExtremumKind, find_extrema};
 use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
-pub fn run(args: &ModelArgs) -> Result<(), Failure> {
-    let loaded = load(args)?;
-    crate::emit(&report(&loaded.model)?)?;
+pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
+    let loaded = load(&args.model)?;
+    let model = &loaded.model;
+    crate::emit(&report(model)?)?;
+    if let Some(path) = &args.plot {
+        // Every channel of the model, one curve each.
+        let mut curves = Vec::new();
+        for o in 0..model.outputs.len() {
+            for i in 0..model.inputs.len() {
+                let label = if model.inputs.len() > 1 {
+                    format!("{} / {}", model.outputs[o].name, model.inputs[i].name)
+                } else {
+                    model.outputs[o].name.clone()
+                };
+                let sweep = SweepArgs::default();
+                curves.push(crate::plot::curve(
+                    model,
+                    label,
+                    o,
+                    i,
+                    &sweep,
+                    PlotKind::Transmissibility,
+                )?);
+            }
+        }
+        let title = match &model.case {
+            Some(case) => format!("{}@{case}", model.name),
+            None => model.name.clone(),
+        };
+        let figure = crate::plot::Figure {
+            title,
+            kind: PlotKind::Transmissibility,
+            scale: Scale::Db,
+            y_label: if curves.len() == 1 {
+                model.outputs[0].name.clone()
+            } else {
+                "T".into()
+            },
+            curves,
+            size: (900, 600),
+        };
+        crate::plot::write(&figure, path)?;
+        eprintln!("wrote {}", path.display());
+    }
     Ok(())
 }
 

@@ -2,7 +2,7 @@
 
 use crate::load::load;
 use crate::text::num;
-use crate::{Failure, FrfArgs, FrfFormat};
+use crate::{ChannelArgs, Failure, FrfArgs, FrfFormat, SweepArgs};
 use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
 use qcar::syntax::suggest;
@@ -10,7 +10,7 @@ use qcar::syntax::suggest;
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
-    let sweep = sweep_from_args(model.sweep, args)?;
+    let sweep = sweep_from_args(model.sweep, &args.sweep)?;
     check_outputs(model, &args.output)?;
     let frf = compute(model, &sweep)?;
     let selected: Vec<usize> = frf
@@ -71,7 +71,7 @@ pub fn check_outputs(model: &Model, names: &[String]) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn sweep_from_args(mut sweep: Sweep, args: &FrfArgs) -> Result<Sweep, Failure> {
+pub fn sweep_from_args(mut sweep: Sweep, args: &SweepArgs) -> Result<Sweep, Failure> {
     if let Some(f) = args.from {
         sweep.from_hz = f;
     }
@@ -89,6 +89,37 @@ pub fn sweep_from_args(mut sweep: Sweep, args: &FrfArgs) -> Result<Sweep, Failur
     }
     validate_sweep(&sweep).map_err(|m| Failure::Usage(format!("bad sweep: {m}")))?;
     Ok(sweep)
+}
+
+/// The channel a study looks at: `--output` (default: the model's only output) and
+/// `--input` (default: its only input).
+pub fn pick_channel(model: &Model, args: &ChannelArgs) -> Result<(usize, usize), Failure> {
+    let output = match &args.output {
+        Some(name) => {
+            check_outputs(model, std::slice::from_ref(name))?;
+            name.as_str()
+        }
+        None if model.outputs.len() == 1 => model.outputs[0].name.as_str(),
+        None => {
+            let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+            return Err(Failure::Usage(if names.is_empty() {
+                format!("{} has no outputs: add an `output` line", model.name)
+            } else {
+                format!(
+                    "{} has several outputs ({}): name one with --output",
+                    model.name,
+                    names.join(", ")
+                )
+            }));
+        }
+    };
+    qcar::analysis::channel(model, output, args.input.as_deref()).map_err(|e| match e {
+        qcar::analysis::EigenError::UnknownChannel(m) => {
+            let inputs: Vec<&str> = model.inputs.iter().map(|i| i.name.as_str()).collect();
+            Failure::Usage(format!("{m} (the model's inputs: {})", inputs.join(", ")))
+        }
+        other => Failure::Numerical(other.to_string()),
+    })
 }
 
 fn json(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {

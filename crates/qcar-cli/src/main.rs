@@ -5,12 +5,18 @@
 
 mod analyze;
 mod check;
+mod compare;
 mod diagnostics;
 mod eigen;
+mod freq;
 mod frf;
 mod load;
 mod matrices;
+mod peaks;
+mod plot;
+mod study;
 mod text;
+mod tune;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -36,13 +42,235 @@ enum Command {
     /// Frequency response of the model's outputs to its inputs.
     Frf(FrfArgs),
     /// The main job: a one-screen summary of the model and its responses.
-    Analyze(ModelArgs),
+    Analyze(AnalyzeArgs),
     /// Poles: roots of det(l^2 M + l C + K), one of each pair (Im >= 0).
     Poles(EigenArgs),
     /// Zeros (antiresonances) of one output/input channel.
     Zeros(ZerosArgs),
     /// Undamped modes of (Re K, M): frequencies, shapes, modal masses, participation.
     Modes(EigenArgs),
+    /// Resonance peaks and antiresonance notches of each response, refined far below the
+    /// grid spacing.
+    Peaks(PeaksArgs),
+    /// Where model A's |T| is below model B's (and at least --factor times below).
+    Compare(CompareArgs),
+    /// Solve for the parameter value that puts a zero (or a pole) at a frequency.
+    Tune(TuneArgs),
+    /// A parameter study: peaks, notches, zeros and poles for each value of a parameter.
+    Sweep(StudyArgs),
+    /// Draw responses (transmissibility, Bode) or a pole-zero map to SVG or PNG.
+    Plot(PlotArgs),
+}
+
+/// The frequency grid, overriding the model's `sweep`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct SweepArgs {
+    /// Sweep start: Hz, or with a unit (`0.1`, `150Hz`, `0.15kHz`).
+    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    pub from: Option<f64>,
+    /// Sweep end: Hz, or with a unit.
+    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    pub to: Option<f64>,
+    /// Number of frequencies.
+    #[arg(long)]
+    pub points: Option<usize>,
+    /// Linearly spaced frequencies.
+    #[arg(long, conflicts_with = "log")]
+    pub lin: bool,
+    /// Logarithmically spaced frequencies.
+    #[arg(long)]
+    pub log: bool,
+}
+
+/// The channel of a study: one output (default: the model's only one) and one input.
+#[derive(Args, Debug, Clone)]
+pub struct ChannelArgs {
+    /// The output (default: the model's only output).
+    #[arg(long)]
+    pub output: Option<String>,
+    /// The input (default: the model's only input).
+    #[arg(long)]
+    pub input: Option<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Also draw the responses to this file (.svg or .png).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct PeaksArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Only this output (repeatable); default all.
+    #[arg(long)]
+    pub output: Vec<String>,
+    /// Only this input; default all.
+    #[arg(long)]
+    pub input: Option<String>,
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
+    pub format: TableFormat,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Model A: FILE or FILE@CASE.
+    #[arg(value_name = "A[@CASE]")]
+    pub a: String,
+    /// Model B: FILE or FILE@CASE.
+    #[arg(value_name = "B[@CASE]")]
+    pub b: String,
+    /// Also report where A is at least this many times below B.
+    #[arg(long, default_value_t = 2.0)]
+    pub factor: f64,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
+    /// The case for a model named without `@CASE`.
+    #[arg(long)]
+    pub case: Option<String>,
+    /// Override a param in both models: NAME=EXPR (repeatable).
+    #[arg(long = "set", value_name = "NAME=EXPR")]
+    pub set: Vec<String>,
+    /// The frequency grid (default: model A's sweep).
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
+    pub format: TableFormat,
+    #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
+    pub diagnostic_format: DiagnosticFormat,
+}
+
+#[derive(Args, Debug)]
+#[command(group(clap::ArgGroup::new("target").required(true).args(["zero_at", "pole_at"])))]
+pub struct TuneArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// The param to solve for (a top-level `param`, or `INSTANCE.PARAM`).
+    #[arg(long)]
+    pub param: String,
+    /// Put a zero of the channel at this frequency (Hz, or with a unit).
+    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    pub zero_at: Option<f64>,
+    /// Put a pole of the model at this frequency (natural frequency |s|/2pi).
+    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    pub pole_at: Option<f64>,
+    /// Search the param only in LO..HI (SI values); default: widen from its value by
+    /// factors of 2.
+    #[arg(long, value_name = "LO..HI")]
+    pub range: Option<String>,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
+    /// The grid for the peaks before and after.
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
+    pub format: TableFormat,
+}
+
+#[derive(Args, Debug)]
+pub struct StudyArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// NAME=V1,V2,... (expressions, units allowed) or NAME=LO..HI:N (N values, linear;
+    /// NAME=LO..HI:N:log for geometric spacing; SI values).
+    #[arg(long, value_name = "NAME=VALUES")]
+    pub param: String,
+    /// What to report per value (comma-separated): low-peak, max, peaks, notches, zeros,
+    /// poles. Default: all.
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub metric: Vec<Metric>,
+    /// The band of `max`, `peaks` and `notches` (default: the whole sweep), e.g. 100..250Hz.
+    #[arg(long, value_name = "LO..HI", value_parser = freq::parse_band_hz)]
+    pub band: Option<(f64, f64)>,
+    /// The band of `low-peak`.
+    #[arg(long, value_name = "LO..HI", value_parser = freq::parse_band_hz, default_value = "0..20Hz")]
+    pub low_band: (f64, f64),
+    /// Run only part K of N of the values (K = 1..N, contiguous blocks), e.g. one array
+    /// job of a batch scheduler.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// CSV: leave out the header line (to append shards).
+    #[arg(long)]
+    pub no_header: bool,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
+    pub format: FrfFormat,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Metric {
+    /// The largest |T| in --low-band.
+    LowPeak,
+    /// The largest |T| in --band.
+    Max,
+    /// Every refined peak in --band.
+    Peaks,
+    /// Every refined notch in --band.
+    Notches,
+    /// The channel's zeros (oscillatory ones, natural frequency).
+    Zeros,
+    /// The model's poles (natural frequency and damping ratio).
+    Poles,
+}
+
+#[derive(Args, Debug)]
+pub struct PlotArgs {
+    /// One or more models, FILE or FILE@CASE: one curve each.
+    #[arg(value_name = "MODEL[@CASE]", required = true)]
+    pub models: Vec<String>,
+    /// The figure: .svg or .png.
+    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
+    pub output_file: PathBuf,
+    #[arg(long, value_enum, default_value_t = PlotKind::Transmissibility)]
+    pub kind: PlotKind,
+    /// The magnitude axis: dB, linear, or logarithmic |T|.
+    #[arg(long, value_enum, default_value_t = Scale::Db)]
+    pub scale: Scale,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
+    /// The case for a model named without `@CASE`.
+    #[arg(long)]
+    pub case: Option<String>,
+    /// Override a param in every model: NAME=EXPR (repeatable).
+    #[arg(long = "set", value_name = "NAME=EXPR")]
+    pub set: Vec<String>,
+    /// The figure's title (default: the models' names).
+    #[arg(long)]
+    pub title: Option<String>,
+    /// Size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "900x600")]
+    pub size: String,
+    /// The frequency grid (default: each model's own sweep).
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
+    pub diagnostic_format: DiagnosticFormat,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlotKind {
+    /// |T| against a log-frequency axis, one curve per model.
+    Transmissibility,
+    /// Magnitude and phase.
+    Bode,
+    /// Poles (x) and zeros (o) in the s-plane, in Hz.
+    Polezero,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    Db,
+    Linear,
+    Log,
 }
 
 #[derive(Args, Debug)]
@@ -75,8 +303,9 @@ pub enum TableFormat {
 
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// The .qcar file.
-    pub model: PathBuf,
+    /// The .qcar file, or FILE@CASE to evaluate it under one of its cases.
+    #[arg(value_name = "MODEL[@CASE]")]
+    pub model: String,
     /// Evaluate the parameters under this `case` of the file.
     #[arg(long)]
     pub case: Option<String>,
@@ -122,21 +351,9 @@ pub struct FrfArgs {
     /// Only this output (repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
-    /// Sweep start, Hz (overrides the model's `sweep`).
-    #[arg(long, value_name = "HZ")]
-    pub from: Option<f64>,
-    /// Sweep end, Hz.
-    #[arg(long, value_name = "HZ")]
-    pub to: Option<f64>,
-    /// Number of frequencies.
-    #[arg(long)]
-    pub points: Option<usize>,
-    /// Linearly spaced frequencies.
-    #[arg(long, conflicts_with = "log")]
-    pub lin: bool,
-    /// Logarithmically spaced frequencies.
-    #[arg(long)]
-    pub log: bool,
+    /// The frequency grid (default: the model's `sweep`).
+    #[command(flatten)]
+    pub sweep: SweepArgs,
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
     pub format: FrfFormat,
     /// Write to this file instead of stdout.
@@ -184,6 +401,11 @@ fn main() -> ExitCode {
         Command::Matrices(args) => matrices::run(args),
         Command::Frf(args) => frf::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Peaks(args) => peaks::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Tune(args) => tune::run(args),
+        Command::Sweep(args) => study::run(args),
+        Command::Plot(args) => plot::run(args),
         Command::Poles(args) => eigen::run_poles(args),
         Command::Zeros(args) => eigen::run_zeros(args),
         Command::Modes(args) => eigen::run_modes(args),

@@ -1,0 +1,117 @@
+//! `qcar compare A B`: where A's |T| is below B's, and at least `--factor` times below,
+//! with band edges found by root finding on the exact responses.
+
+use crate::frf::{pick_channel, sweep_from_args};
+use crate::load::Project;
+use crate::text::num;
+use crate::{CompareArgs, Failure, TableFormat};
+use qcar::analysis::{Band, ChannelResponse, Comparison, RatioPoint, compare};
+
+pub fn run(args: &CompareArgs) -> Result<(), Failure> {
+    if !(args.factor.is_finite() && args.factor > 1.0) {
+        return Err(Failure::Usage(format!(
+            "--factor {}: the factor must be a number above 1",
+            args.factor
+        )));
+    }
+    let open = |r: &str| Project::open(r, args.case.as_deref(), &args.set, args.diagnostic_format);
+    let (pa, pb) = (open(&args.a)?, open(&args.b)?);
+    let (la, lb) = (pa.load()?, pb.load()?);
+    let (ma, mb) = (&la.model, &lb.model);
+    let (oa, ia) = pick_channel(ma, &args.channel)?;
+    let (ob, ib) = pick_channel(mb, &args.channel)?;
+    let sweep = sweep_from_args(ma.sweep, &args.sweep)?;
+    let grid = sweep.frequencies_hz();
+    let num_err = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
+    let mut ca = ChannelResponse::new(ma, oa, ia).map_err(num_err)?;
+    let mut cb = ChannelResponse::new(mb, ob, ib).map_err(num_err)?;
+    let result = compare(&grid, |f| ca.magnitude(f) / cb.magnitude(f), args.factor);
+    let (name_a, name_b) = (pa.label(ma), pb.label(mb));
+    let channel = format!("{} / {}", ma.outputs[oa].name, ma.inputs[ia].name);
+    let text = match args.format {
+        TableFormat::Json => json(&name_a, &name_b, &channel, &result),
+        TableFormat::Table => table(&name_a, &name_b, &channel, &sweep.to_string(), &result),
+    };
+    crate::emit(&text)
+}
+
+fn bands_json(bands: &[Band]) -> serde_json::Value {
+    bands
+        .iter()
+        .map(|b| serde_json::json!([b.lo_hz, b.hi_hz]))
+        .collect()
+}
+
+fn point_json(p: &Option<RatioPoint>) -> serde_json::Value {
+    match p {
+        Some(p) => serde_json::json!({
+            "frequency_hz": p.frequency_hz,
+            "ratio": p.ratio,
+            "db": p.db(),
+        }),
+        None => serde_json::Value::Null,
+    }
+}
+
+fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> String {
+    let doc = serde_json::json!({
+        "a": a,
+        "b": b,
+        "channel": channel,
+        "better": bands_json(&c.better),
+        "factor": c.factor,
+        "factor_bands": bands_json(&c.factor_bands),
+        "max_ratio": point_json(&c.max_ratio),
+        "min_ratio": point_json(&c.min_ratio),
+    });
+    serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+}
+
+fn band_text(b: &Band) -> String {
+    let lo = if b.open_lo {
+        format!("{} Hz (sweep start)", num(b.lo_hz, 7))
+    } else {
+        format!("{} Hz", num(b.lo_hz, 7))
+    };
+    let hi = if b.open_hi {
+        format!("{} Hz (sweep end)", num(b.hi_hz, 7))
+    } else {
+        format!("{} Hz", num(b.hi_hz, 7))
+    };
+    format!("{lo} .. {hi}")
+}
+
+fn table(a: &str, b: &str, channel: &str, sweep: &str, c: &Comparison) -> String {
+    let mut out = format!("A = {a}\nB = {b}\n{channel}, on {sweep}\n\n");
+    let list = |title: String, bands: &[Band], out: &mut String| {
+        out.push_str(&title);
+        if bands.is_empty() {
+            out.push_str(" nowhere\n");
+        } else {
+            out.push('\n');
+            for band in bands {
+                out.push_str(&format!("  {}\n", band_text(band)));
+            }
+        }
+    };
+    list("|A| < |B|:".into(), &c.better, &mut out);
+    list(
+        format!("|A| <= |B| / {}:", num(c.factor, 6)),
+        &c.factor_bands,
+        &mut out,
+    );
+    for (title, p) in [
+        ("best for A (min |A|/|B|)", &c.min_ratio),
+        ("worst for A (max |A|/|B|)", &c.max_ratio),
+    ] {
+        if let Some(p) = p {
+            out.push_str(&format!(
+                "{title}: {} ({:.2} dB) at {} Hz\n",
+                num(p.ratio, 5),
+                p.db(),
+                num(p.frequency_hz, 7)
+            ));
+        }
+    }
+    out
+}

@@ -1,0 +1,127 @@
+//! `qcar peaks`: the resonance peaks and antiresonance notches of each response, found on
+//! the sweep and refined by Brent's minimiser on the exact response.
+
+use crate::frf::{check_outputs, sweep_from_args};
+use crate::load::load;
+use crate::text::{num, table};
+use crate::{Failure, PeaksArgs, TableFormat};
+use qcar::analysis::{Extremum, ExtremumKind, channel_extrema};
+use qcar::model::Model;
+
+pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
+    let loaded = load(&args.model)?;
+    let model = &loaded.model;
+    let sweep = sweep_from_args(model.sweep, &args.sweep)?;
+    check_outputs(model, &args.output)?;
+    if let Some(input) = &args.input
+        && !model.inputs.iter().any(|i| &i.name == input)
+    {
+        let names: Vec<&str> = model.inputs.iter().map(|i| i.name.as_str()).collect();
+        return Err(Failure::Usage(format!(
+            "unknown input `{input}` (the model's inputs: {})",
+            names.join(", ")
+        )));
+    }
+    let grid = sweep.frequencies_hz();
+    let mut responses = Vec::new();
+    for (o, output) in model.outputs.iter().enumerate() {
+        if !args.output.is_empty() && !args.output.contains(&output.name) {
+            continue;
+        }
+        for (i, input) in model.inputs.iter().enumerate() {
+            if args.input.as_ref().is_some_and(|name| name != &input.name) {
+                continue;
+            }
+            let extrema = channel_extrema(model, o, i, &grid)
+                .map_err(|e| Failure::Numerical(e.to_string()))?;
+            responses.push((output.name.as_str(), input.name.as_str(), extrema));
+        }
+    }
+    let text = match args.format {
+        TableFormat::Json => json(model, &responses),
+        TableFormat::Table => {
+            let mut out = format!("{} on {}\n", label(model), sweep);
+            for (output, input, extrema) in &responses {
+                out.push_str(&format!("\n{output} / {input}\n"));
+                out.push_str(&extrema_table(extrema, 2));
+            }
+            out
+        }
+    };
+    crate::emit(&text)
+}
+
+fn label(model: &Model) -> String {
+    match &model.case {
+        Some(case) => format!("{}@{case}", model.name),
+        None => model.name.clone(),
+    }
+}
+
+/// `{"frequency_hz", "magnitude", "db"}` for each extremum of `kind`.
+pub fn extrema_json(extrema: &[Extremum], kind: ExtremumKind) -> serde_json::Value {
+    extrema
+        .iter()
+        .filter(|e| e.kind == kind)
+        .map(|e| {
+            serde_json::json!({
+                "frequency_hz": e.frequency_hz,
+                "magnitude": e.magnitude,
+                "db": e.db(),
+            })
+        })
+        .collect()
+}
+
+fn json(model: &Model, responses: &[(&str, &str, Vec<Extremum>)]) -> String {
+    let list: Vec<serde_json::Value> = responses
+        .iter()
+        .map(|(output, input, extrema)| {
+            serde_json::json!({
+                "output": output,
+                "input": input,
+                "peaks": extrema_json(extrema, ExtremumKind::Peak),
+                "notches": extrema_json(extrema, ExtremumKind::Notch),
+            })
+        })
+        .collect();
+    let mut doc = serde_json::json!({ "model": model.name, "case": model.case });
+    // One response: its lists at the top level too.
+    if let [only] = list.as_slice() {
+        doc["output"] = only["output"].clone();
+        doc["input"] = only["input"].clone();
+        doc["peaks"] = only["peaks"].clone();
+        doc["notches"] = only["notches"].clone();
+    }
+    doc["responses"] = list.into();
+    serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+}
+
+/// The peaks and the notches as two small tables.
+pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
+    let pad = " ".repeat(indent);
+    let mut out = String::new();
+    for (kind, title) in [
+        (ExtremumKind::Peak, "peaks"),
+        (ExtremumKind::Notch, "notches"),
+    ] {
+        let rows: Vec<Vec<String>> = extrema
+            .iter()
+            .filter(|e| e.kind == kind)
+            .map(|e| {
+                vec![
+                    num(e.frequency_hz, 7),
+                    num(e.magnitude, 5),
+                    format!("{:.2}", e.db()),
+                ]
+            })
+            .collect();
+        if rows.is_empty() {
+            out.push_str(&format!("{pad}{title}: none in the sweep\n"));
+        } else {
+            out.push_str(&format!("{pad}{title}:\n"));
+            out.push_str(&table(&["f [Hz]", "|T|", "dB"], &rows, indent + 2));
+        }
+    }
+    out
+}

@@ -1,0 +1,436 @@
+//! `qcar plot`: figures with plotters, as SVG or PNG. Transmissibility (|T| against a
+//! log-frequency axis), Bode (magnitude and phase) and the pole-zero map, one curve or
+//! marker set per model, with a legend. Text uses DejaVu Sans, compiled in, so a PNG
+//! renders the same on a machine without fonts.
+
+use crate::frf::{pick_channel, sweep_from_args};
+use crate::load::Project;
+use crate::{Failure, PlotArgs, PlotKind, Scale, SweepArgs};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use qcar::analysis::{poles, zeros};
+use qcar::c64;
+use std::f64::consts::TAU;
+use std::path::Path;
+
+/// One model's part of a figure.
+pub struct Curve {
+    pub label: String,
+    pub frequency_hz: Vec<f64>,
+    pub values: Vec<c64>,
+    /// Poles and zeros, in Hz (`s / 2 pi`), for the pole-zero map.
+    pub poles_hz: Vec<c64>,
+    pub zeros_hz: Vec<c64>,
+}
+
+pub struct Figure {
+    pub title: String,
+    pub kind: PlotKind,
+    pub scale: Scale,
+    pub y_label: String,
+    pub curves: Vec<Curve>,
+    pub size: (u32, u32),
+}
+
+pub fn run(args: &PlotArgs) -> Result<(), Failure> {
+    let size = parse_size(&args.size)?;
+    let mut curves = Vec::new();
+    let mut channel_name = String::new();
+    for model_ref in &args.models {
+        let project = Project::open(
+            model_ref,
+            args.case.as_deref(),
+            &args.set,
+            args.diagnostic_format,
+        )?;
+        let model = project.load()?.model;
+        let (o, i) = pick_channel(&model, &args.channel)?;
+        channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
+        curves.push(curve(
+            &model,
+            project.label(&model),
+            o,
+            i,
+            &args.sweep,
+            args.kind,
+        )?);
+    }
+    let title = args.title.clone().unwrap_or_else(|| {
+        let names: Vec<&str> = curves.iter().map(|c| c.label.as_str()).collect();
+        names.join(" vs ")
+    });
+    let figure = Figure {
+        title,
+        kind: args.kind,
+        scale: args.scale,
+        y_label: channel_name,
+        curves,
+        size,
+    };
+    write(&figure, &args.output_file)
+}
+
+/// The response of channel (o, i) of `model` on its sweep (or the overridden one), and
+/// for a pole-zero map its poles and zeros.
+pub fn curve(
+    model: &qcar::Model,
+    label: String,
+    o: usize,
+    i: usize,
+    sweep: &SweepArgs,
+    kind: PlotKind,
+) -> Result<Curve, Failure> {
+    let sweep = sweep_from_args(model.sweep, sweep)?;
+    let frequency_hz = sweep.frequencies_hz();
+    let frf = qcar::frequency_response(model, &frequency_hz)
+        .map_err(|e| Failure::Numerical(e.to_string()))?;
+    let values = frf.responses[o * model.inputs.len() + i].values.clone();
+    let (mut poles_hz, mut zeros_hz) = (Vec::new(), Vec::new());
+    if kind == PlotKind::Polezero {
+        let numerical = |e: qcar::analysis::EigenError| Failure::Numerical(e.to_string());
+        for p in poles(model).map_err(numerical)? {
+            poles_hz.push(p.lambda / TAU);
+        }
+        match zeros(model, o, i) {
+            Ok(z) => zeros_hz.extend(z.iter().map(|z| z.s / TAU)),
+            Err(qcar::analysis::EigenError::IdenticallyZero) => {}
+            Err(e) => return Err(numerical(e)),
+        }
+    }
+    Ok(Curve {
+        label,
+        frequency_hz,
+        values,
+        poles_hz,
+        zeros_hz,
+    })
+}
+
+/// Writes the figure; the extension picks SVG or PNG.
+pub fn write(figure: &Figure, path: &Path) -> Result<(), Failure> {
+    register_fonts();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let result = match ext.as_deref() {
+        Some("svg") => draw(
+            SVGBackend::new(path, figure.size).into_drawing_area(),
+            figure,
+        )
+        .map_err(|e| e.to_string()),
+        Some("png") => draw(
+            BitMapBackend::new(path, figure.size).into_drawing_area(),
+            figure,
+        )
+        .map_err(|e| e.to_string()),
+        _ => {
+            return Err(Failure::Usage(format!(
+                "{}: the figure's file must end in .svg or .png",
+                path.display()
+            )));
+        }
+    };
+    result.map_err(|e| Failure::Usage(format!("cannot draw {}: {e}", path.display())))
+}
+
+fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType font, so registration cannot fail.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold());
+    });
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), Failure> {
+    let bad = || {
+        Failure::Usage(format!(
+            "--size {text}: expected WIDTHxHEIGHT, e.g. 900x600"
+        ))
+    };
+    let (w, h) = text.split_once('x').ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if !(200..=8000).contains(&w) || !(150..=8000).contains(&h) {
+        return Err(Failure::Usage(format!(
+            "--size {text}: width 200..8000 and height 150..8000 pixels"
+        )));
+    }
+    Ok((w, h))
+}
+
+/// The paper's look first: a black solid line, then dashed and coloured ones.
+fn style(k: usize) -> (RGBColor, bool) {
+    const COLOURS: [RGBColor; 6] = [
+        RGBColor(0, 0, 0),
+        RGBColor(214, 39, 40),
+        RGBColor(31, 119, 180),
+        RGBColor(44, 160, 44),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+    ];
+    (COLOURS[k % COLOURS.len()], k % 2 == 1)
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let root = root.titled(&fig.title, ("sans-serif", 22))?;
+    match fig.kind {
+        PlotKind::Transmissibility => magnitude_panel(&root, fig, true)?,
+        PlotKind::Bode => {
+            let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 3 / 5);
+            magnitude_panel(&top, fig, false)?;
+            phase_panel(&bottom, fig)?;
+        }
+        PlotKind::Polezero => pole_zero_panel(&root, fig)?,
+    }
+    root.present()
+}
+
+fn frequency_range(fig: &Figure) -> (f64, f64) {
+    let lo = fig
+        .curves
+        .iter()
+        .filter_map(|c| c.frequency_hz.first().copied())
+        .fold(f64::INFINITY, f64::min);
+    let hi = fig
+        .curves
+        .iter()
+        .filter_map(|c| c.frequency_hz.last().copied())
+        .fold(f64::NEG_INFINITY, f64::max);
+    if lo < hi {
+        (lo, hi)
+    } else {
+        (lo * 0.5, lo * 2.0)
+    }
+}
+
+/// `(frequency, y)` runs without NaN or infinite values, so a singular frequency or an
+/// exact zero breaks the line instead of bending it.
+fn runs(c: &Curve, y: impl Fn(c64) -> f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for (&f, &v) in c.frequency_hz.iter().zip(&c.values) {
+        let y = y(v);
+        if y.is_finite() {
+            out.last_mut().expect("never empty").push((f, y));
+        } else if !out.last().expect("never empty").is_empty() {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
+}
+
+fn magnitude_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    x_label: bool,
+) -> DrawResult<DB> {
+    let (f0, f1) = frequency_range(fig);
+    let y = |v: c64| match fig.scale {
+        Scale::Db => 20.0 * v.norm().log10(),
+        Scale::Linear | Scale::Log => v.norm(),
+    };
+    let all: Vec<Vec<Vec<(f64, f64)>>> = fig.curves.iter().map(|c| runs(c, y)).collect();
+    let values = all.iter().flatten().flatten().map(|p| p.1);
+    let (mut lo, mut hi) = values
+        .clone()
+        .filter(|v| fig.scale != Scale::Log || *v > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !(lo.is_finite() && hi.is_finite()) {
+        (lo, hi) = (0.0, 1.0);
+    }
+    let y_desc = match fig.scale {
+        Scale::Db => format!("|{}| [dB]", fig.y_label),
+        _ => format!("|{}|", fig.y_label),
+    };
+    let mut chart = ChartBuilder::on(area);
+    chart
+        .margin(12)
+        .x_label_area_size(if x_label { 45 } else { 30 })
+        .y_label_area_size(75);
+    match fig.scale {
+        Scale::Log => {
+            // Deep notches would squash the rest: keep 14 decades below the top.
+            let lo = lo.max(hi * 1e-14);
+            let mut chart =
+                chart.build_cartesian_2d((f0..f1).log_scale(), (lo..hi * 1.5).log_scale())?;
+            chart
+                .configure_mesh()
+                .x_desc(if x_label { "frequency [Hz]" } else { "" })
+                .y_desc(y_desc)
+                .x_label_formatter(&|x| axis_number(*x))
+                .y_label_formatter(&|y| format!("{y:.0e}"))
+                .label_style(("sans-serif", 14))
+                .draw()?;
+            curves(&mut chart, fig, &all, true)?;
+        }
+        Scale::Db | Scale::Linear => {
+            let (lo, hi) = if fig.scale == Scale::Db {
+                let lo = lo.max(hi - 280.0);
+                let pad = 0.05 * (hi - lo).max(1.0);
+                (lo - pad, hi + pad)
+            } else {
+                (0.0f64.min(lo), hi * 1.05 + f64::EPSILON)
+            };
+            let mut chart = chart.build_cartesian_2d((f0..f1).log_scale(), lo..hi)?;
+            chart
+                .configure_mesh()
+                .x_desc(if x_label { "frequency [Hz]" } else { "" })
+                .y_desc(y_desc)
+                .x_label_formatter(&|x| axis_number(*x))
+                .y_label_formatter(&|y| axis_number(*y))
+                .label_style(("sans-serif", 14))
+                .draw()?;
+            curves(&mut chart, fig, &all, true)?;
+        }
+    }
+    Ok(())
+}
+
+/// Draws every curve's runs with its style and one legend entry per curve.
+fn curves<'a, DB: DrawingBackend + 'a, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    fig: &Figure,
+    all: &[Vec<Vec<(f64, f64)>>],
+    legend: bool,
+) -> DrawResult<DB>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    for (k, (c, runs)) in fig.curves.iter().zip(all).enumerate() {
+        let (colour, dashed) = style(k);
+        let line = colour.stroke_width(2);
+        for (r, run) in runs.iter().enumerate() {
+            let series = if dashed {
+                chart.draw_series(DashedLineSeries::new(run.iter().copied(), 8, 5, line))?
+            } else {
+                chart.draw_series(LineSeries::new(run.iter().copied(), line))?
+            };
+            if r == 0 && legend {
+                series.label(c.label.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
+                });
+            }
+        }
+    }
+    if !legend {
+        return Ok(());
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+}
+
+fn phase_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
+    let (f0, f1) = frequency_range(fig);
+    let all: Vec<Vec<Vec<(f64, f64)>>> = fig
+        .curves
+        .iter()
+        .map(|c| runs(c, |v| v.im.atan2(v.re).to_degrees()))
+        .collect();
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d((f0..f1).log_scale(), -180.0..180.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency [Hz]")
+        .y_desc("phase [deg]")
+        .x_label_formatter(&|x| axis_number(*x))
+        .y_label_formatter(&|y| axis_number(*y))
+        .y_labels(9)
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    curves(&mut chart, fig, &all, false)
+}
+
+fn pole_zero_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+) -> DrawResult<DB> {
+    let points = fig
+        .curves
+        .iter()
+        .flat_map(|c| c.poles_hz.iter().chain(&c.zeros_hz))
+        .filter(|s| s.re.is_finite() && s.im.is_finite());
+    let (mut re0, mut re1, mut im1) = (0.0f64, 0.0f64, 0.0f64);
+    for s in points {
+        re0 = re0.min(s.re);
+        re1 = re1.max(s.re);
+        im1 = im1.max(s.im.abs());
+    }
+    let span = (re1 - re0).max(im1).max(1e-3);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d(
+            (re0 - 0.08 * span)..(re1 + 0.08 * span),
+            (-1.08 * im1.max(1e-3))..(1.08 * im1.max(1e-3)),
+        )?;
+    chart
+        .configure_mesh()
+        .x_desc("Re s / 2pi [Hz]")
+        .y_desc("Im s / 2pi [Hz]")
+        .x_label_formatter(&|x| axis_number(*x))
+        .y_label_formatter(&|y| axis_number(*y))
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    for (k, c) in fig.curves.iter().enumerate() {
+        let (colour, _) = style(k);
+        let stroke = colour.stroke_width(2);
+        // Both roots of each pair: the analyses list the one with Im >= 0.
+        let mirror = |list: &[c64]| -> Vec<(f64, f64)> {
+            list.iter()
+                .flat_map(|s| [(s.re, s.im), (s.re, -s.im)])
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect()
+        };
+        chart
+            .draw_series(
+                mirror(&c.poles_hz)
+                    .into_iter()
+                    .map(|p| Cross::new(p, 6, stroke)),
+            )?
+            .label(format!("{} poles", c.label))
+            .legend(move |(x, y)| Cross::new((x + 10, y), 6, stroke));
+        chart
+            .draw_series(
+                mirror(&c.zeros_hz)
+                    .into_iter()
+                    .map(|p| Circle::new(p, 6, stroke)),
+            )?
+            .label(format!("{} zeros", c.label))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 6, stroke));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+}
+
+/// Axis numbers as an engineer writes them: 0.1, 1, 10, 100, 1000.
+fn axis_number(x: f64) -> String {
+    crate::text::num(x, 3)
+}

@@ -1,0 +1,522 @@
+//! `qcar sweep --param NAME=VALUES`: a parameter study. Each value compiles the model
+//! anew and reports the channel's peaks and notches in a band, the largest response in
+//! the low-frequency band, the zeros and the poles. Values run in parallel (rayon) and
+//! come out in order; `--shard K/N` runs one contiguous block of them, so a study splits
+//! across the array jobs of a batch scheduler.
+
+use crate::frf::{pick_channel, sweep_from_args};
+use crate::load::Project;
+use crate::text::{num, table};
+use crate::{Failure, FrfFormat, Metric, StudyArgs};
+use qcar::analysis::{
+    ChannelResponse, Extremum, ExtremumKind, TuneTarget, channel_extrema, poles, root_frequencies,
+};
+use qcar::model::Model;
+use rayon::prelude::*;
+
+/// One value of the study and what it gave.
+struct Row {
+    index: usize,
+    /// The param's SI value.
+    value: f64,
+    low_peak: Option<Extremum>,
+    max: Option<Extremum>,
+    peaks: Vec<Extremum>,
+    notches: Vec<Extremum>,
+    zeros_hz: Result<Vec<f64>, String>,
+    /// (natural frequency [Hz], damping ratio).
+    poles: Result<Vec<(f64, f64)>, String>,
+}
+
+pub fn run(args: &StudyArgs) -> Result<(), Failure> {
+    let project = Project::open(
+        &args.model.model,
+        args.model.case.as_deref(),
+        &args.model.set,
+        args.model.diagnostic_format,
+    )?;
+    let base = project.load()?.model;
+    let (o, i) = pick_channel(&base, &args.channel)?;
+    let (name, values) = parse_values(&args.param)?;
+    let all = values.len();
+    let (first, last) = match &args.shard {
+        Some(text) => shard_range(text, all)?,
+        None => (0, all),
+    };
+    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
+    let grid = sweep.frequencies_hz();
+    let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
+    let metrics: Vec<Metric> = if args.metric.is_empty() {
+        vec![
+            Metric::LowPeak,
+            Metric::Max,
+            Metric::Peaks,
+            Metric::Notches,
+            Metric::Zeros,
+            Metric::Poles,
+        ]
+    } else {
+        args.metric.clone()
+    };
+    let wants = |m: Metric| metrics.contains(&m);
+
+    let rows: Vec<Row> = (first..last)
+        .into_par_iter()
+        .map(|index| -> Result<Row, Failure> {
+            let text = &values[index];
+            let model = project
+                .compile(&[(name.clone(), text.clone())], false)
+                .map_err(|f| match f {
+                    Failure::Usage(m) => Failure::Usage(format!("{name}={text}: {m}")),
+                    other => other,
+                })?
+                .model;
+            let value = model
+                .param(&name)
+                .map(|p| p.value)
+                .or_else(|| text.trim().parse().ok())
+                .unwrap_or(f64::NAN);
+            row(
+                &model,
+                index,
+                value,
+                o,
+                i,
+                &grid,
+                band,
+                args.low_band,
+                &wants,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+
+    let text = match args.format {
+        FrfFormat::Json => json(&name, &project.label(&base), all, &rows, &wants),
+        FrfFormat::Csv => csv(&rows, &wants, !args.no_header),
+        FrfFormat::Table => {
+            let mut out = format!(
+                "{}: {} / {}, {name} over {} values",
+                project.label(&base),
+                base.outputs[o].name,
+                base.inputs[i].name,
+                all
+            );
+            if args.shard.is_some() {
+                out.push_str(&format!(" (this shard: {}..{})", first + 1, last));
+            }
+            out.push_str(&format!(
+                "\nband {}..{} Hz, low band {}..{} Hz, on {sweep}\n\n",
+                num(band.0, 6),
+                num(band.1, 6),
+                num(args.low_band.0, 6),
+                num(args.low_band.1, 6)
+            ));
+            out.push_str(&human(&name, &rows, &wants));
+            out
+        }
+    };
+    crate::emit(&text)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn row(
+    model: &Model,
+    index: usize,
+    value: f64,
+    o: usize,
+    i: usize,
+    grid: &[f64],
+    band: (f64, f64),
+    low_band: (f64, f64),
+    wants: &impl Fn(Metric) -> bool,
+) -> Result<Row, Failure> {
+    let numerical = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
+    let extrema = channel_extrema(model, o, i, grid).map_err(numerical)?;
+    let mut channel = ChannelResponse::new(model, o, i).map_err(numerical)?;
+    let (g0, g1) = (grid[0], grid[grid.len() - 1]);
+    // The largest |T| in a band: its refined peaks, or an end of the band.
+    let mut largest = |(lo, hi): (f64, f64)| -> Option<Extremum> {
+        let (lo, hi) = (lo.max(g0), hi.min(g1));
+        if lo > hi {
+            return None;
+        }
+        let ends = [lo, hi].map(|f| Extremum {
+            kind: ExtremumKind::Peak,
+            frequency_hz: f,
+            magnitude: channel.magnitude(f),
+        });
+        extrema
+            .iter()
+            .filter(|e| e.kind == ExtremumKind::Peak && (lo..=hi).contains(&e.frequency_hz))
+            .copied()
+            .chain(ends)
+            .filter(|e| e.magnitude.is_finite())
+            .max_by(|a, b| a.magnitude.total_cmp(&b.magnitude))
+    };
+    let in_band = |kind| -> Vec<Extremum> {
+        extrema
+            .iter()
+            .filter(|e| e.kind == kind && (band.0..=band.1).contains(&e.frequency_hz))
+            .copied()
+            .collect()
+    };
+    let zeros_hz = if wants(Metric::Zeros) {
+        root_frequencies(
+            model,
+            TuneTarget::Zero {
+                output: o,
+                input: i,
+            },
+        )
+        .map(|mut z| {
+            z.sort_by(f64::total_cmp);
+            z
+        })
+        .map_err(|e| e.to_string())
+    } else {
+        Ok(Vec::new())
+    };
+    let poles = if wants(Metric::Poles) {
+        poles(model)
+            .map(|p| {
+                let mut list: Vec<(f64, f64)> = p
+                    .iter()
+                    .map(|p| (p.natural_frequency_hz(), p.damping_ratio()))
+                    .collect();
+                list.sort_by(|a, b| a.0.total_cmp(&b.0));
+                list
+            })
+            .map_err(|e| e.to_string())
+    } else {
+        Ok(Vec::new())
+    };
+    Ok(Row {
+        index,
+        value,
+        low_peak: largest(low_band),
+        max: largest(band),
+        peaks: in_band(ExtremumKind::Peak),
+        notches: in_band(ExtremumKind::Notch),
+        zeros_hz,
+        poles,
+    })
+}
+
+/// `NAME=V1,V2,...` or `NAME=LO..HI:N[:log]` -> the name and each value's expression text.
+fn parse_values(text: &str) -> Result<(String, Vec<String>), Failure> {
+    let usage = |why: &str| {
+        Failure::Usage(format!(
+            "--param {text}: {why} (expected NAME=V1,V2,... or NAME=LO..HI:N or NAME=LO..HI:N:log)"
+        ))
+    };
+    let (name, spec) = text.split_once('=').ok_or_else(|| usage("no `=`"))?;
+    let name = name.trim().to_string();
+    if name.is_empty() {
+        return Err(usage("no param name"));
+    }
+    let spec = spec.trim();
+    if let Some((range, count)) = spec.split_once(':')
+        && range.contains("..")
+    {
+        let (count, log) = match count.split_once(':') {
+            Some((n, "log")) => (n, true),
+            Some((_, other)) => return Err(usage(&format!("unknown spacing `{other}`"))),
+            None => (count, false),
+        };
+        let (lo, hi) = range.split_once("..").expect("checked above");
+        let number = |s: &str| -> Result<f64, Failure> {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    usage(&format!(
+                        "`{}` is not a number (ranges take SI values)",
+                        s.trim()
+                    ))
+                })
+        };
+        let (lo, hi) = (number(lo)?, number(hi)?);
+        let n: usize = count
+            .trim()
+            .parse()
+            .ok()
+            .filter(|&n| (1..=1_000_000).contains(&n))
+            .ok_or_else(|| usage("the count must be a whole number from 1 to 1000000"))?;
+        if log && !(lo > 0.0 && hi > 0.0) {
+            return Err(usage("a log range needs positive ends"));
+        }
+        let values = (0..n)
+            .map(|k| {
+                let t = if n == 1 {
+                    0.0
+                } else {
+                    k as f64 / (n - 1) as f64
+                };
+                let v = if log {
+                    (lo.ln() + t * (hi.ln() - lo.ln())).exp()
+                } else {
+                    lo + t * (hi - lo)
+                };
+                format!("{v:e}")
+            })
+            .collect();
+        return Ok((name, values));
+    }
+    let values: Vec<String> = spec.split(',').map(|v| v.trim().to_string()).collect();
+    if values.iter().any(String::is_empty) {
+        return Err(usage("an empty value"));
+    }
+    Ok((name, values))
+}
+
+/// `K/N` -> the half-open range of value indices of shard K (1-based) of N.
+fn shard_range(text: &str, len: usize) -> Result<(usize, usize), Failure> {
+    let bad = || {
+        Failure::Usage(format!(
+            "--shard {text}: expected K/N with 1 <= K <= N, e.g. --shard 3/8"
+        ))
+    };
+    let (k, n) = text.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if !(1 <= k && k <= n) {
+        return Err(bad());
+    }
+    Ok(((k - 1) * len / n, k * len / n))
+}
+
+fn extremum_json(e: &Option<Extremum>) -> serde_json::Value {
+    match e {
+        Some(e) => serde_json::json!({
+            "frequency_hz": e.frequency_hz,
+            "magnitude": e.magnitude,
+            "db": e.db(),
+        }),
+        None => serde_json::Value::Null,
+    }
+}
+
+fn list_json(list: &[Extremum]) -> serde_json::Value {
+    list.iter().map(|e| extremum_json(&Some(*e))).collect()
+}
+
+fn json(
+    name: &str,
+    model: &str,
+    total: usize,
+    rows: &[Row],
+    wants: &impl Fn(Metric) -> bool,
+) -> String {
+    let rows: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let mut v = serde_json::json!({ "index": r.index, "value": r.value });
+            if wants(Metric::LowPeak) {
+                v["low_peak"] = extremum_json(&r.low_peak);
+            }
+            if wants(Metric::Max) {
+                v["max"] = extremum_json(&r.max);
+            }
+            if wants(Metric::Peaks) {
+                v["peaks"] = list_json(&r.peaks);
+            }
+            if wants(Metric::Notches) {
+                v["notches"] = list_json(&r.notches);
+            }
+            if wants(Metric::Zeros) {
+                v["zeros_hz"] = match &r.zeros_hz {
+                    Ok(z) => serde_json::json!(z),
+                    Err(e) => serde_json::json!({ "error": e }),
+                };
+            }
+            if wants(Metric::Poles) {
+                v["poles"] = match &r.poles {
+                    Ok(p) => p
+                        .iter()
+                        .map(|&(f, zeta)| {
+                            serde_json::json!({ "natural_frequency_hz": f, "zeta": zeta })
+                        })
+                        .collect(),
+                    Err(e) => serde_json::json!({ "error": e }),
+                };
+            }
+            v
+        })
+        .collect();
+    let doc = serde_json::json!({
+        "param": name,
+        "model": model,
+        "values": total,
+        "rows": rows,
+    });
+    serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+}
+
+fn hz_list(list: impl Iterator<Item = f64>, sep: &str) -> String {
+    list.map(|f| num(f, 7)).collect::<Vec<_>>().join(sep)
+}
+
+fn csv(rows: &[Row], wants: &impl Fn(Metric) -> bool, header: bool) -> String {
+    let mut head = vec!["index".to_string(), "value".to_string()];
+    for (m, key) in [(Metric::LowPeak, "low_peak"), (Metric::Max, "max")] {
+        if wants(m) {
+            head.extend(["hz", "mag", "db"].map(|s| format!("{key}_{s}")));
+        }
+    }
+    for (m, key) in [
+        (Metric::Peaks, "peaks_hz"),
+        (Metric::Notches, "notches_hz"),
+        (Metric::Zeros, "zeros_hz"),
+        (Metric::Poles, "poles_hz"),
+    ] {
+        if wants(m) {
+            head.push(key.to_string());
+        }
+    }
+    let mut out = String::new();
+    if header {
+        out.push_str(&head.join(","));
+        out.push('\n');
+    }
+    for r in rows {
+        let mut cells = vec![r.index.to_string(), format!("{:e}", r.value)];
+        for (m, e) in [(Metric::LowPeak, &r.low_peak), (Metric::Max, &r.max)] {
+            if wants(m) {
+                match e {
+                    Some(e) => cells.extend([
+                        format!("{:e}", e.frequency_hz),
+                        format!("{:e}", e.magnitude),
+                        format!("{:e}", e.db()),
+                    ]),
+                    None => cells.extend([String::new(), String::new(), String::new()]),
+                }
+            }
+        }
+        if wants(Metric::Peaks) {
+            cells.push(hz_list(r.peaks.iter().map(|e| e.frequency_hz), ";"));
+        }
+        if wants(Metric::Notches) {
+            cells.push(hz_list(r.notches.iter().map(|e| e.frequency_hz), ";"));
+        }
+        if wants(Metric::Zeros) {
+            cells.push(match &r.zeros_hz {
+                Ok(z) => hz_list(z.iter().copied(), ";"),
+                Err(_) => "error".into(),
+            });
+        }
+        if wants(Metric::Poles) {
+            cells.push(match &r.poles {
+                Ok(p) => hz_list(p.iter().map(|p| p.0), ";"),
+                Err(_) => "error".into(),
+            });
+        }
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+fn human(name: &str, rows: &[Row], wants: &impl Fn(Metric) -> bool) -> String {
+    let mut header = vec![name.to_string()];
+    let peak_cell = |e: &Option<Extremum>| match e {
+        Some(e) => format!("{:.2} dB @ {} Hz", e.db(), num(e.frequency_hz, 5)),
+        None => "-".into(),
+    };
+    let list_cell = |list: &[Extremum]| {
+        if list.is_empty() {
+            "-".to_string()
+        } else {
+            list.iter()
+                .map(|e| num(e.frequency_hz, 5))
+                .collect::<Vec<_>>()
+                .join(" ")
+        }
+    };
+    for (m, title) in [
+        (Metric::LowPeak, "low-band peak"),
+        (Metric::Max, "band max"),
+        (Metric::Peaks, "peaks [Hz]"),
+        (Metric::Notches, "notches [Hz]"),
+        (Metric::Zeros, "zeros [Hz]"),
+        (Metric::Poles, "poles f_n [Hz]"),
+    ] {
+        if wants(m) {
+            header.push(title.to_string());
+        }
+    }
+    let body: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let mut cells = vec![num(r.value, 6)];
+            if wants(Metric::LowPeak) {
+                cells.push(peak_cell(&r.low_peak));
+            }
+            if wants(Metric::Max) {
+                cells.push(peak_cell(&r.max));
+            }
+            if wants(Metric::Peaks) {
+                cells.push(list_cell(&r.peaks));
+            }
+            if wants(Metric::Notches) {
+                cells.push(list_cell(&r.notches));
+            }
+            if wants(Metric::Zeros) {
+                cells.push(match &r.zeros_hz {
+                    Ok(z) if z.is_empty() => "-".into(),
+                    Ok(z) => hz_list(z.iter().copied(), " "),
+                    Err(e) => format!("({e})"),
+                });
+            }
+            if wants(Metric::Poles) {
+                cells.push(match &r.poles {
+                    Ok(p) => hz_list(p.iter().map(|p| p.0), " "),
+                    Err(e) => format!("({e})"),
+                });
+            }
+            cells
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    table(&header, &body, 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn value_lists_and_ranges() {
+        let (name, v) = parse_values("beta=4,10, 100").unwrap();
+        assert_eq!(name, "beta");
+        assert_eq!(v, ["4", "10", "100"]);
+        let (_, v) = parse_values("mis=0.05kg,0.5 kg").unwrap();
+        assert_eq!(v, ["0.05kg", "0.5 kg"]);
+        let (_, v) = parse_values("beta=1..3:5").unwrap();
+        let v: Vec<f64> = v.iter().map(|s| s.parse().unwrap()).collect();
+        assert_eq!(v, [1.0, 1.5, 2.0, 2.5, 3.0]);
+        let (_, v) = parse_values("beta=1..100:3:log").unwrap();
+        let v: Vec<f64> = v.iter().map(|s| s.parse().unwrap()).collect();
+        assert!((v[1] - 10.0).abs() < 1e-12 && v[2] == 100.0, "{v:?}");
+        assert!(parse_values("beta").is_err());
+        assert!(parse_values("beta=1..2:0").is_err());
+        assert!(parse_values("beta=0..2:3:log").is_err());
+    }
+
+    #[test]
+    fn shards_cover_every_value_once() {
+        for len in [0, 1, 7, 100] {
+            for n in 1..=9 {
+                let mut next = 0;
+                for k in 1..=n {
+                    let (a, b) = shard_range(&format!("{k}/{n}"), len).unwrap();
+                    assert_eq!(a, next);
+                    next = b;
+                }
+                assert_eq!(next, len);
+            }
+        }
+        assert!(shard_range("0/3", 10).is_err());
+        assert!(shard_range("4/3", 10).is_err());
+    }
+}
