@@ -253,8 +253,10 @@ fn parse_values(text: &str) -> Result<(String, Vec<String>), Failure> {
                 } else {
                     k as f64 / (n - 1) as f64
                 };
-                let v = if log {
-                    (lo.ln() + t * (hi.ln() - lo.ln())).exp()
+                let v = if k + 1 == n && n > 1 {
+                    hi
+                } else if log {
+                    lo * (hi / lo).powf(t)
                 } else {
                     lo + t * (hi - lo)
                 };
