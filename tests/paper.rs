@@ -291,3 +291,210 @@ fn lever_mass_term_is_the_papers() {
     assert!((m[(body, base)] + mis * a * (a - 1.0)).abs() < 1e-12);
     assert!((m[(base, base)] - mis * (a - 1.0).powi(2)).abs() < 1e-12);
 }
+
+/// Where `|T_lever| = c |T_plain|` for the undamped closed forms, with `x = r^2`:
+/// `(1 - x/xz)(1 - x) = +-c (1 - x/xp)`, two quadratics in `x`. Their positive roots,
+/// as `r`, sorted.
+fn lever_crossings(c: f64) -> Vec<f64> {
+    let (mu, alpha) = (0.001, 11.1);
+    let xz = 1.0 / (mu * alpha * (alpha - 1.0));
+    let xp = 1.0 / (1.0 + mu * alpha * alpha);
+    let mut out = Vec::new();
+    for sign in [1.0, -1.0] {
+        // x^2/xz - x (1 + 1/xz) + 1 = sign c (1 - x/xp)
+        let (a, b, c0) = (1.0 / xz, -(1.0 + 1.0 / xz) + sign * c / xp, 1.0 - sign * c);
+        let d = b * b - 4.0 * a * c0;
+        if d >= 0.0 {
+            for x in [(-b - d.sqrt()) / (2.0 * a), (-b + d.sqrt()) / (2.0 * a)] {
+                if x > 0.0 {
+                    out.push(x.sqrt());
+                }
+            }
+        }
+    }
+    out.sort_by(f64::total_cmp);
+    out
+}
+
+fn band_edges(bands: &[qcar::analysis::Band]) -> Vec<f64> {
+    bands.iter().flat_map(|b| [b.lo_hz, b.hi_hz]).collect()
+}
+
+/// `qcar compare`'s engine on the lever isolator and its plain twin: every band edge is a
+/// crossing of the closed forms, to 1e-9, and no crossing is missed.
+#[test]
+fn compare_finds_the_papers_bands_and_their_exact_edges() {
+    use qcar::analysis::{ChannelResponse, compare};
+    let lever = compile_model("models/paper/lever_isolator_sdof.qcar", None, &[]);
+    let plain = compile_model("models/paper/sdof.qcar", None, &[]);
+    let mut a = ChannelResponse::new(&lever, 0, 0).unwrap();
+    let mut b = ChannelResponse::new(&plain, 0, 0).unwrap();
+    let grid = lever.sweep.frequencies_hz();
+    let result = compare(&grid, |f| a.magnitude(f) / b.magnitude(f), 2.0);
+
+    for (edges, c) in [
+        (band_edges(&result.better), 1.0),
+        (band_edges(&result.factor_bands), 0.5),
+    ] {
+        let exact = lever_crossings(c);
+        assert_eq!(edges.len(), exact.len(), "c = {c}: {edges:?} vs {exact:?}");
+        for (e, x) in edges.iter().zip(&exact) {
+            assert!(
+                (e / x - 1.0).abs() < 1e-9,
+                "c = {c}: edge {e} vs closed form {x}"
+            );
+        }
+    }
+    // The paper's numbers: better for 0.97 < r < 4.3, twice as good for 1.9 < r < 3.7.
+    let better = &result.better;
+    assert_eq!(better.len(), 1);
+    assert!((better[0].lo_hz - 0.97).abs() < 5e-3, "{better:?}");
+    assert!((4.3..4.4).contains(&better[0].hi_hz), "{better:?}");
+    // At least twice as good: around the plain SDOF's undamped resonance (r ~ 1), where
+    // the paper does not look, and in its band 1.9 .. 3.7.
+    let twice = &result.factor_bands;
+    assert_eq!(twice.len(), 2, "{twice:?}");
+    assert!(twice[0].lo_hz > 0.97 && twice[0].hi_hz < 1.1, "{twice:?}");
+    assert!((twice[1].lo_hz - 1.9).abs() < 0.03 && (twice[1].hi_hz - 3.7).abs() < 0.04);
+    // The best ratio is at the lever's zero, the worst at the top of the sweep.
+    let wz_hz = (1.0f64 / (0.001 * 11.1 * 10.1)).sqrt();
+    let best = result.min_ratio.unwrap();
+    assert!((best.frequency_hz / wz_hz - 1.0).abs() < 1e-8, "{best:?}");
+    assert!(best.ratio < 1e-6);
+    assert_eq!(result.max_ratio.unwrap().frequency_hz, 100.0);
+}
+
+/// A naive independent search: local extrema of `t` on a grid of its own, each refined by
+/// golden-section search on `ln f`.
+fn golden_extrema(t: impl Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Vec<(f64, f64, bool)> {
+    let grid = log_grid(from, to, n);
+    let m: Vec<f64> = grid.iter().map(|&f| t(f)).collect();
+    let mut out = Vec::new();
+    for k in 1..n - 1 {
+        let peak = m[k] > m[k - 1] && m[k] >= m[k + 1];
+        let notch = m[k] < m[k - 1] && m[k] <= m[k + 1];
+        if !(peak || notch) {
+            continue;
+        }
+        let sign = if peak { -1.0 } else { 1.0 };
+        let g = |x: f64| sign * t(x.exp());
+        let (mut a, mut b) = (grid[k - 1].ln(), grid[k + 1].ln());
+        let phi = (5f64.sqrt() - 1.0) / 2.0;
+        for _ in 0..200 {
+            let (x1, x2) = (b - phi * (b - a), a + phi * (b - a));
+            if g(x1) < g(x2) {
+                b = x2;
+            } else {
+                a = x1;
+            }
+        }
+        let f = (0.5 * (a + b)).exp();
+        out.push((f, t(f), peak));
+    }
+    out
+}
+
+/// `qcar peaks`' engine on the 5-DOF model in every case, against golden-section search on
+/// the hand-written Eq. (11) (its own grid, its own solve).
+#[test]
+fn peaks_agree_with_an_independent_refined_search() {
+    use qcar::analysis::{ExtremumKind, channel_extrema};
+    for (case, alpha, mis, beta) in CASES {
+        let model = compile_model("models/paper/antiresonant_5dof.qcar", Some(case), &[]);
+        let grid = model.sweep.frequencies_hz();
+        let ours = channel_extrema(&model, 0, 0, &grid).unwrap();
+        let reference = golden_extrema(
+            |f| five_dof_reference(alpha, mis, beta, f).norm(),
+            0.1,
+            1000.0,
+            3001,
+        );
+        assert_eq!(
+            ours.len(),
+            reference.len(),
+            "{case}: {ours:?} vs {reference:?}"
+        );
+        let top = ours.iter().map(|e| e.magnitude).fold(0.0, f64::max);
+        for (e, &(f, m, peak)) in ours.iter().zip(&reference) {
+            assert_eq!(e.kind == ExtremumKind::Peak, peak, "{case}: {e:?}");
+            assert!(
+                (e.frequency_hz / f - 1.0).abs() < 1e-6,
+                "{case}: {e:?} vs reference {f} Hz"
+            );
+            assert!(
+                (e.magnitude - m).abs() <= 1e-6 * m + 1e-12 * top,
+                "{case}: {e:?} vs {m}"
+            );
+        }
+    }
+}
+
+/// `qcar tune`'s engine: the lever ratio (and the isolator mass) that put the 5-DOF
+/// model's zero on each tire resonance of the 4-DOF car, against the closed form
+/// `alpha (alpha - 1) = kis / (mis w^2)`; and a pole of the lever isolator.
+#[test]
+fn tune_places_zeros_and_poles_at_the_closed_forms() {
+    use qcar::analysis::{TuneTarget, poles, tune};
+    let four = compile_model("models/paper/quarter_car_4dof.qcar", None, &[]);
+    let mut tire: Vec<f64> = poles(&four)
+        .unwrap()
+        .iter()
+        .map(|p| p.natural_frequency_hz())
+        .filter(|&f| f > 50.0)
+        .collect();
+    tire.sort_by(f64::total_cmp);
+    assert_eq!(tire.len(), 2, "{tire:?}");
+    let path = "models/paper/antiresonant_5dof.qcar";
+    let zero = TuneTarget::Zero {
+        output: 0,
+        input: 0,
+    };
+    for (case, start, mis, beta, target) in [
+        ("fig8", 3.3, 0.5, 100.0, tire[0]),
+        ("fig9", 2.17, 0.5, 100.0, tire[1]),
+    ] {
+        let build = |v: f64| {
+            Ok(compile_model(
+                path,
+                Some(case),
+                &[("alpha", &format!("{v:e}"))],
+            ))
+        };
+        let tuned = tune(build, start, None, target, zero).unwrap();
+        let kis = (1.0 + beta) * 22e3;
+        let q = kis / (mis * (TAU * target).powi(2));
+        let exact = 0.5 * (1.0 + (1.0 + 4.0 * q).sqrt());
+        assert!(
+            (tuned.value / exact - 1.0).abs() < 1e-6,
+            "{case}: {tuned:?} vs {exact}"
+        );
+        assert!((tuned.achieved_hz / target - 1.0).abs() < 1e-9, "{tuned:?}");
+    }
+    // The isolator mass for a zero at 150 Hz under fig10's lever.
+    let build = |v: f64| {
+        Ok(compile_model(
+            path,
+            Some("fig10"),
+            &[("mis", &format!("{v:e}"))],
+        ))
+    };
+    let tuned = tune(build, 0.5, None, 150.0, zero).unwrap();
+    let exact = (1.0 + 10.0) * 22e3 / ((TAU * 150.0).powi(2) * 1.35 * 0.35);
+    assert!(
+        (tuned.value / exact - 1.0).abs() < 1e-6,
+        "{tuned:?} vs {exact}"
+    );
+    // The lever isolator's pole wp = w0 / sqrt(1 + mu alpha^2) at 0.9 Hz (w0 is 1 Hz).
+    let lever = "models/paper/lever_isolator_sdof.qcar";
+    let build = |v: f64| Ok(compile_model(lever, None, &[("alpha", &format!("{v:e}"))]));
+    let tuned = tune(build, 11.1, Some((1.0, 30.0)), 0.9, TuneTarget::Pole).unwrap();
+    let exact = ((1.0 / 0.81 - 1.0) / 0.001f64).sqrt();
+    assert!(
+        (tuned.value / exact - 1.0).abs() < 1e-6,
+        "{tuned:?} vs {exact}"
+    );
+    // A target no value reaches is an error that says where the roots are.
+    let build = |v: f64| Ok(compile_model(lever, None, &[("alpha", &format!("{v:e}"))]));
+    let err = tune(build, 11.1, Some((2.0, 30.0)), 5.0, TuneTarget::Pole).unwrap_err();
+    assert!(err.to_string().contains("no value"), "{err}");
+}
