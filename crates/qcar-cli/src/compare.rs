@@ -105,6 +105,14 @@ fn table(a: &str, b: &str, channel: &str, sweep: &str, c: &Comparison) -> String
         ("worst for A (max |A|/|B|)", &c.max_ratio),
     ] {
         if let Some(p) = p {
+            // At a zero of A the ratio refines to rounding noise.
+            if p.ratio < 1e-9 {
+                out.push_str(&format!(
+                    "{title}: ~0 (a zero of A) at {} Hz\n",
+                    num(p.frequency_hz, 7)
+                ));
+                continue;
+            }
             out.push_str(&format!(
                 "{title}: {} ({:.2} dB) at {} Hz\n",
                 num(p.ratio, 5),

@@ -101,6 +101,9 @@ fn json(model: &Model, responses: &[(&str, &str, Vec<Extremum>)]) -> String {
 pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
     let pad = " ".repeat(indent);
     let mut out = String::new();
+    // A notch on an exact zero refines to rounding noise: print it as zero.
+    let top = extrema.iter().map(|e| e.magnitude).fold(0.0, f64::max);
+    let exact_zero = |e: &Extremum| e.kind == ExtremumKind::Notch && e.magnitude < 1e-9 * top;
     for (kind, title) in [
         (ExtremumKind::Peak, "peaks"),
         (ExtremumKind::Notch, "notches"),
@@ -109,11 +112,15 @@ pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
             .iter()
             .filter(|e| e.kind == kind)
             .map(|e| {
-                vec![
-                    num(e.frequency_hz, 7),
-                    num(e.magnitude, 5),
-                    format!("{:.2}", e.db()),
-                ]
+                if exact_zero(e) {
+                    vec![num(e.frequency_hz, 7), "~0 (a zero)".into(), "-inf".into()]
+                } else {
+                    vec![
+                        num(e.frequency_hz, 7),
+                        num(e.magnitude, 5),
+                        format!("{:.2}", e.db()),
+                    ]
+                }
             })
             .collect();
         if rows.is_empty() {
