@@ -20,6 +20,9 @@ pub struct Extremum {
     pub kind: ExtremumKind,
     pub frequency_hz: f64,
     pub magnitude: f64,
+    /// A peak on an undamped resonance (or a notch on an exact zero): the response is
+    /// unbounded (zero) there, and `magnitude` is only what rounding left.
+    pub singular: bool,
 }
 
 impl Extremum {
@@ -70,6 +73,7 @@ fn grid_extrema(frequency_hz: &[f64], magnitude: &[f64]) -> Vec<(usize, Extremum
                 kind,
                 frequency_hz: frequency_hz[i],
                 magnitude: b,
+                singular: false,
             },
         ));
     }
@@ -149,10 +153,19 @@ pub fn refined_extrema(
         } else {
             (x.exp(), sign * fx)
         };
+        // Refining never moves a physical extremum this far from its grid neighbours
+        // (a damping ratio of 1e-6 gives a factor of about 1e3 on a fine grid): only a
+        // root on the real frequency axis does, where rounding sets the value.
+        let neighbours = samples[i - 1].max(samples[i + 1]);
+        let singular = match grid.kind {
+            ExtremumKind::Peak => value > 1e6 * neighbours || !value.is_finite(),
+            ExtremumKind::Notch => value < 1e-6 * samples[i - 1].min(samples[i + 1]),
+        };
         let e = Extremum {
             kind: grid.kind,
             frequency_hz,
             magnitude: value,
+            singular,
         };
         // Two grid extrema can refine to the same point on a flat top; keep one.
         if out.last().is_some_and(|p| {

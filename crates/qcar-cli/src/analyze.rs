@@ -3,7 +3,7 @@
 use crate::load::load;
 use crate::text::{num, table};
 use crate::{AnalyzeArgs, Failure, PlotKind, Scale, SweepArgs};
-use qcar::analysis::{ExtremumKind, find_extrema};
+use qcar::analysis::{ExtremumKind, channel_extrema};
 use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
@@ -134,7 +134,8 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             }
             Err(e) => out.push_str(&format!("  zeros: not computed: {e}\n")),
         }
-        let extrema = find_extrema(&frf.frequency_hz, &mags);
+        let extrema = channel_extrema(model, o, i, &frf.frequency_hz)
+            .map_err(|e| Failure::Numerical(e.to_string()))?;
         for (kind, title) in [
             (ExtremumKind::Peak, "peaks"),
             (ExtremumKind::Notch, "notches"),
@@ -143,6 +144,9 @@ pub fn report(model: &Model) -> Result<String, Failure> {
                 .iter()
                 .filter(|e| e.kind == kind)
                 .map(|e| {
+                    if let Some((mag, db)) = crate::peaks::singular_cells(e) {
+                        return vec![num(e.frequency_hz, 4), mag, db];
+                    }
                     vec![
                         num(e.frequency_hz, 4),
                         num(e.magnitude, 4),

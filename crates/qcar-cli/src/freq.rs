@@ -13,15 +13,15 @@ const UNITS: &[(&str, f64)] = &[
     ("rpm", 1.0 / 60.0),
 ];
 
-/// A frequency in Hz; positive and finite.
+/// A frequency in Hz; finite and not negative (0 Hz is the static response).
 pub fn parse_hz(text: &str) -> Result<f64, String> {
     let (value, unit) = split_unit(text)?;
     let hz = match unit {
         None => value,
         Some(unit) => value * unit_hz(unit)?,
     };
-    if !(hz.is_finite() && hz > 0.0) {
-        return Err(format!("`{}`: a frequency must be positive", text.trim()));
+    if !(hz.is_finite() && hz >= 0.0) {
+        return Err(format!("`{}`: a frequency cannot be negative", text.trim()));
     }
     Ok(hz)
 }
@@ -120,8 +120,8 @@ mod tests {
                 .unwrap_err()
                 .contains("unknown frequency unit `N`")
         );
-        assert!(parse_hz("-3 Hz").unwrap_err().contains("positive"));
-        assert!(parse_hz("0").unwrap_err().contains("positive"));
+        assert!(parse_hz("-3 Hz").unwrap_err().contains("negative"));
+        assert_eq!(parse_hz("0"), Ok(0.0));
     }
 
     #[test]

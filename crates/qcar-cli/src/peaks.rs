@@ -68,6 +68,7 @@ pub fn extrema_json(extrema: &[Extremum], kind: ExtremumKind) -> serde_json::Val
                 "frequency_hz": e.frequency_hz,
                 "magnitude": e.magnitude,
                 "db": e.db(),
+                "singular": e.singular,
             })
         })
         .collect()
@@ -101,9 +102,6 @@ fn json(model: &Model, responses: &[(&str, &str, Vec<Extremum>)]) -> String {
 pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
     let pad = " ".repeat(indent);
     let mut out = String::new();
-    // A notch on an exact zero refines to rounding noise: print it as zero.
-    let top = extrema.iter().map(|e| e.magnitude).fold(0.0, f64::max);
-    let exact_zero = |e: &Extremum| e.kind == ExtremumKind::Notch && e.magnitude < 1e-9 * top;
     for (kind, title) in [
         (ExtremumKind::Peak, "peaks"),
         (ExtremumKind::Notch, "notches"),
@@ -112,8 +110,8 @@ pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
             .iter()
             .filter(|e| e.kind == kind)
             .map(|e| {
-                if exact_zero(e) {
-                    vec![num(e.frequency_hz, 7), "~0 (a zero)".into(), "-inf".into()]
+                if let Some((mag, db)) = singular_cells(e) {
+                    vec![num(e.frequency_hz, 7), mag, db]
                 } else {
                     vec![
                         num(e.frequency_hz, 7),
@@ -131,4 +129,14 @@ pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
         }
     }
     out
+}
+
+/// How a table shows an extremum on a root of the real frequency axis, whose value is
+/// only rounding: `None` for an ordinary one.
+pub fn singular_cells(e: &Extremum) -> Option<(String, String)> {
+    match (e.singular, e.kind) {
+        (false, _) => None,
+        (true, ExtremumKind::Peak) => Some(("~inf (undamped)".into(), "inf".into())),
+        (true, ExtremumKind::Notch) => Some(("~0 (a zero)".into(), "-inf".into())),
+    }
 }

@@ -144,6 +144,7 @@ fn row(
             kind: ExtremumKind::Peak,
             frequency_hz: f,
             magnitude: channel.magnitude(f),
+            singular: false,
         });
         extrema
             .iter()
@@ -294,6 +295,7 @@ fn extremum_json(e: &Option<Extremum>) -> serde_json::Value {
             "frequency_hz": e.frequency_hz,
             "magnitude": e.magnitude,
             "db": e.db(),
+            "singular": e.singular,
         }),
         None => serde_json::Value::Null,
     }
@@ -422,6 +424,7 @@ fn csv(rows: &[Row], wants: &impl Fn(Metric) -> bool, header: bool) -> String {
 fn human(name: &str, rows: &[Row], wants: &impl Fn(Metric) -> bool) -> String {
     let mut header = vec![name.to_string()];
     let peak_cell = |e: &Option<Extremum>| match e {
+        Some(e) if e.singular => format!("unbounded @ {} Hz", num(e.frequency_hz, 5)),
         Some(e) => format!("{:.2} dB @ {} Hz", e.db(), num(e.frequency_hz, 5)),
         None => "-".into(),
     };
