@@ -23,4 +23,4 @@ pub use peaks::{
     refined_extrema,
 };
 pub use solve1d::{brent_min, brent_root};
-pub use tune::{TUNE_TOL, TuneError, TuneTarget, Tuned, root_frequencies, tune};
+pub use tune::{TUNE_TOL, TuneError, TuneTarget, Tuned, root_frequencies, tune, tune_measure};

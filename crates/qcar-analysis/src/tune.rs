@@ -43,6 +43,13 @@ pub enum TuneError {
         /// The lowest and highest root frequencies seen (Hz).
         seen_hz: Option<(f64, f64)>,
     },
+    /// No value in the searched range takes the measure across the target.
+    MeasureNotReached {
+        lo: f64,
+        hi: f64,
+        /// The lowest and highest values of the measure seen.
+        seen: Option<(f64, f64)>,
+    },
     /// The root finder ended farther from the target than asked.
     NotConverged {
         value: f64,
@@ -64,6 +71,16 @@ impl std::fmt::Display for TuneError {
                 )?;
                 if let Some((a, b)) = seen_hz {
                     write!(f, " (the roots seen lie between {a:.6} Hz and {b:.6} Hz)")?;
+                }
+                Ok(())
+            }
+            TuneError::MeasureNotReached { lo, hi, seen } => {
+                write!(
+                    f,
+                    "no value in [{lo:e}, {hi:e}] takes the measure to the target"
+                )?;
+                if let Some((a, b)) = seen {
+                    write!(f, " (it stays between {a:.6} and {b:.6})")?;
                 }
                 Ok(())
             }
@@ -240,4 +257,98 @@ pub fn root_frequencies(model: &Model, target: TuneTarget) -> Result<Vec<f64>, E
         .filter(|s| s.im > 1e-9 * s.norm())
         .map(|s| s.norm() / std::f64::consts::TAU)
         .collect())
+}
+
+/// Finds the value of a parameter at which a scalar measure of the model (say, the peak of
+/// |T| in a band, in dB) equals `target`: widening from `start` by factors of 2 (or scanning
+/// `range`) until the measure crosses the target, then Brent's root finder. The measure
+/// must be continuous in the parameter between the bracket's ends.
+pub fn tune_measure(
+    mut measure: impl FnMut(f64) -> Result<f64, TuneError>,
+    start: f64,
+    range: Option<(f64, f64)>,
+    target: f64,
+) -> Result<(f64, f64, usize), TuneError> {
+    let mut evaluations = 0usize;
+    let mut seen: Option<(f64, f64)> = None;
+    let mut eval = |v: f64| -> Result<f64, TuneError> {
+        evaluations += 1;
+        let m = measure(v)?;
+        if m.is_finite() {
+            seen = Some(seen.map_or((m, m), |(a, b)| (a.min(m), b.max(m))));
+        }
+        Ok(m - target)
+    };
+    let mut bracket = None;
+    match range {
+        Some((lo, hi)) => {
+            let n = 17;
+            let log = lo > 0.0 && hi > 0.0;
+            let mut prev: Option<(f64, f64)> = None;
+            for k in 0..n {
+                let t = k as f64 / (n - 1) as f64;
+                let v = if log {
+                    lo * (hi / lo).powf(t)
+                } else {
+                    lo + t * (hi - lo)
+                };
+                let d = eval(v)?;
+                if let Some((pv, pd)) = prev
+                    && (pd <= 0.0) != (d <= 0.0)
+                {
+                    bracket = Some((pv, v));
+                    break;
+                }
+                prev = Some((v, d));
+            }
+        }
+        None => {
+            let d0 = eval(start)?;
+            let (mut up, mut down) = (start, start);
+            for k in 1..=40 {
+                let scale = 2f64.powi(k);
+                for (side, value) in [(&mut up, start * scale), (&mut down, start / scale)] {
+                    if bracket.is_some() {
+                        break;
+                    }
+                    let Ok(d) = eval(value) else { continue };
+                    if (d <= 0.0) != (d0 <= 0.0) {
+                        bracket = Some((*side, value));
+                    }
+                    *side = value;
+                }
+                if bracket.is_some() {
+                    break;
+                }
+            }
+        }
+    }
+    let Some((a, b)) = bracket else {
+        let (lo, hi) = range.unwrap_or((start / 2f64.powi(40), start * 2f64.powi(40)));
+        return Err(TuneError::MeasureNotReached {
+            lo: lo.min(hi),
+            hi: lo.max(hi),
+            seen,
+        });
+    };
+    let mut failure = None;
+    let xtol = 1e-13 * a.abs().max(b.abs());
+    let value = brent_root(
+        |v| match eval(v) {
+            Ok(d) => d,
+            Err(e) => {
+                failure.get_or_insert(e);
+                f64::NAN
+            }
+        },
+        a,
+        b,
+        xtol,
+    );
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let value = value.unwrap_or(0.5 * (a + b));
+    let achieved = eval(value)? + target;
+    Ok((value, achieved, evaluations))
 }

@@ -14,8 +14,11 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
             args.factor
         )));
     }
-    let open = |r: &str| Project::open(r, args.case.as_deref(), &args.set, args.diagnostic_format);
-    let (pa, pb) = (open(&args.a)?, open(&args.b)?);
+    let open = |r: &str, own: &[String]| {
+        let set: Vec<String> = args.set.iter().chain(own).cloned().collect();
+        Project::open(r, args.case.as_deref(), &set, args.diagnostic_format)
+    };
+    let (pa, pb) = (open(&args.a, &args.set_a)?, open(&args.b, &args.set_b)?);
     let (la, lb) = (pa.load()?, pb.load()?);
     let (ma, mb) = (&la.model, &lb.model);
     let (oa, ia) = pick_channel(ma, &args.channel)?;

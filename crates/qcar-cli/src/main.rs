@@ -137,6 +137,12 @@ pub struct CompareArgs {
     /// Override a param in both models: NAME=EXPR (repeatable).
     #[arg(long = "set", value_name = "NAME=EXPR")]
     pub set: Vec<String>,
+    /// Override a param in model A only (repeatable).
+    #[arg(long = "set-a", value_name = "NAME=EXPR")]
+    pub set_a: Vec<String>,
+    /// Override a param in model B only (repeatable).
+    #[arg(long = "set-b", value_name = "NAME=EXPR")]
+    pub set_b: Vec<String>,
     /// The frequency grid (default: model A's sweep).
     #[command(flatten)]
     pub sweep: SweepArgs,
@@ -147,7 +153,7 @@ pub struct CompareArgs {
 }
 
 #[derive(Args, Debug)]
-#[command(group(clap::ArgGroup::new("target").required(true).args(["zero_at", "pole_at"])))]
+#[command(group(clap::ArgGroup::new("target").required(true).args(["zero_at", "pole_at", "peak_at"])))]
 pub struct TuneArgs {
     #[command(flatten)]
     pub model: ModelArgs,
@@ -160,6 +166,12 @@ pub struct TuneArgs {
     /// Put a pole of the model at this frequency (natural frequency |s|/2pi).
     #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
     pub pole_at: Option<f64>,
+    /// Make the largest |T| in --band equal this level: dB (`7`, `7dB`).
+    #[arg(long, value_name = "DB", value_parser = parse_db, allow_hyphen_values = true)]
+    pub peak_at: Option<f64>,
+    /// The band of --peak-at (default: the whole sweep), e.g. 0..20Hz.
+    #[arg(long, value_name = "LO..HI", value_parser = freq::parse_band_hz)]
+    pub band: Option<(f64, f64)>,
     /// Search the param only in LO..HI (SI values); default: widen from its value by
     /// factors of 2.
     #[arg(long, value_name = "LO..HI")]
@@ -243,6 +255,9 @@ pub struct PlotArgs {
     /// Override a param in every model: NAME=EXPR (repeatable).
     #[arg(long = "set", value_name = "NAME=EXPR")]
     pub set: Vec<String>,
+    /// One curve per value of a param: NAME=V1,V2,... or NAME=LO..HI:N[:log].
+    #[arg(long, value_name = "NAME=VALUES")]
+    pub param: Option<String>,
     /// The figure's title (default: the models' names).
     #[arg(long)]
     pub title: Option<String>,
@@ -366,6 +381,17 @@ pub enum FrfFormat {
     Table,
     Csv,
     Json,
+}
+
+/// A level in dB: `7`, `7dB`, `-3.5 dB`.
+fn parse_db(text: &str) -> Result<f64, String> {
+    let t = text.trim();
+    let number = t.strip_suffix("dB").unwrap_or(t).trim();
+    number
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("`{t}`: expected a level in dB, e.g. 7 or 7dB"))
 }
 
 /// Why a command failed, and so which exit code it gets.

@@ -46,18 +46,48 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         let model = project.load()?.model;
         let (o, i) = pick_channel(&model, &args.channel)?;
         channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
-        curves.push(curve(
-            &model,
-            project.label(&model),
-            o,
-            i,
-            &args.sweep,
-            args.kind,
-        )?);
+        let Some(param) = &args.param else {
+            let label = project.label(&model);
+            curves.push(curve(&model, label, o, i, &args.sweep, args.kind)?);
+            continue;
+        };
+        // One curve per value of the param.
+        let (name, values) = crate::study::parse_values(param)?;
+        for value in values {
+            let varied = project
+                .compile(&[(name.clone(), value.clone())], false)
+                .map_err(|f| match f {
+                    Failure::Usage(m) => Failure::Usage(format!("{name}={value}: {m}")),
+                    other => other,
+                })?
+                .model;
+            let shown = varied
+                .param(&name)
+                .map_or(value.clone(), |p| crate::text::num(p.value, 4));
+            let label = format!("{} {name}={shown}", project.label(&varied));
+            curves.push(curve(&varied, label, o, i, &args.sweep, args.kind)?);
+        }
     }
     let title = args.title.clone().unwrap_or_else(|| {
-        let names: Vec<&str> = curves.iter().map(|c| c.label.as_str()).collect();
-        names.join(" vs ")
+        let mut names: Vec<String> = Vec::new();
+        for model_ref in &args.models {
+            let (path, case) = crate::load::split_model_ref(model_ref);
+            let stem = path
+                .file_stem()
+                .map_or(String::new(), |s| s.to_string_lossy().into());
+            let name = match case.or_else(|| args.case.clone()) {
+                Some(case) => format!("{stem}@{case}"),
+                None => stem,
+            };
+            if !names.contains(&name) {
+                names.push(name);
+            }
+        }
+        let mut title = names.join(" vs ");
+        if let Some(param) = &args.param {
+            title.push_str(&format!(", {}", param.replace('=', " = ")));
+        }
+        title
     });
     let figure = Figure {
         title,

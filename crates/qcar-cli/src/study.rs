@@ -133,27 +133,7 @@ fn row(
     let numerical = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
     let extrema = channel_extrema(model, o, i, grid).map_err(numerical)?;
     let mut channel = ChannelResponse::new(model, o, i).map_err(numerical)?;
-    let (g0, g1) = (grid[0], grid[grid.len() - 1]);
-    // The largest |T| in a band: its refined peaks, or an end of the band.
-    let mut largest = |(lo, hi): (f64, f64)| -> Option<Extremum> {
-        let (lo, hi) = (lo.max(g0), hi.min(g1));
-        if lo > hi {
-            return None;
-        }
-        let ends = [lo, hi].map(|f| Extremum {
-            kind: ExtremumKind::Peak,
-            frequency_hz: f,
-            magnitude: channel.magnitude(f),
-            singular: false,
-        });
-        extrema
-            .iter()
-            .filter(|e| e.kind == ExtremumKind::Peak && (lo..=hi).contains(&e.frequency_hz))
-            .copied()
-            .chain(ends)
-            .filter(|e| e.magnitude.is_finite())
-            .max_by(|a, b| a.magnitude.total_cmp(&b.magnitude))
-    };
+    let mut largest = |b: (f64, f64)| band_max(&extrema, &mut channel, grid, b);
     let in_band = |kind| -> Vec<Extremum> {
         extrema
             .iter()
@@ -203,8 +183,36 @@ fn row(
     })
 }
 
+/// The largest |T| in a band (clipped to the grid): its largest refined peak, or an end
+/// of the band when |T| is larger there.
+pub fn band_max(
+    extrema: &[Extremum],
+    channel: &mut ChannelResponse<'_>,
+    grid: &[f64],
+    (lo, hi): (f64, f64),
+) -> Option<Extremum> {
+    let (g0, g1) = (*grid.first()?, *grid.last()?);
+    let (lo, hi) = (lo.max(g0), hi.min(g1));
+    if lo > hi {
+        return None;
+    }
+    let ends = [lo, hi].map(|f| Extremum {
+        kind: ExtremumKind::Peak,
+        frequency_hz: f,
+        magnitude: channel.magnitude(f),
+        singular: false,
+    });
+    extrema
+        .iter()
+        .filter(|e| e.kind == ExtremumKind::Peak && (lo..=hi).contains(&e.frequency_hz))
+        .copied()
+        .chain(ends)
+        .filter(|e| e.magnitude.is_finite())
+        .max_by(|a, b| a.magnitude.total_cmp(&b.magnitude))
+}
+
 /// `NAME=V1,V2,...` or `NAME=LO..HI:N[:log]` -> the name and each value's expression text.
-fn parse_values(text: &str) -> Result<(String, Vec<String>), Failure> {
+pub fn parse_values(text: &str) -> Result<(String, Vec<String>), Failure> {
     let usage = |why: &str| {
         Failure::Usage(format!(
             "--param {text}: {why} (expected NAME=V1,V2,... or NAME=LO..HI:N or NAME=LO..HI:N:log)"

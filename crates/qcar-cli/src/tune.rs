@@ -4,9 +4,13 @@
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::Project;
 use crate::peaks::{extrema_json, extrema_table};
+use crate::study::band_max;
 use crate::text::{num, quantity};
 use crate::{Failure, TableFormat, TuneArgs};
-use qcar::analysis::{ExtremumKind, TuneTarget, channel_extrema, tune};
+use qcar::analysis::{
+    ChannelResponse, Extremum, ExtremumKind, TuneError, TuneTarget, channel_extrema, tune,
+    tune_measure,
+};
 use qcar::model::units::Dim;
 use qcar::syntax::suggest;
 
@@ -20,6 +24,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     let base = project.load()?.model;
     let (o, i) = pick_channel(&base, &args.channel)?;
     let (target_hz, target, noun) = match (args.zero_at, args.pole_at) {
+        (None, None) => return run_peak(args, &project, &base, o, i),
         (Some(f), _) => (
             f,
             TuneTarget::Zero {
@@ -29,10 +34,209 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             "zero",
         ),
         (None, Some(f)) => (f, TuneTarget::Pole, "pole"),
-        (None, None) => unreachable!("clap requires --zero-at or --pole-at"),
     };
     let name = args.param.as_str();
     let range = args.range.as_deref().map(parse_range).transpose()?;
+    let (start, dim) = start_value(args, &base, range)?;
+    let build = builder(&project, name);
+    let tuned = tune(&build, start, range, target_hz, target)
+        .map_err(|e| Failure::Numerical(format!("cannot put a {noun} at {target_hz} Hz: {e}")))?;
+    let after = build(tuned.value).map_err(Failure::Numerical)?;
+    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
+    let grid = sweep.frequencies_hz();
+    let extrema = |m: &qcar::Model| {
+        channel_extrema(m, o, i, &grid).map_err(|e| Failure::Numerical(e.to_string()))
+    };
+    let (before_x, after_x) = (extrema(&base)?, extrema(&after)?);
+    let channel = format!("{} / {}", base.outputs[o].name, base.inputs[i].name);
+    let text = match args.format {
+        TableFormat::Json => {
+            let mut doc = serde_json::json!({
+                "param": name,
+                "value": tuned.value,
+                "start": start,
+            });
+            doc[format!("{noun}_hz")] = tuned.achieved_hz.into();
+            doc["target_hz"] = target_hz.into();
+            doc["channel"] = channel.into();
+            doc["evaluations"] = tuned.evaluations.into();
+            before_after_json(&mut doc, &before_x, &after_x);
+            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+        }
+        TableFormat::Table => {
+            let what = match target {
+                TuneTarget::Zero { .. } => format!("a zero of {channel}"),
+                TuneTarget::Pole => "a pole".to_string(),
+            };
+            let mut out = format!(
+                "{}: {name} puts {what} at {} Hz\n\n",
+                project.label(&base),
+                num(target_hz, 9)
+            );
+            out.push_str(&format!(
+                "  {name} = {}   (was {})\n",
+                quantity_precise(tuned.value, dim),
+                quantity(start, dim)
+            ));
+            out.push_str(&format!(
+                "  {noun} at {} Hz (relative error {:.1e}), {} models solved\n",
+                num(tuned.achieved_hz, 10),
+                (tuned.achieved_hz / target_hz - 1.0).abs(),
+                tuned.evaluations
+            ));
+            out.push_str(&before_after_table(
+                name,
+                dim,
+                start,
+                tuned.value,
+                &channel,
+                &before_x,
+                &after_x,
+            ));
+            out
+        }
+    };
+    crate::emit(&text)
+}
+
+/// `--peak-at DB`: the value that makes the largest |T| in the band equal the level.
+fn run_peak(
+    args: &TuneArgs,
+    project: &Project,
+    base: &qcar::Model,
+    o: usize,
+    i: usize,
+) -> Result<(), Failure> {
+    let target_db = args.peak_at.expect("clap requires one target");
+    let name = args.param.as_str();
+    let range = args.range.as_deref().map(parse_range).transpose()?;
+    let (start, dim) = start_value(args, base, range)?;
+    let build = builder(project, name);
+    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
+    let grid = sweep.frequencies_hz();
+    let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
+    let peak = |m: &qcar::Model| -> Result<(Vec<Extremum>, Option<Extremum>), String> {
+        let x = channel_extrema(m, o, i, &grid).map_err(|e| e.to_string())?;
+        let mut ch = ChannelResponse::new(m, o, i).map_err(|e| e.to_string())?;
+        let top = band_max(&x, &mut ch, &grid, band);
+        Ok((x, top))
+    };
+    let measure = |value: f64| -> Result<f64, TuneError> {
+        let model = build(value).map_err(|message| TuneError::Model { value, message })?;
+        let (_, top) = peak(&model).map_err(|message| TuneError::Model { value, message })?;
+        Ok(top.map_or(f64::NAN, |e| e.db()))
+    };
+    let (value, achieved_db, evaluations) = tune_measure(measure, start, range, target_db)
+        .map_err(|e| {
+            Failure::Numerical(format!(
+                "cannot bring the peak in {}..{} Hz to {target_db} dB: {e}",
+                num(band.0, 6),
+                num(band.1, 6)
+            ))
+        })?;
+    if (achieved_db - target_db).abs() > 1e-6 {
+        return Err(Failure::Numerical(format!(
+            "the search for {name} stopped at {value:e} with the peak at {achieved_db} dB, not {target_db} dB"
+        )));
+    }
+    let after = build(value).map_err(Failure::Numerical)?;
+    let (before_x, _) = peak(base).map_err(Failure::Numerical)?;
+    let (after_x, top) = peak(&after).map_err(Failure::Numerical)?;
+    let top = top.expect("the measure was finite");
+    let channel = format!("{} / {}", base.outputs[o].name, base.inputs[i].name);
+    let text = match args.format {
+        TableFormat::Json => {
+            let mut doc = serde_json::json!({
+                "param": name,
+                "value": value,
+                "start": start,
+                "peak_db": achieved_db,
+                "target_db": target_db,
+                "peak_hz": top.frequency_hz,
+                "band_hz": [band.0, band.1],
+                "channel": channel,
+                "evaluations": evaluations,
+            });
+            before_after_json(&mut doc, &before_x, &after_x);
+            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+        }
+        TableFormat::Table => {
+            let mut out = format!(
+                "{}: {name} brings the largest |{channel}| in {}..{} Hz to {target_db} dB\n\n",
+                project.label(base),
+                num(band.0, 6),
+                num(band.1, 6)
+            );
+            out.push_str(&format!(
+                "  {name} = {}   (was {})\n",
+                quantity_precise(value, dim),
+                quantity(start, dim)
+            ));
+            out.push_str(&format!(
+                "  peak {:.6} dB at {} Hz, {evaluations} models solved\n",
+                achieved_db,
+                num(top.frequency_hz, 7)
+            ));
+            out.push_str(&before_after_table(
+                name, dim, start, value, &channel, &before_x, &after_x,
+            ));
+            out
+        }
+    };
+    crate::emit(&text)
+}
+
+fn before_after_json(doc: &mut serde_json::Value, before: &[Extremum], after: &[Extremum]) {
+    for (key, x) in [("before", before), ("after", after)] {
+        doc[key] = serde_json::json!({
+            "peaks": extrema_json(x, ExtremumKind::Peak),
+            "notches": extrema_json(x, ExtremumKind::Notch),
+        });
+    }
+}
+
+fn before_after_table(
+    name: &str,
+    dim: Dim,
+    start: f64,
+    value: f64,
+    channel: &str,
+    before: &[Extremum],
+    after: &[Extremum],
+) -> String {
+    let mut out = format!("\nbefore ({name} = {}), {channel}\n", quantity(start, dim));
+    out.push_str(&extrema_table(before, 2));
+    out.push_str(&format!(
+        "\nafter ({name} = {}), {channel}\n",
+        quantity(value, dim)
+    ));
+    out.push_str(&extrema_table(after, 2));
+    out
+}
+
+/// Compiles the model with the param at a value, quietly; a failure as one line.
+fn builder<'p>(
+    project: &'p Project,
+    name: &'p str,
+) -> impl Fn(f64) -> Result<qcar::Model, String> + 'p {
+    move |value: f64| {
+        project
+            .compile(&[(name.to_string(), format!("{value:e}"))], false)
+            .map(|l| l.model)
+            .map_err(|f| match f {
+                Failure::Usage(m) | Failure::Numerical(m) => m,
+                Failure::Invalid => "the model does not compile".to_string(),
+            })
+    }
+}
+
+/// The param's value in the model (the search's start) and its dimension.
+fn start_value(
+    args: &TuneArgs,
+    base: &qcar::Model,
+    range: Option<(f64, f64)>,
+) -> Result<(f64, Dim), Failure> {
+    let name = args.param.as_str();
     let (start, dim) = match base.param(name) {
         Some(p) => (p.value, p.dim),
         None => {
@@ -57,79 +261,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             "`{name}` is 0, so there is no scale to search from: give --range LO..HI"
         )));
     }
-    let build = |value: f64| {
-        project
-            .compile(&[(name.to_string(), format!("{value:e}"))], false)
-            .map(|l| l.model)
-            .map_err(|f| match f {
-                Failure::Usage(m) | Failure::Numerical(m) => m,
-                Failure::Invalid => "the model does not compile".to_string(),
-            })
-    };
-    let tuned = tune(build, start, range, target_hz, target)
-        .map_err(|e| Failure::Numerical(format!("cannot put a {noun} at {target_hz} Hz: {e}")))?;
-    let after = build(tuned.value).map_err(Failure::Numerical)?;
-    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
-    let grid = sweep.frequencies_hz();
-    let extrema = |m: &qcar::Model| {
-        channel_extrema(m, o, i, &grid).map_err(|e| Failure::Numerical(e.to_string()))
-    };
-    let (before_x, after_x) = (extrema(&base)?, extrema(&after)?);
-    let channel = format!("{} / {}", base.outputs[o].name, base.inputs[i].name);
-    let text = match args.format {
-        TableFormat::Json => {
-            let mut doc = serde_json::json!({
-                "param": name,
-                "value": tuned.value,
-                "start": start,
-            });
-            doc[format!("{noun}_hz")] = tuned.achieved_hz.into();
-            doc["target_hz"] = target_hz.into();
-            doc["channel"] = channel.into();
-            doc["evaluations"] = tuned.evaluations.into();
-            for (key, x) in [("before", &before_x), ("after", &after_x)] {
-                doc[key] = serde_json::json!({
-                    "peaks": extrema_json(x, ExtremumKind::Peak),
-                    "notches": extrema_json(x, ExtremumKind::Notch),
-                });
-            }
-            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
-        }
-        TableFormat::Table => {
-            let what = match target {
-                TuneTarget::Zero { .. } => format!("a zero of {channel}"),
-                TuneTarget::Pole => "a pole".to_string(),
-            };
-            let mut out = format!(
-                "{}: {name} puts {what} at {} Hz\n\n",
-                project.label(&base),
-                num(target_hz, 9)
-            );
-            out.push_str(&format!(
-                "  {name} = {}   (was {})\n",
-                quantity_precise(tuned.value, dim),
-                quantity(start, dim)
-            ));
-            out.push_str(&format!(
-                "  {noun} at {} Hz (relative error {:.1e}), {} models solved\n",
-                num(tuned.achieved_hz, 10),
-                (tuned.achieved_hz / target_hz - 1.0).abs(),
-                tuned.evaluations
-            ));
-            out.push_str(&format!(
-                "\nbefore ({name} = {}), {channel}\n",
-                quantity(start, dim)
-            ));
-            out.push_str(&extrema_table(&before_x, 2));
-            out.push_str(&format!(
-                "\nafter ({name} = {}), {channel}\n",
-                quantity(tuned.value, dim)
-            ));
-            out.push_str(&extrema_table(&after_x, 2));
-            out
-        }
-    };
-    crate::emit(&text)
+    Ok((start, dim))
 }
 
 /// A value with ten significant digits, and its unit.
