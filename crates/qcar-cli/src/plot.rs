@@ -36,6 +36,7 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
     let size = parse_size(&args.size)?;
     let mut curves = Vec::new();
     let mut channel_name = String::new();
+    let mut varied_any = false;
     for model_ref in &args.models {
         let project = Project::open(
             model_ref,
@@ -46,13 +47,17 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         let model = project.load()?.model;
         let (o, i) = pick_channel(&model, &args.channel)?;
         channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
-        let Some(param) = &args.param else {
+        // One curve per value of the param, for the models that have it.
+        let study = match &args.param {
+            Some(param) => Some(crate::study::parse_values(param)?),
+            None => None,
+        };
+        let Some((name, values)) = study.filter(|(name, _)| model.param(name).is_some()) else {
             let label = project.label(&model);
             curves.push(curve(&model, label, o, i, &args.sweep, args.kind)?);
             continue;
         };
-        // One curve per value of the param.
-        let (name, values) = crate::study::parse_values(param)?;
+        varied_any = true;
         for value in values {
             let varied = project
                 .compile(&[(name.clone(), value.clone())], false)
@@ -67,6 +72,14 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
             let label = format!("{} {name}={shown}", project.label(&varied));
             curves.push(curve(&varied, label, o, i, &args.sweep, args.kind)?);
         }
+    }
+    if let Some(param) = &args.param
+        && !varied_any
+    {
+        let name = param.split('=').next().unwrap_or(param).trim();
+        return Err(Failure::Usage(format!(
+            "--param {param}: none of the models has a param `{name}`"
+        )));
     }
     let title = args.title.clone().unwrap_or_else(|| {
         let mut names: Vec<String> = Vec::new();
