@@ -1,6 +1,9 @@
 //! End-to-end: the design-study commands (`peaks`, `compare`, `tune`, `sweep`, `plot`),
 //! frequencies with units and `MODEL@CASE` references, through the built binary.
 
+mod common;
+
+use common::paper::{five_dof_reference, golden_extrema};
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -326,4 +329,46 @@ fn plot_writes_readable_svg_and_png() {
     assert_eq!(read_png(&from_analyze).0, 900);
     usage_error(&["plot", LEVER, "-o", "x.pdf"], "must end in .svg or .png");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The study beyond the paper (docs/tutorial.md): the softest isolator stage (smallest
+/// beta) whose ride peak stays at a limit. `tune --peak-at` against golden-section search
+/// on the hand-written Eq. (11).
+#[test]
+fn tune_peak_at_finds_the_softest_isolator_for_a_ride_limit() {
+    let doc = json(&[
+        "tune",
+        &format!("{FIVE}@fig11"),
+        "--param",
+        "beta",
+        "--peak-at",
+        "6.77dB",
+        "--band",
+        "0..20Hz",
+        "--format",
+        "json",
+    ]);
+    let beta = f(&doc["value"]);
+    assert!((f(&doc["peak_db"]) - 6.77).abs() < 1e-6, "{doc}");
+    // The largest |T| below 20 Hz, from the reference.
+    let band_peak_db = |beta: f64, lo: f64, hi: f64| {
+        let t = |f: f64| five_dof_reference(2.3, 0.05, beta, f).norm();
+        golden_extrema(t, lo, hi, 1500)
+            .iter()
+            .filter(|e| e.2)
+            .map(|e| e.1)
+            .chain([t(lo), t(hi)])
+            .fold(0.0, f64::max)
+            .log10()
+            * 20.0
+    };
+    let ride = band_peak_db(beta, 0.1, 20.0);
+    assert!(
+        (ride - 6.77).abs() < 1e-6,
+        "beta {beta}: ride peak {ride} dB"
+    );
+    // The trade-off: a softer stage isolates the tire band better and rides worse.
+    let tire = |b: f64| band_peak_db(b, 100.0, 250.0);
+    assert!(tire(4.0) < tire(beta) && tire(beta) < tire(100.0));
+    assert!(band_peak_db(4.0, 0.1, 20.0) > 6.77 && band_peak_db(100.0, 0.1, 20.0) < 6.77);
 }

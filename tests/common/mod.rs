@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod networks;
+pub mod paper;
 
 use qcar::c64;
 use qcar::faer::Mat;
