@@ -67,7 +67,7 @@ impl std::fmt::Display for TuneError {
             TuneError::NoCrossing { lo, hi, seen_hz } => {
                 write!(
                     f,
-                    "no value in [{lo:e}, {hi:e}] moves a root across the target"
+                    "no value from {lo:.4e} to {hi:.4e} moves a root across the target"
                 )?;
                 if let Some((a, b)) = seen_hz {
                     write!(f, " (the roots seen lie between {a:.6} Hz and {b:.6} Hz)")?;
@@ -77,7 +77,7 @@ impl std::fmt::Display for TuneError {
             TuneError::MeasureNotReached { lo, hi, seen } => {
                 write!(
                     f,
-                    "no value in [{lo:e}, {hi:e}] takes the measure to the target"
+                    "no value from {lo:.4e} to {hi:.4e} takes the measure to the target"
                 )?;
                 if let Some((a, b)) = seen {
                     write!(f, " (it stays between {a:.6} and {b:.6})")?;
