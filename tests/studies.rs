@@ -372,3 +372,29 @@ fn tune_peak_at_finds_the_softest_isolator_for_a_ride_limit() {
     assert!(tire(4.0) < tire(beta) && tire(beta) < tire(100.0));
     assert!(band_peak_db(4.0, 0.1, 20.0) > 6.77 && band_peak_db(100.0, 0.1, 20.0) < 6.77);
 }
+
+#[test]
+fn study_tables_read_like_a_report() {
+    insta::assert_snapshot!(
+        "tune_alpha_fig8",
+        ok(&[
+            "tune",
+            &format!("{FIVE}@fig8"),
+            "--param",
+            "alpha",
+            "--zero-at",
+            "122.1Hz"
+        ])
+    );
+    insta::assert_snapshot!(
+        "sweep_beta_fig11",
+        ok(&[
+            "sweep",
+            &format!("{FIVE}@fig11"),
+            "--param",
+            "beta=2..200:5:log",
+            "--band",
+            "100..250Hz",
+        ])
+    );
+}

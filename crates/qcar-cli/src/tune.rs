@@ -78,10 +78,16 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
                 quantity_precise(tuned.value, dim),
                 quantity(start, dim)
             ));
+            // Below 1e-12 the error is rounding, and differs between machines.
+            let error = (tuned.achieved_hz / target_hz - 1.0).abs();
+            let error = if error < 1e-12 {
+                "< 1e-12".to_string()
+            } else {
+                format!("{error:.1e}")
+            };
             out.push_str(&format!(
-                "  {noun} at {} Hz (relative error {:.1e}), {} models solved\n",
+                "  {noun} at {} Hz (relative error {error}), {} models solved\n",
                 num(tuned.achieved_hz, 10),
-                (tuned.achieved_hz / target_hz - 1.0).abs(),
                 tuned.evaluations
             ));
             out.push_str(&before_after_table(
