@@ -1,9 +1,10 @@
 //! `qcar analyze`: the main job, a one-screen summary of a model and its responses.
 
 use crate::load::load;
-use crate::text::{num, table};
+use crate::peaks::{Digits, extrema_table_with};
+use crate::text::num;
 use crate::{AnalyzeArgs, Failure, PlotKind, Scale, SweepArgs};
-use qcar::analysis::{ExtremumKind, channel_extrema};
+use qcar::analysis::channel_extrema;
 use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
@@ -136,31 +137,12 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         }
         let extrema = channel_extrema(model, o, i, &frf.frequency_hz)
             .map_err(|e| Failure::Numerical(e.to_string()))?;
-        for (kind, title) in [
-            (ExtremumKind::Peak, "peaks"),
-            (ExtremumKind::Notch, "notches"),
-        ] {
-            let rows: Vec<Vec<String>> = extrema
-                .iter()
-                .filter(|e| e.kind == kind)
-                .map(|e| {
-                    if let Some((mag, db)) = crate::peaks::singular_cells(e) {
-                        return vec![num(e.frequency_hz, 4), mag, db];
-                    }
-                    vec![
-                        num(e.frequency_hz, 4),
-                        num(e.magnitude, 4),
-                        format!("{:.1}", e.db()),
-                    ]
-                })
-                .collect();
-            if rows.is_empty() {
-                out.push_str(&format!("  {title}: none in the sweep\n"));
-            } else {
-                out.push_str(&format!("  {title}:\n"));
-                out.push_str(&table(&["f [Hz]", "magnitude", "dB"], &rows, 4));
-            }
-        }
+        let digits = Digits {
+            frequency: 4,
+            magnitude: 4,
+            db: 1,
+        };
+        out.push_str(&extrema_table_with(&extrema, 2, digits));
         let ends = [
             (frf.frequency_hz.first(), mags.first()),
             (frf.frequency_hz.last(), mags.last()),

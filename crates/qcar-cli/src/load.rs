@@ -50,6 +50,16 @@ pub struct Project {
 }
 
 impl Project {
+    /// The model of a single-model command.
+    pub fn from_args(args: &ModelArgs) -> Result<Project, Failure> {
+        Project::open(
+            &args.model,
+            args.case.as_deref(),
+            &args.set,
+            args.diagnostic_format,
+        )
+    }
+
     /// Reads `model_ref` (`PATH` or `PATH@CASE`); `case` (from `--case`) applies when the
     /// reference names none, and must agree with it when it does.
     pub fn open(

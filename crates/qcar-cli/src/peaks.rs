@@ -98,8 +98,30 @@ fn json(model: &Model, responses: &[(&str, &str, Vec<Extremum>)]) -> String {
     serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
 }
 
+/// How many digits a table of extrema shows.
+#[derive(Debug, Clone, Copy)]
+pub struct Digits {
+    /// Significant digits of the frequency and of the magnitude.
+    pub frequency: usize,
+    pub magnitude: usize,
+    /// Decimals of the dB value.
+    pub db: usize,
+}
+
+/// Enough digits to compare refined values (`qcar peaks`, `qcar tune`).
+pub const PRECISE: Digits = Digits {
+    frequency: 7,
+    magnitude: 5,
+    db: 2,
+};
+
 /// The peaks and the notches as two small tables.
 pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
+    extrema_table_with(extrema, indent, PRECISE)
+}
+
+/// [`extrema_table`] with the given digits.
+pub fn extrema_table_with(extrema: &[Extremum], indent: usize, digits: Digits) -> String {
     let pad = " ".repeat(indent);
     let mut out = String::new();
     for (kind, title) in [
@@ -110,14 +132,14 @@ pub fn extrema_table(extrema: &[Extremum], indent: usize) -> String {
             .iter()
             .filter(|e| e.kind == kind)
             .map(|e| {
-                if let Some((mag, db)) = singular_cells(e) {
-                    vec![num(e.frequency_hz, 7), mag, db]
-                } else {
-                    vec![
-                        num(e.frequency_hz, 7),
-                        num(e.magnitude, 5),
-                        format!("{:.2}", e.db()),
-                    ]
+                let f = num(e.frequency_hz, digits.frequency);
+                match singular_cells(e) {
+                    Some((mag, db)) => vec![f, mag, db],
+                    None => vec![
+                        f,
+                        num(e.magnitude, digits.magnitude),
+                        format!("{:.*}", digits.db, e.db()),
+                    ],
                 }
             })
             .collect();

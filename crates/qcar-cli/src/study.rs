@@ -29,12 +29,7 @@ struct Row {
 }
 
 pub fn run(args: &StudyArgs) -> Result<(), Failure> {
-    let project = Project::open(
-        &args.model.model,
-        args.model.case.as_deref(),
-        &args.model.set,
-        args.model.diagnostic_format,
-    )?;
+    let project = Project::from_args(&args.model)?;
     let base = project.load()?.model;
     let (o, i) = pick_channel(&base, &args.channel)?;
     let (name, values) = parse_values(&args.param)?;

@@ -15,12 +15,7 @@ use qcar::model::units::Dim;
 use qcar::syntax::suggest;
 
 pub fn run(args: &TuneArgs) -> Result<(), Failure> {
-    let project = Project::open(
-        &args.model.model,
-        args.model.case.as_deref(),
-        &args.model.set,
-        args.model.diagnostic_format,
-    )?;
+    let project = Project::from_args(&args.model)?;
     let base = project.load()?.model;
     let (o, i) = pick_channel(&base, &args.channel)?;
     let (target_hz, target, noun) = match (args.zero_at, args.pole_at) {
