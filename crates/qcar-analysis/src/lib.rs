@@ -1,17 +1,24 @@
-//! Analyses of a compiled model: frequency response (sparse LU, one symbolic
-//! factorisation per sweep), poles, zeros and modes (dense, faer's QZ and self-adjoint
+//! Analyses of a compiled model: frequency response (a banded LU under a
+//! bandwidth-reducing order, or faer's sparse LU with one symbolic factorisation, the
+//! frequencies split across threads), poles, zeros and modes (dense, faer's QZ and self-adjoint
 //! eigen-solvers), and the peaks and notches of a response.
 //!
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
 
+mod band;
 mod eigen;
 mod frf;
+mod ordering;
 mod peaks;
 
 pub use eigen::{
     DENSE_EIGEN_LIMIT, EigenError, Mode, Pole, Zero, channel, dominant_mass, modes, pole_shape,
     poles, transfer_at, zeros,
 };
-pub use frf::{FrequencyResponse, FrfError, Response, SweepSystem, frequency_response, output_row};
+pub use frf::{
+    BAND_FILL_LIMIT, FrequencyResponse, FrfError, Response, SMALL_MODEL, Solver, SolverKind,
+    SweepOptions, SweepSystem, SweepWorkspace, frequency_response, frequency_response_with,
+    output_row,
+};
 pub use peaks::{Extremum, ExtremumKind, find_extrema};

@@ -25,6 +25,8 @@ pub use qcar_syntax as syntax;
 
 pub use faer;
 pub use faer::c64;
-pub use qcar_analysis::{FrequencyResponse, Response, frequency_response};
+pub use qcar_analysis::{
+    FrequencyResponse, Response, SweepOptions, frequency_response, frequency_response_with,
+};
 pub use qcar_model::{CompileOptions, Model, Override, compile, compile_str};
 pub use qcar_syntax::{Diagnostic, FileId, Severity, Span, parse};

@@ -1,0 +1,286 @@
+//! A complex banded LU with partial pivoting (LAPACK's `zgbtf2`/`zgbtrs` scheme, unblocked),
+//! for the frequency sweep's fast path: faer has no banded solver.
+//!
+//! Why pivoting: `Z(w) = K + i w C - w^2 M` is complex symmetric but not Hermitian nor
+//! diagonally dominant above the first resonance (the diagonal `k - w^2 m` passes through
+//! zero), so elimination without row interchanges can divide by a tiny pivot and lose every
+//! digit. Partial pivoting within the band is what LAPACK does for banded systems; it has
+//! the stability of dense partial pivoting and needs only `kl` more superdiagonals of fill.
+//!
+//! Storage is LAPACK's band layout, column-major with leading dimension
+//! `ldab = 2 kl + ku + 1`: `A[i, j]` lives at `ab[j * ldab + kl + ku + i - j]`; the first
+//! `kl` entries of each column are the fill rows that pivoting may write.
+
+use faer::c64;
+
+/// The shape of a band matrix: `n x n` with `kl` sub- and `ku` superdiagonals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BandShape {
+    pub n: usize,
+    pub kl: usize,
+    pub ku: usize,
+}
+
+impl BandShape {
+    /// The leading dimension of the factor storage, fill rows included.
+    pub fn ldab(self) -> usize {
+        2 * self.kl + self.ku + 1
+    }
+
+    /// Entries of the factor storage.
+    pub fn len(self) -> usize {
+        self.n * self.ldab()
+    }
+
+    /// Where `A[i, j]` lives in the factor storage (`|i - j|` within the band).
+    #[cfg(test)]
+    pub fn index(self, i: usize, j: usize) -> usize {
+        j * self.ldab() + self.kl + self.ku + i - j
+    }
+}
+
+/// `|re| + |im|`, the pivot size LAPACK uses (cheaper than the modulus, same ordering of
+/// magnitudes up to a factor `sqrt 2`).
+#[inline(always)]
+fn cabs1(z: c64) -> f64 {
+    z.re.abs() + z.im.abs()
+}
+
+#[inline(always)]
+fn recip(z: c64) -> c64 {
+    // Smith's algorithm would guard against overflow of re^2 + im^2; the entries of a
+    // dynamic stiffness are far from 1e154, so the plain formula is exact enough.
+    let d = z.re * z.re + z.im * z.im;
+    c64::new(z.re / d, -z.im / d)
+}
+
+/// Factors the band matrix in `ab` in place (`P A = L U`), writing the pivot rows to
+/// `ipiv` and the reciprocals of `U`'s diagonal to `diag_inv`. `false` if a pivot is
+/// exactly zero (the matrix is singular); `ab` is then garbage.
+pub fn factor(shape: BandShape, ab: &mut [c64], ipiv: &mut [usize], diag_inv: &mut [c64]) -> bool {
+    // Constant bandwidths let the compiler unroll the short inner loops of the chain cases.
+    match (shape.kl, shape.ku) {
+        (1, 1) => factor_impl(shape.n, 1, 1, ab, ipiv, diag_inv),
+        (2, 2) => factor_impl(shape.n, 2, 2, ab, ipiv, diag_inv),
+        (3, 3) => factor_impl(shape.n, 3, 3, ab, ipiv, diag_inv),
+        (kl, ku) => factor_impl(shape.n, kl, ku, ab, ipiv, diag_inv),
+    }
+}
+
+#[inline(always)]
+fn factor_impl(
+    n: usize,
+    kl: usize,
+    ku: usize,
+    ab: &mut [c64],
+    ipiv: &mut [usize],
+    diag_inv: &mut [c64],
+) -> bool {
+    let ldab = 2 * kl + ku + 1;
+    let kv = kl + ku;
+    assert!(ab.len() >= n * ldab && ipiv.len() >= n && diag_inv.len() >= n);
+    // `ju`: the last column that the row interchanges so far have reached.
+    let mut ju = 0usize;
+    for j in 0..n {
+        let km = kl.min(n - 1 - j);
+        let col = j * ldab + kv;
+        // The pivot: the largest entry of column j on or below the diagonal.
+        let mut jp = 0;
+        let mut best = cabs1(ab[col]);
+        for i in 1..=km {
+            let a = cabs1(ab[col + i]);
+            if a > best {
+                best = a;
+                jp = i;
+            }
+        }
+        ipiv[j] = j + jp;
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        ju = ju.max((j + ku + jp).min(n - 1));
+        if jp != 0 {
+            // Swap rows j and j + jp in columns j..=ju.
+            for k in j..=ju {
+                let base = k * ldab + kv + j - k;
+                ab.swap(base, base + jp);
+            }
+        }
+        let r = recip(ab[col]);
+        diag_inv[j] = r;
+        if km > 0 {
+            for i in 1..=km {
+                ab[col + i] *= r;
+            }
+            // Rank-1 update of rows j+1..=j+km, columns j+1..=ju.
+            for k in j + 1..=ju {
+                let base = k * ldab + kv + j - k;
+                let u = ab[base];
+                if u != c64::new(0.0, 0.0) {
+                    for i in 1..=km {
+                        let l = ab[col + i];
+                        ab[base + i] -= l * u;
+                    }
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Solves `A x = b` in place with the factors from [`factor`].
+pub fn solve(shape: BandShape, ab: &[c64], ipiv: &[usize], diag_inv: &[c64], b: &mut [c64]) {
+    match (shape.kl, shape.ku) {
+        (1, 1) => solve_impl(shape.n, 1, 1, ab, ipiv, diag_inv, b),
+        (2, 2) => solve_impl(shape.n, 2, 2, ab, ipiv, diag_inv, b),
+        (3, 3) => solve_impl(shape.n, 3, 3, ab, ipiv, diag_inv, b),
+        (kl, ku) => solve_impl(shape.n, kl, ku, ab, ipiv, diag_inv, b),
+    }
+}
+
+#[inline(always)]
+fn solve_impl(
+    n: usize,
+    kl: usize,
+    ku: usize,
+    ab: &[c64],
+    ipiv: &[usize],
+    diag_inv: &[c64],
+    b: &mut [c64],
+) {
+    let ldab = 2 * kl + ku + 1;
+    let kv = kl + ku;
+    assert!(ab.len() >= n * ldab && ipiv.len() >= n && diag_inv.len() >= n && b.len() >= n);
+    // L^-1 P b, column by column.
+    if kl > 0 {
+        for j in 0..n.saturating_sub(1) {
+            let lm = kl.min(n - 1 - j);
+            let p = ipiv[j];
+            if p != j {
+                b.swap(p, j);
+            }
+            let bj = b[j];
+            let col = j * ldab + kv;
+            for i in 1..=lm {
+                b[j + i] -= ab[col + i] * bj;
+            }
+        }
+    }
+    // U^-1, column by column from the last; U has kl + ku superdiagonals.
+    for j in (0..n).rev() {
+        let xj = b[j] * diag_inv[j];
+        b[j] = xj;
+        let col = j * ldab + kv;
+        for i in 1..=kv.min(j) {
+            b[j - i] -= ab[col - i] * xj;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+    use faer::linalg::solvers::Solve;
+
+    /// A deterministic pseudo-random number in [-1, 1).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    fn check(n: usize, kl: usize, ku: usize, seed: u64, weak_diagonal: bool) {
+        let shape = BandShape { n, kl, ku };
+        let mut state = seed;
+        let mut dense = Mat::<c64>::zeros(n, n);
+        let mut ab = vec![c64::new(0.0, 0.0); shape.len()];
+        for j in 0..n {
+            for i in j.saturating_sub(ku)..(j + kl + 1).min(n) {
+                let mut v = c64::new(lcg(&mut state), lcg(&mut state));
+                if weak_diagonal && i == j {
+                    // A tiny diagonal forces row interchanges.
+                    v *= 1e-9;
+                }
+                dense[(i, j)] = v;
+                ab[shape.index(i, j)] = v;
+            }
+        }
+        let b: Vec<c64> = (0..n)
+            .map(|_| c64::new(lcg(&mut state), lcg(&mut state)))
+            .collect();
+        let mut ipiv = vec![0; n];
+        let mut dinv = vec![c64::new(0.0, 0.0); n];
+        assert!(
+            factor(shape, &mut ab, &mut ipiv, &mut dinv),
+            "n {n} kl {kl} ku {ku} seed {seed}: singular"
+        );
+        let mut x = b.clone();
+        solve(shape, &ab, &ipiv, &dinv, &mut x);
+        // Backward stability: the residual is small against |A| |x| (this is what
+        // pivoting buys; without it a tiny diagonal ruins the residual).
+        let norm_a = (0..n)
+            .map(|i| (0..n).map(|j| dense[(i, j)].norm()).sum::<f64>())
+            .fold(0.0, f64::max);
+        let norm_x = x.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        for i in 0..n {
+            let ax: c64 = (0..n).map(|j| dense[(i, j)] * x[j]).sum();
+            let r = (ax - b[i]).norm();
+            assert!(
+                r <= 1e-13 * norm_a * norm_x,
+                "n {n} kl {kl} ku {ku} seed {seed}: residual {r:e} at row {i}"
+            );
+        }
+        if !weak_diagonal {
+            let rhs = Mat::<c64>::from_fn(n, 1, |i, _| b[i]);
+            let reference = dense.partial_piv_lu().solve(&rhs);
+            let scale = (0..n).map(|i| reference[(i, 0)].norm()).fold(0.0, f64::max);
+            for i in 0..n {
+                let err = (x[i] - reference[(i, 0)]).norm();
+                assert!(
+                    err <= 1e-8 * scale,
+                    "n {n} kl {kl} ku {ku} seed {seed}: x[{i}] = {:?}, dense {:?}",
+                    x[i],
+                    reference[(i, 0)]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn agrees_with_a_dense_solve() {
+        for (n, kl, ku) in [
+            (1, 0, 0),
+            (1, 1, 1),
+            (2, 1, 1),
+            (5, 1, 1),
+            (40, 1, 1),
+            (40, 2, 2),
+            (40, 3, 3),
+            (40, 4, 2),
+            (40, 0, 3),
+            (40, 3, 0),
+            (7, 6, 6),
+            (30, 5, 5),
+        ] {
+            for seed in 0..5 {
+                check(n, kl, ku, seed, false);
+                // A weak diagonal makes a triangular band (kl or ku zero) numerically singular.
+                check(n, kl, ku, seed + 100, kl > 0 && ku > 0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_zero_pivot_is_singular() {
+        // [[0, 1], [0, 1]]: the first column is zero.
+        let shape = BandShape { n: 2, kl: 1, ku: 1 };
+        let mut ab = vec![c64::new(0.0, 0.0); shape.len()];
+        ab[shape.index(0, 1)] = c64::new(1.0, 0.0);
+        ab[shape.index(1, 1)] = c64::new(1.0, 0.0);
+        let mut ipiv = vec![0; 2];
+        let mut dinv = vec![c64::new(0.0, 0.0); 2];
+        assert!(!factor(shape, &mut ab, &mut ipiv, &mut dinv));
+    }
+}

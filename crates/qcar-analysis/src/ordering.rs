@@ -1,0 +1,264 @@
+//! Reverse Cuthill-McKee: a bandwidth-reducing ordering of a structurally symmetric
+//! pattern, so that chains, ladders and the like become banded. faer has fill-reducing
+//! orderings (AMD, COLAMD) but none that minimises bandwidth.
+
+/// The adjacency of an `n`-vertex graph in compressed form: the neighbours of `v` are
+/// `adj[start[v]..start[v + 1]]` (no self loops).
+#[derive(Debug, Clone)]
+pub struct Graph {
+    pub start: Vec<usize>,
+    pub adj: Vec<usize>,
+}
+
+impl Graph {
+    /// The symmetrised graph of a column-compressed pattern (`col_ptr`, `row_idx`),
+    /// diagonal entries dropped, duplicates kept out.
+    pub fn from_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Graph {
+        let mut degree = vec![0usize; n];
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                if i != j {
+                    degree[i] += 1;
+                    degree[j] += 1;
+                }
+            }
+        }
+        let mut start = vec![0usize; n + 1];
+        for v in 0..n {
+            start[v + 1] = start[v] + degree[v];
+        }
+        let mut fill = start[..n].to_vec();
+        let mut adj = vec![0usize; start[n]];
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                if i != j {
+                    adj[fill[i]] = j;
+                    fill[i] += 1;
+                    adj[fill[j]] = i;
+                    fill[j] += 1;
+                }
+            }
+        }
+        // Each edge (i, j) with both (i, j) and (j, i) in the pattern went in twice.
+        let mut out_start = vec![0usize; n + 1];
+        let mut out = Vec::with_capacity(adj.len() / 2 + n);
+        for v in 0..n {
+            let nb = &mut adj[start[v]..start[v + 1]];
+            nb.sort_unstable();
+            let mut last = usize::MAX;
+            for &u in nb.iter() {
+                if u != last {
+                    out.push(u);
+                    last = u;
+                }
+            }
+            out_start[v + 1] = out.len();
+        }
+        Graph {
+            start: out_start,
+            adj: out,
+        }
+    }
+
+    fn neighbours(&self, v: usize) -> &[usize] {
+        &self.adj[self.start[v]..self.start[v + 1]]
+    }
+
+    fn degree(&self, v: usize) -> usize {
+        self.start[v + 1] - self.start[v]
+    }
+}
+
+/// The reverse Cuthill-McKee order of `graph`: `order[new] = old`. Every connected
+/// component starts at a pseudo-peripheral vertex (George and Liu's search), and
+/// components follow one another, so the bandwidth is that of the worst component.
+pub fn reverse_cuthill_mckee(graph: &Graph) -> Vec<usize> {
+    let n = graph.start.len() - 1;
+    let mut order = Vec::with_capacity(n);
+    let mut placed = vec![false; n];
+    // Scratch for the pseudo-peripheral search: BFS levels, reset per search.
+    let mut level = vec![usize::MAX; n];
+    let mut visited = Vec::new();
+    for seed in 0..n {
+        if placed[seed] {
+            continue;
+        }
+        let root = pseudo_peripheral(graph, seed, &mut level, &mut visited);
+        // Cuthill-McKee from `root`: BFS, each vertex's new neighbours by degree.
+        let first = order.len();
+        order.push(root);
+        placed[root] = true;
+        let mut head = first;
+        while head < order.len() {
+            let v = order[head];
+            head += 1;
+            let from = order.len();
+            for &u in graph.neighbours(v) {
+                if !placed[u] {
+                    placed[u] = true;
+                    order.push(u);
+                }
+            }
+            order[from..].sort_by_key(|&u| (graph.degree(u), u));
+        }
+    }
+    order.reverse();
+    order
+}
+
+/// A vertex of high eccentricity in `seed`'s component: BFS from the current candidate,
+/// move to a least-degree vertex of the last level, repeat while the depth grows.
+fn pseudo_peripheral(
+    graph: &Graph,
+    seed: usize,
+    level: &mut [usize],
+    visited: &mut Vec<usize>,
+) -> usize {
+    let mut root = seed;
+    let mut depth = bfs_depth(graph, root, level, visited);
+    loop {
+        let candidate = visited
+            .iter()
+            .copied()
+            .filter(|&v| level[v] == depth)
+            .min_by_key(|&v| (graph.degree(v), v))
+            .expect("the last level is not empty");
+        for &v in visited.iter() {
+            level[v] = usize::MAX;
+        }
+        let d = bfs_depth(graph, candidate, level, visited);
+        if d > depth {
+            root = candidate;
+            depth = d;
+        } else {
+            for &v in visited.iter() {
+                level[v] = usize::MAX;
+            }
+            visited.clear();
+            return root;
+        }
+    }
+}
+
+/// Breadth-first levels from `root` into `level`; the visited vertices in `visited`.
+/// Returns the deepest level.
+fn bfs_depth(graph: &Graph, root: usize, level: &mut [usize], visited: &mut Vec<usize>) -> usize {
+    visited.clear();
+    visited.push(root);
+    level[root] = 0;
+    let mut head = 0;
+    let mut depth = 0;
+    while head < visited.len() {
+        let v = visited[head];
+        head += 1;
+        let lv = level[v];
+        depth = depth.max(lv);
+        for &u in graph.neighbours(v) {
+            if level[u] == usize::MAX {
+                level[u] = lv + 1;
+                visited.push(u);
+            }
+        }
+    }
+    depth
+}
+
+/// The lower and upper bandwidth of a pattern under the symmetric permutation with
+/// `inverse[old] = new`.
+pub fn bandwidths(
+    n: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    inverse: &[usize],
+) -> (usize, usize) {
+    let (mut kl, mut ku) = (0, 0);
+    for j in 0..n {
+        let nj = inverse[j];
+        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            let ni = inverse[i];
+            if ni > nj {
+                kl = kl.max(ni - nj);
+            } else {
+                ku = ku.max(nj - ni);
+            }
+        }
+    }
+    (kl, ku)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A column-compressed symmetric pattern from an edge list, diagonal included.
+    fn pattern(n: usize, edges: &[(usize, usize)]) -> (Vec<usize>, Vec<usize>) {
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|j| vec![j]).collect();
+        for &(a, b) in edges {
+            cols[a].push(b);
+            cols[b].push(a);
+        }
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        for mut c in cols {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend(c);
+            col_ptr.push(row_idx.len());
+        }
+        (col_ptr, row_idx)
+    }
+
+    fn inverse(order: &[usize]) -> Vec<usize> {
+        let mut inv = vec![0; order.len()];
+        for (new, &old) in order.iter().enumerate() {
+            inv[old] = new;
+        }
+        inv
+    }
+
+    #[test]
+    fn a_scrambled_chain_becomes_tridiagonal() {
+        let n = 50;
+        // The chain visits the vertices in the order 7 k mod 50 (7 is prime to 50).
+        let path: Vec<usize> = (0..n).map(|k| (7 * k) % n).collect();
+        let edges: Vec<(usize, usize)> = path.windows(2).map(|w| (w[0], w[1])).collect();
+        let (cp, ri) = pattern(n, &edges);
+        let identity: Vec<usize> = (0..n).collect();
+        assert!(bandwidths(n, &cp, &ri, &identity).0 > 1);
+        let order = reverse_cuthill_mckee(&Graph::from_pattern(n, &cp, &ri));
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, identity, "a permutation");
+        assert_eq!(bandwidths(n, &cp, &ri, &inverse(&order)), (1, 1));
+    }
+
+    #[test]
+    fn components_and_isolated_vertices_are_all_ordered() {
+        let n = 9;
+        let edges = [(0, 4), (4, 8), (2, 6)];
+        let (cp, ri) = pattern(n, &edges);
+        let order = reverse_cuthill_mckee(&Graph::from_pattern(n, &cp, &ri));
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+        assert_eq!(bandwidths(n, &cp, &ri, &inverse(&order)), (1, 1));
+    }
+
+    #[test]
+    fn a_ladder_has_bandwidth_two() {
+        // Two rails of 20 with rungs: the RCM bandwidth of a ladder is 2.
+        let n = 40;
+        let mut edges = Vec::new();
+        for k in 0..20 {
+            edges.push((k, k + 20));
+            if k + 1 < 20 {
+                edges.push((k, k + 1));
+                edges.push((k + 20, k + 21));
+            }
+        }
+        let (cp, ri) = pattern(n, &edges);
+        let order = reverse_cuthill_mckee(&Graph::from_pattern(n, &cp, &ri));
+        let (kl, ku) = bandwidths(n, &cp, &ri, &inverse(&order));
+        assert!(kl <= 2 && ku <= 2, "({kl}, {ku})");
+    }
+}
