@@ -11,9 +11,16 @@ mod common;
 use common::assert_close;
 use common::networks::{Rng, generate, reference_responses};
 use proptest::prelude::*;
+use qcar::analysis::{Solver, SweepOptions, frequency_response_with};
 use qcar::model::CompileOptions;
 
+/// Checks the network of `seed` on the banded and on the sparse-LU path.
 fn check_network(seed: u64) {
+    check_network_with(seed, Solver::Banded);
+    check_network_with(seed, Solver::SparseLu);
+}
+
+fn check_network_with(seed: u64, solver: Solver) {
     let net = generate(seed);
     let model = qcar::compile_str(&net.text, &CompileOptions::default()).unwrap_or_else(|d| {
         panic!(
@@ -23,7 +30,11 @@ fn check_network(seed: u64) {
     });
     let mut rng = Rng(seed ^ 0xABCD);
     let freqs: Vec<f64> = (0..4).map(|_| rng.log_uniform(0.02, 30.0)).collect();
-    let frf = qcar::frequency_response(&model, &freqs).unwrap();
+    let options = SweepOptions {
+        solver,
+        ..SweepOptions::default()
+    };
+    let frf = frequency_response_with(&model, &freqs, &options).unwrap();
     assert!(
         frf.singular_hz.is_empty(),
         "seed {seed}: singular at {:?}",
@@ -53,7 +64,10 @@ fn check_network(seed: u64) {
                 *v,
                 1e-6,
                 1e-5 * size,
-                &format!("seed {seed}, {output}/{input} at {f} Hz\n{}", net.text),
+                &format!(
+                    "seed {seed} ({solver:?}), {output}/{input} at {f} Hz\n{}",
+                    net.text
+                ),
             );
         }
     }
