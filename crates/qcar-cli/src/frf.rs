@@ -3,9 +3,12 @@
 use crate::load::load;
 use crate::text::num;
 use crate::{Failure, FrfArgs, FrfFormat};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use qcar::SweepOptions;
 use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
 use qcar::syntax::suggest;
+use std::io::IsTerminal;
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
@@ -33,10 +36,44 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Runs the sweep, warning about frequencies where `Z_ff` is singular.
+/// Sweeps of at least this many coordinate-frequency points (about a second) show a
+/// progress bar, on an interactive terminal only.
+const PROGRESS_POINTS: f64 = 5e7;
+
+/// Runs the sweep, warning about frequencies where `Z_ff` is singular. A long sweep shows
+/// a progress bar on stderr when stderr is a terminal; pipes, files and tests see nothing.
 pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failure> {
-    let frf = qcar::frequency_response(model, &sweep.frequencies_hz())
-        .map_err(|e| Failure::Numerical(e.to_string()))?;
+    let frequency_hz = sweep.frequencies_hz();
+    let points = model.n_free.max(1) as f64 * frequency_hz.len() as f64;
+    let bar = (points >= PROGRESS_POINTS && std::io::stderr().is_terminal()).then(|| {
+        let bar = ProgressBar::with_draw_target(
+            Some(frequency_hz.len() as u64),
+            ProgressDrawTarget::stderr(),
+        );
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} frequencies, {elapsed} (eta {eta})",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix("sweep");
+        bar
+    });
+    let advance = |n: usize| {
+        if let Some(bar) = &bar {
+            bar.inc(n as u64);
+        }
+    };
+    let options = SweepOptions {
+        progress: bar.as_ref().map(|_| &advance as &(dyn Fn(usize) + Sync)),
+        ..SweepOptions::default()
+    };
+    let result = qcar::frequency_response_with(model, &frequency_hz, &options);
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let frf = result.map_err(|e| Failure::Numerical(e.to_string()))?;
     if !frf.singular_hz.is_empty() {
         let list: Vec<String> = frf
             .singular_hz

@@ -13,6 +13,11 @@ mod matrices;
 mod text;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// A compiled model is many small allocations (names, forms, AST nodes); mimalloc makes
+/// them and their release several times cheaper than the system allocator.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

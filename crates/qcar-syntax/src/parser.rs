@@ -27,16 +27,30 @@ pub const MAX_OPERATORS: usize = 4096;
 /// statement with a syntax error gets its own diagnostic, not just the first one.
 pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
     check_nesting(source, file).map_err(|d| vec![d])?;
-    pest::set_error_detail(true);
+    // pest's detailed error tracking (the expected tokens at the farthest position) costs
+    // about half the parse, so a file is parsed without it, and parsed again with it only
+    // when there is a syntax error to explain.
+    pest::set_error_detail(false);
+    if let Some(stmts) = parse_in_parts(source, file, PARALLEL_PARSE_BYTES) {
+        return Ok(SourceFile { stmts });
+    }
+    parse_whole(source, file)
+}
+
+/// Parses the file in one piece (and explains its syntax errors).
+fn parse_whole(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
     let mut pairs = match QcarParser::parse(Rule::file, source) {
         Ok(pairs) => pairs,
-        Err(e) => {
+        Err(_) => {
+            pest::set_error_detail(true);
+            let e = QcarParser::parse(Rule::file, source)
+                .expect_err("the same text fails the same way");
             let first = syntax_error(e, source, file);
             return Err(recover_errors(source, file).unwrap_or_else(|| vec![first]));
         }
     };
     let file_pair = pairs.next().expect("the file rule always yields one pair");
-    let lower = Lower { file };
+    let lower = Lower { file, offset: 0 };
     let stmts = file_pair
         .into_inner()
         .filter(|p| p.as_rule() != Rule::EOI)
@@ -44,6 +58,63 @@ pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> 
         .collect::<Result<_, _>>()
         .map_err(|d| vec![d])?;
     Ok(SourceFile { stmts })
+}
+
+/// Files at least this long are parsed in parts, one thread each.
+const PARALLEL_PARSE_BYTES: usize = 1 << 20;
+
+/// A file of at least `min_bytes` parsed as consecutive runs of whole statements on several threads (a run
+/// of statements is itself a file, and the file is their concatenation at line breaks),
+/// the spans shifted back to the whole file. `None` for a small file, and whenever any
+/// part fails: the caller then parses the whole file and reports its errors as usual.
+fn parse_in_parts(source: &str, file: FileId, min_bytes: usize) -> Option<Vec<Stmt>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8);
+    if source.len() < min_bytes || threads < 2 {
+        return None;
+    }
+    // Cut after a statement's line break near each multiple of len / threads.
+    let chunks = statement_chunks(source);
+    let target = source.len().div_ceil(threads);
+    let mut cuts = vec![0];
+    for &(_, end) in &chunks {
+        if end < source.len() && end + 1 - cuts[cuts.len() - 1] >= target {
+            cuts.push(end + 1);
+        }
+    }
+    cuts.push(source.len());
+    let parts: Vec<(usize, usize)> = cuts.windows(2).map(|w| (w[0], w[1])).collect();
+    let results: Vec<Option<Vec<Stmt>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = parts
+            .iter()
+            .map(|&(start, end)| {
+                scope.spawn(move || {
+                    let text = &source[start..end];
+                    let mut pairs = QcarParser::parse(Rule::file, text).ok()?;
+                    let lower = Lower {
+                        file,
+                        offset: start,
+                    };
+                    pairs
+                        .next()?
+                        .into_inner()
+                        .filter(|p| p.as_rule() != Rule::EOI)
+                        .map(|p| lower.stmt(p).ok())
+                        .collect::<Option<Vec<_>>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().ok().flatten())
+            .collect()
+    });
+    let mut stmts = Vec::new();
+    for part in results {
+        stmts.extend(part?);
+    }
+    Some(stmts)
 }
 
 /// At most this many syntax errors are reported for one file.
@@ -123,7 +194,7 @@ pub fn parse_expr(source: &str, file: FileId) -> Result<Expr, Diagnostic> {
             "expected one expression",
         ));
     }
-    let lower = Lower { file };
+    let lower = Lower { file, offset: 0 };
     let stmt = lower
         .stmt(stmts.into_iter().next().unwrap())
         .map_err(shift)?;
@@ -440,6 +511,8 @@ fn rule_words(rule: Rule) -> Option<&'static str> {
 
 struct Lower {
     file: FileId,
+    /// Where the parsed text starts in the file (a part of a large file).
+    offset: usize,
 }
 
 type Result<T, E = Diagnostic> = std::result::Result<T, E>;
@@ -458,7 +531,7 @@ fn pratt() -> &'static PrattParser<Rule> {
 impl Lower {
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
         let s = pair.as_span();
-        Span::new(self.file, s.start(), s.end())
+        Span::new(self.file, self.offset + s.start(), self.offset + s.end())
     }
 
     fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
@@ -787,6 +860,30 @@ impl Lower {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_large_file_parsed_in_parts_is_the_file_parsed_whole() {
+        let mut text = String::from("model big \"in parts\"\ninput road # the base\n");
+        let mut k = 0;
+        while text.len() < 20_000 {
+            text.push_str(&format!(
+                "mass m{k} = 0.01 kg; spring s{k} (road, m{k}) k = 2 kN/m, \\\n  loss = 0.1\n\
+                 case c{k} {{\n  k0 = 1\n}}\n"
+            ));
+            k += 1;
+        }
+        pest::set_error_detail(false);
+        let Some(parts) = parse_in_parts(&text, FileId::MAIN, 0) else {
+            // One core: nothing to compare.
+            return;
+        };
+        let whole = parse_whole(&text, FileId::MAIN).unwrap();
+        assert_eq!(parts.len(), whole.stmts.len());
+        assert_eq!(format!("{parts:?}"), format!("{:?}", whole.stmts));
+        // A syntax error in a part sends the caller to the whole-file parse.
+        text.push_str("spring broken (road m0) k = 1\n");
+        assert!(parse_in_parts(&text, FileId::MAIN, 0).is_none());
+    }
 
     fn parse_ok(src: &str) -> SourceFile {
         parse(src, FileId::MAIN).unwrap_or_else(|d| panic!("{src}: {d:?}"))
