@@ -177,6 +177,93 @@ fn solve_impl(
     }
 }
 
+/// Solves a tridiagonal system in place with partial pivoting (LAPACK's `zgtsv`: the
+/// elimination and the right-hand sides in one pass, no factor kept). `dl`, `d`, `du` are
+/// the sub-, main and superdiagonal (`dl[i] = A[i+1, i]`, `du[i] = A[i, i+1]`, length
+/// `n`, the last entry of `dl` and `du` unused) and are overwritten; `b` holds `nrhs`
+/// columns of length `n`. `false` if a pivot is exactly zero (singular).
+pub fn solve_tridiagonal(
+    dl: &mut [c64],
+    d: &mut [c64],
+    du: &mut [c64],
+    b: &mut [c64],
+    nrhs: usize,
+) -> bool {
+    let n = d.len();
+    if n == 0 {
+        return true;
+    }
+    assert!(dl.len() >= n && du.len() >= n && b.len() >= n * nrhs);
+    if nrhs == 1 {
+        // The common case, with the column loops gone.
+        return tridiagonal_impl(dl, d, du, b, n, 1);
+    }
+    tridiagonal_impl(dl, d, du, b, n, nrhs)
+}
+
+#[inline(always)]
+fn tridiagonal_impl(
+    dl: &mut [c64],
+    d: &mut [c64],
+    du: &mut [c64],
+    b: &mut [c64],
+    n: usize,
+    nrhs: usize,
+) -> bool {
+    let zero = c64::new(0.0, 0.0);
+    let (dl, d, du) = (&mut dl[..n], &mut d[..n], &mut du[..n]);
+    // After a row interchange at step i, dl[i] holds the fill A[i, i+2] (LAPACK's du2).
+    for i in 0..n - 1 {
+        if cabs1(d[i]) >= cabs1(dl[i]) {
+            // No interchange: eliminate A[i+1, i] with row i.
+            if cabs1(d[i]) == 0.0 {
+                return false;
+            }
+            let fact = dl[i] * recip(d[i]);
+            d[i + 1] -= fact * du[i];
+            for c in 0..nrhs {
+                let col = &mut b[c * n..(c + 1) * n];
+                col[i + 1] -= fact * col[i];
+            }
+            dl[i] = zero;
+        } else {
+            // Interchange rows i and i+1, then eliminate.
+            let fact = d[i] * recip(dl[i]);
+            d[i] = dl[i];
+            let temp = d[i + 1];
+            d[i + 1] = du[i] - fact * temp;
+            if i + 2 < n {
+                dl[i] = du[i + 1];
+                du[i + 1] = -fact * dl[i];
+            } else {
+                dl[i] = zero;
+            }
+            du[i] = temp;
+            for c in 0..nrhs {
+                let col = &mut b[c * n..(c + 1) * n];
+                let t = col[i];
+                col[i] = col[i + 1];
+                col[i + 1] = t - fact * col[i + 1];
+            }
+        }
+    }
+    if cabs1(d[n - 1]) == 0.0 || !cabs1(d[n - 1]).is_finite() {
+        return false;
+    }
+    // Back substitution with U: diagonal d, superdiagonals du and dl (the fill).
+    for c in 0..nrhs {
+        let col = &mut b[c * n..(c + 1) * n];
+        col[n - 1] *= recip(d[n - 1]);
+        if n > 1 {
+            col[n - 2] = (col[n - 2] - du[n - 2] * col[n - 1]) * recip(d[n - 2]);
+        }
+        for i in (0..n.saturating_sub(2)).rev() {
+            col[i] = (col[i] - du[i] * col[i + 1] - dl[i] * col[i + 2]) * recip(d[i]);
+        }
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -282,5 +369,48 @@ mod tests {
         let mut ipiv = vec![0; 2];
         let mut dinv = vec![c64::new(0.0, 0.0); 2];
         assert!(!factor(shape, &mut ab, &mut ipiv, &mut dinv));
+    }
+
+    #[test]
+    fn the_tridiagonal_solver_agrees_with_the_band_lu() {
+        for (n, nrhs) in [(1, 1), (2, 1), (3, 2), (50, 1), (50, 3)] {
+            for seed in 0..6 {
+                let mut state = seed;
+                let shape = BandShape { n, kl: 1, ku: 1 };
+                let mut ab = vec![c64::new(0.0, 0.0); shape.len()];
+                let mut dl = vec![c64::new(0.0, 0.0); n];
+                let mut d = dl.clone();
+                let mut du = dl.clone();
+                for i in 0..n {
+                    // Odd seeds: a weak diagonal, so rows are interchanged.
+                    let scale = if seed % 2 == 1 { 1e-6 } else { 1.0 };
+                    d[i] = c64::new(lcg(&mut state), lcg(&mut state)) * scale;
+                    ab[shape.index(i, i)] = d[i];
+                    if i + 1 < n {
+                        dl[i] = c64::new(lcg(&mut state), lcg(&mut state));
+                        du[i] = c64::new(lcg(&mut state), lcg(&mut state));
+                        ab[shape.index(i + 1, i)] = dl[i];
+                        ab[shape.index(i, i + 1)] = du[i];
+                    }
+                }
+                let b: Vec<c64> = (0..n * nrhs)
+                    .map(|_| c64::new(lcg(&mut state), lcg(&mut state)))
+                    .collect();
+                let mut x = b.clone();
+                assert!(solve_tridiagonal(&mut dl, &mut d, &mut du, &mut x, nrhs));
+                let mut ipiv = vec![0; n];
+                let mut dinv = vec![c64::new(0.0, 0.0); n];
+                assert!(factor(shape, &mut ab, &mut ipiv, &mut dinv));
+                for c in 0..nrhs {
+                    let mut y = b[c * n..(c + 1) * n].to_vec();
+                    solve(shape, &ab, &ipiv, &dinv, &mut y);
+                    let scale = y.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                    for i in 0..n {
+                        let err = (x[c * n + i] - y[i]).norm();
+                        assert!(err <= 1e-9 * scale, "n {n} seed {seed} rhs {c} row {i}");
+                    }
+                }
+            }
+        }
     }
 }

@@ -347,6 +347,15 @@ impl<'m> SweepSystem<'m> {
         };
         match &self.engine {
             Engine::Empty => true,
+            Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => {
+                // A chain: the tridiagonal solver, in one pass with the right-hand sides.
+                let (dl, rest) = ws.values.split_at_mut(nf);
+                let (d, rest) = rest.split_at_mut(nf);
+                let du = &mut rest[..nf];
+                fill_tridiagonal(b, omega, dl, d, du);
+                load_rhs(&mut ws.x);
+                band::solve_tridiagonal(dl, d, du, &mut ws.x, self.rhs.len()) && all_finite(&ws.x)
+            }
             Engine::Band(b) => {
                 let shape = b.shape;
                 fill_band(b, omega, &mut ws.values);
@@ -549,6 +558,21 @@ fn fill_band(b: &Band, omega: f64, ab: &mut [c64]) {
         );
         for t in 0..width {
             band[t] = k[t] + c64::new(-w2 * m[t], omega * c[t]);
+        }
+    }
+}
+
+/// `Z_ff(w)`'s three diagonals from a band of width 3 (`kl = ku = 1`): column `j` holds
+/// `A[j-1, j]`, `A[j, j]`, `A[j+1, j]`.
+fn fill_tridiagonal(b: &Band, omega: f64, dl: &mut [c64], d: &mut [c64], du: &mut [c64]) {
+    let w2 = omega * omega;
+    let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
+    let n = d.len();
+    for j in 0..n {
+        d[j] = z(3 * j + 1);
+        dl[j] = z(3 * j + 2);
+        if j > 0 {
+            du[j - 1] = z(3 * j);
         }
     }
 }

@@ -8,6 +8,7 @@ use qcar::SweepOptions;
 use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
 use qcar::syntax::suggest;
+use rayon::prelude::*;
 use std::io::IsTerminal;
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
@@ -159,6 +160,7 @@ fn column_prefix(model: &Model, r: &qcar::Response) -> String {
 }
 
 fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) -> String {
+    use std::fmt::Write as _;
     let mut out = String::from("frequency_hz");
     for &i in selected {
         let p = column_prefix(model, &frf.responses[i]);
@@ -167,21 +169,38 @@ fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) ->
         }
     }
     out.push('\n');
-    for (k, f) in frf.frequency_hz.iter().enumerate() {
-        out.push_str(&format!("{f:e}"));
-        for &i in selected {
-            let v = frf.responses[i].values[k];
-            let mag = v.norm();
-            out.push_str(&format!(
-                "{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}",
-                mag,
-                20.0 * mag.log10(),
-                v.im.atan2(v.re).to_degrees(),
-                v.re,
-                v.im
-            ));
+    // Formatting floats is most of the time of a long sweep's CSV: rows in blocks, the
+    // blocks on all cores, joined in order (the text is the same as one thread's).
+    let rows = |range: std::ops::Range<usize>| {
+        let mut text = String::with_capacity(range.len() * (1 + 5 * selected.len()) * 24);
+        for k in range {
+            write!(text, "{:e}", frf.frequency_hz[k]).expect("writing to a String");
+            for &i in selected {
+                let v = frf.responses[i].values[k];
+                let mag = v.norm();
+                write!(
+                    text,
+                    "{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}",
+                    mag,
+                    20.0 * mag.log10(),
+                    v.im.atan2(v.re).to_degrees(),
+                    v.re,
+                    v.im
+                )
+                .expect("writing to a String");
+            }
+            text.push('\n');
         }
-        out.push('\n');
+        text
+    };
+    let n = frf.frequency_hz.len();
+    let block = 1024;
+    let blocks: Vec<String> = (0..n.div_ceil(block))
+        .into_par_iter()
+        .map(|b| rows(b * block..((b + 1) * block).min(n)))
+        .collect();
+    for b in blocks {
+        out.push_str(&b);
     }
     out
 }
