@@ -172,7 +172,7 @@ fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) ->
     // Formatting floats is most of the time of a long sweep's CSV: rows in blocks, the
     // blocks on all cores, joined in order (the text is the same as one thread's).
     let rows = |range: std::ops::Range<usize>| {
-        let mut text = String::with_capacity(range.len() * (1 + 5 * selected.len()) * 24);
+        let mut text = String::with_capacity(range.len() * (1 + 5 * selected.len()) * 22);
         for k in range {
             write!(text, "{:e}", frf.frequency_hz[k]).expect("writing to a String");
             for &i in selected {
@@ -199,6 +199,7 @@ fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) ->
         .into_par_iter()
         .map(|b| rows(b * block..((b + 1) * block).min(n)))
         .collect();
+    out.reserve_exact(blocks.iter().map(String::len).sum());
     for b in blocks {
         out.push_str(&b);
     }

@@ -14,7 +14,7 @@ use crate::network::Network;
 use crate::units::{Dim, Exps, UNIT_NAMES, lookup_unit};
 use qcar_syntax::ast::{self, BinaryOp, ExprKind, StmtKind, UnaryOp};
 use qcar_syntax::{Diagnostic, Diagnostics, Span, suggest};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// What to evaluate the parameters under.
 #[derive(Debug, Clone, Default)]
@@ -139,14 +139,14 @@ struct Compiler<'a> {
 impl<'a> Compiler<'a> {
     fn new(_options: &'a CompileOptions) -> Self {
         Compiler {
-            symbols: HashMap::new(),
+            symbols: HashMap::default(),
             param_order: Vec::new(),
             let_order: Vec::new(),
-            params: HashMap::new(),
+            params: HashMap::default(),
             coords: Vec::new(),
             coord_index: Vec::new(),
             coord_dims: Vec::new(),
-            cache: HashMap::new(),
+            cache: HashMap::default(),
             active: Vec::new(),
             used: Default::default(),
             diags: Diagnostics::default(),
@@ -273,7 +273,7 @@ impl<'a> Compiler<'a> {
     // ---- cases and overrides --------------------------------------------------------------
 
     fn choose_param_values(&mut self, file: &'a ast::SourceFile, options: &'a CompileOptions) {
-        let mut cases: HashMap<&str, Span> = HashMap::new();
+        let mut cases: HashMap<&str, Span> = HashMap::default();
         let mut selected = None;
         for stmt in &file.stmts {
             let StmtKind::Case { name, overrides } = &stmt.kind else {
@@ -287,7 +287,7 @@ impl<'a> Compiler<'a> {
                 continue;
             }
             cases.insert(&name.text, name.span);
-            let mut seen: HashMap<&str, Span> = HashMap::new();
+            let mut seen: HashMap<&str, Span> = HashMap::default();
             for arg in overrides {
                 if let Some(first) = seen.insert(&arg.name.text, arg.name.span) {
                     let d = Diagnostic::error(
@@ -969,7 +969,7 @@ impl<'a> Compiler<'a> {
         let mut sweep = None;
         let mut elements = Vec::new();
         let mut grounded = Vec::new();
-        let mut element_of: HashMap<&str, usize> = HashMap::new();
+        let mut element_of: HashMap<&str, usize> = HashMap::default();
         let mut forces = Vec::new();
         let mut output_stmts = Vec::new();
         let mut model_span: Option<Span> = None;
@@ -1400,7 +1400,7 @@ impl<'a> Compiler<'a> {
             ast::ElementKind::Lever => (ElementKind::Lever, &["ratio", "mass"], &["ratio", "mass"]),
         };
         let mut ok = true;
-        let mut found: HashMap<&str, &'a ast::Expr> = HashMap::new();
+        let mut found: HashMap<&str, &'a ast::Expr> = HashMap::default();
         for arg in args {
             let key = arg.name.text.as_str();
             if !keys.contains(&key) {

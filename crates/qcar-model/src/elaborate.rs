@@ -15,7 +15,7 @@ use qcar_syntax::ast::{
     self, DeclName, Expr, ExprKind, Ident, Path, Segment, SourceFile, Stmt, StmtKind,
 };
 use qcar_syntax::{Diagnostic, FileId, Span, suggest};
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Reads imported files for the elaborator (the library does no IO itself).
 pub trait SourceLoader {
@@ -40,9 +40,9 @@ pub fn elaborate(
         return Ok((file.clone(), options.set.clone()));
     }
     let mut e = Elaborator {
-        components: HashMap::new(),
-        top: HashMap::new(),
-        sets: HashMap::new(),
+        components: HashMap::default(),
+        top: HashMap::default(),
+        sets: HashMap::default(),
         diags: Vec::new(),
         produced: 0,
     };
@@ -54,7 +54,7 @@ pub fn elaborate(
         FileId::MAIN,
         &mut loader,
         &mut vec![FileId::MAIN],
-        &mut HashSet::new(),
+        &mut HashSet::default(),
         &mut libraries,
     );
     for stmt in &file.stmts {
@@ -189,10 +189,10 @@ impl Scope {
     fn top() -> Scope {
         Scope {
             prefix: String::new(),
-            loop_vars: HashMap::new(),
-            params: HashMap::new(),
-            ports: HashMap::new(),
-            locals: HashSet::new(),
+            loop_vars: HashMap::default(),
+            params: HashMap::default(),
+            ports: HashMap::default(),
+            locals: HashSet::default(),
             in_component: false,
         }
     }
@@ -317,7 +317,7 @@ impl Elaborator {
             });
             return;
         }
-        let mut locals = HashSet::new();
+        let mut locals = HashSet::default();
         collect_locals(body, &mut locals);
         self.components.insert(
             name.text.clone(),
@@ -711,9 +711,9 @@ impl Elaborator {
         }
         let mut inner = Scope {
             prefix: format!("{}.", instance.text),
-            loop_vars: HashMap::new(),
-            params: HashMap::new(),
-            ports: HashMap::new(),
+            loop_vars: HashMap::default(),
+            params: HashMap::default(),
+            ports: HashMap::default(),
             locals,
             in_component: true,
         };

@@ -1,8 +1,9 @@
 //! Compile time of an N-segment tire chain written with `component`/`for` (the flat
-//! file is elaborated, compiled and assembled), and the frequency sweep of a small and a
-//! large model. Run with `cargo bench -p qcar`.
+//! file is elaborated, compiled and assembled), and the frequency-sweep engine from the
+//! 4-DOF car to a 100,000-DOF chain. Run with `cargo bench -p qcar`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use qcar::analysis::{Solver, SweepOptions, frequency_response_with};
 use qcar::model::CompileOptions;
 use std::hint::black_box;
 
@@ -43,17 +44,40 @@ fn compile(c: &mut Criterion) {
     group.finish();
 }
 
+/// A log grid of `points` frequencies over 0.1 Hz .. 1 kHz.
+fn grid(points: usize) -> Vec<f64> {
+    (0..points)
+        .map(|i| 0.1 * 1e4f64.powf(i as f64 / (points - 1).max(1) as f64))
+        .collect()
+}
+
+/// The sweep engine on the quarter car with an `n`-segment tire (n + 1 free coordinates;
+/// n = 3 is the paper's 4-DOF car): the default path (banded, all cores), serial, and
+/// faer's sparse LU for comparison.
 fn sweep(c: &mut Criterion) {
     let mut group = c.benchmark_group("frf");
     group.sample_size(10);
-    for (n, points) in [(3, 2_000), (2_000, 100)] {
+    for (n, points) in [(3, 20_000), (1_999, 2_000), (99_999, 50)] {
         let model = qcar::compile_str(&chain_model(n), &CompileOptions::default()).unwrap();
-        let freqs: Vec<f64> = (0..points)
-            .map(|i| 0.1 * 1e4f64.powf(i as f64 / points as f64))
-            .collect();
-        group.bench_function(BenchmarkId::new(format!("{n}_segments"), points), |b| {
-            b.iter(|| qcar::frequency_response(black_box(&model), &freqs).unwrap())
-        });
+        let freqs = grid(points);
+        let id = format!("{}_dof", n + 1);
+        for (label, solver, serial) in [
+            ("auto", Solver::Auto, false),
+            ("auto_serial", Solver::Auto, true),
+            ("sparse_lu", Solver::SparseLu, false),
+        ] {
+            if solver == Solver::SparseLu && n > 10_000 {
+                continue;
+            }
+            let options = SweepOptions {
+                serial,
+                solver,
+                progress: None,
+            };
+            group.bench_function(BenchmarkId::new(format!("{id}/{points}"), label), |b| {
+                b.iter(|| frequency_response_with(black_box(&model), &freqs, &options).unwrap())
+            });
+        }
     }
     group.finish();
 }
