@@ -3,9 +3,13 @@
 use crate::load::load;
 use crate::text::num;
 use crate::{ChannelArgs, Failure, FrfArgs, FrfFormat, SweepArgs};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use qcar::SweepOptions;
 use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
 use qcar::syntax::suggest;
+use rayon::prelude::*;
+use std::io::IsTerminal;
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
@@ -33,10 +37,44 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Runs the sweep, warning about frequencies where `Z_ff` is singular.
+/// Sweeps of at least this many coordinate-frequency points (about a second) show a
+/// progress bar, on an interactive terminal only.
+const PROGRESS_POINTS: f64 = 5e7;
+
+/// Runs the sweep, warning about frequencies where `Z_ff` is singular. A long sweep shows
+/// a progress bar on stderr when stderr is a terminal; pipes, files and tests see nothing.
 pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failure> {
-    let frf = qcar::frequency_response(model, &sweep.frequencies_hz())
-        .map_err(|e| Failure::Numerical(e.to_string()))?;
+    let frequency_hz = sweep.frequencies_hz();
+    let points = model.n_free.max(1) as f64 * frequency_hz.len() as f64;
+    let bar = (points >= PROGRESS_POINTS && std::io::stderr().is_terminal()).then(|| {
+        let bar = ProgressBar::with_draw_target(
+            Some(frequency_hz.len() as u64),
+            ProgressDrawTarget::stderr(),
+        );
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} frequencies, {elapsed} (eta {eta})",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix("sweep");
+        bar
+    });
+    let advance = |n: usize| {
+        if let Some(bar) = &bar {
+            bar.inc(n as u64);
+        }
+    };
+    let options = SweepOptions {
+        progress: bar.as_ref().map(|_| &advance as &(dyn Fn(usize) + Sync)),
+        ..SweepOptions::default()
+    };
+    let result = qcar::frequency_response_with(model, &frequency_hz, &options);
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let frf = result.map_err(|e| Failure::Numerical(e.to_string()))?;
     if !frf.singular_hz.is_empty() {
         let list: Vec<String> = frf
             .singular_hz
@@ -153,6 +191,7 @@ fn column_prefix(model: &Model, r: &qcar::Response) -> String {
 }
 
 fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) -> String {
+    use std::fmt::Write as _;
     let mut out = String::from("frequency_hz");
     for &i in selected {
         let p = column_prefix(model, &frf.responses[i]);
@@ -161,21 +200,39 @@ fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) ->
         }
     }
     out.push('\n');
-    for (k, f) in frf.frequency_hz.iter().enumerate() {
-        out.push_str(&format!("{f:e}"));
-        for &i in selected {
-            let v = frf.responses[i].values[k];
-            let mag = v.norm();
-            out.push_str(&format!(
-                "{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}",
-                mag,
-                20.0 * mag.log10(),
-                v.im.atan2(v.re).to_degrees(),
-                v.re,
-                v.im
-            ));
+    // Formatting floats is most of the time of a long sweep's CSV: rows in blocks, the
+    // blocks on all cores, joined in order (the text is the same as one thread's).
+    let rows = |range: std::ops::Range<usize>| {
+        let mut text = String::with_capacity(range.len() * (1 + 5 * selected.len()) * 22);
+        for k in range {
+            write!(text, "{:e}", frf.frequency_hz[k]).expect("writing to a String");
+            for &i in selected {
+                let v = frf.responses[i].values[k];
+                let mag = v.norm();
+                write!(
+                    text,
+                    "{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}",
+                    mag,
+                    20.0 * mag.log10(),
+                    v.im.atan2(v.re).to_degrees(),
+                    v.re,
+                    v.im
+                )
+                .expect("writing to a String");
+            }
+            text.push('\n');
         }
-        out.push('\n');
+        text
+    };
+    let n = frf.frequency_hz.len();
+    let block = 1024;
+    let blocks: Vec<String> = (0..n.div_ceil(block))
+        .into_par_iter()
+        .map(|b| rows(b * block..((b + 1) * block).min(n)))
+        .collect();
+    out.reserve_exact(blocks.iter().map(String::len).sum());
+    for b in blocks {
+        out.push_str(&b);
     }
     out
 }

@@ -19,6 +19,11 @@ mod text;
 mod tune;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// A compiled model is many small allocations (names, forms, AST nodes); mimalloc makes
+/// them and their release several times cheaper than the system allocator.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
