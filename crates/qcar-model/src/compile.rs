@@ -47,6 +47,10 @@ pub fn compile_with_loader(
     options: &CompileOptions,
     loader: Option<&mut dyn crate::elaborate::SourceLoader>,
 ) -> Result<Model, Vec<Diagnostic>> {
+    // A file in the core language compiles as it is, without a copy.
+    if !crate::elaborate::needs_elaboration(&file.stmts) {
+        return compile_flat(file, options);
+    }
     let (flat, set) = crate::elaborate::elaborate(file, options, loader)?;
     let options = CompileOptions {
         set,

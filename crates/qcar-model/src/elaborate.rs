@@ -127,7 +127,7 @@ pub fn elaborate(
     Ok((SourceFile { stmts: out }, rest))
 }
 
-fn needs_elaboration(stmts: &[Stmt]) -> bool {
+pub(crate) fn needs_elaboration(stmts: &[Stmt]) -> bool {
     stmts.iter().any(|s| {
         matches!(
             s.kind,
