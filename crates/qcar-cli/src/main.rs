@@ -21,7 +21,9 @@ mod tune;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 /// A compiled model is many small allocations (names, forms, AST nodes); mimalloc makes
-/// them and their release several times cheaper than the system allocator.
+/// them and their release several times cheaper than the system allocator. It is built
+/// without transparent huge pages (`no_thp`), whose page clearing made large models'
+/// times swing between 0.8 s and 4 s.
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use std::path::PathBuf;
