@@ -41,26 +41,35 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
 /// progress bar, on an interactive terminal only.
 const PROGRESS_POINTS: f64 = 5e7;
 
+/// A progress bar on stderr of `len` steps, when `long` and stderr is a terminal; `None`
+/// otherwise, so pipes, files and tests see nothing.
+pub fn progress_bar(long: bool, len: usize, prefix: &str, noun: &str) -> Option<ProgressBar> {
+    if !(long && std::io::stderr().is_terminal()) {
+        return None;
+    }
+    let bar = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
+    let template =
+        format!("{{prefix}} [{{bar:40}}] {{pos}}/{{len}} {noun}, {{elapsed}} (eta {{eta}})");
+    bar.set_style(
+        ProgressStyle::with_template(&template)
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix.to_string());
+    Some(bar)
+}
+
 /// Runs the sweep, warning about frequencies where `Z_ff` is singular. A long sweep shows
 /// a progress bar on stderr when stderr is a terminal; pipes, files and tests see nothing.
 pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failure> {
     let frequency_hz = sweep.frequencies_hz();
     let points = model.n_free.max(1) as f64 * frequency_hz.len() as f64;
-    let bar = (points >= PROGRESS_POINTS && std::io::stderr().is_terminal()).then(|| {
-        let bar = ProgressBar::with_draw_target(
-            Some(frequency_hz.len() as u64),
-            ProgressDrawTarget::stderr(),
-        );
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:40}] {pos}/{len} frequencies, {elapsed} (eta {eta})",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_prefix("sweep");
-        bar
-    });
+    let bar = progress_bar(
+        points >= PROGRESS_POINTS,
+        frequency_hz.len(),
+        "sweep",
+        "frequencies",
+    );
     let advance = |n: usize| {
         if let Some(bar) = &bar {
             bar.inc(n as u64);

@@ -8,13 +8,11 @@ use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::Project;
 use crate::text::{num, table};
 use crate::{Failure, FrfFormat, Metric, StudyArgs};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use qcar::analysis::{
     ChannelResponse, Extremum, ExtremumKind, TuneTarget, channel_extrema, poles, root_frequencies,
 };
 use qcar::model::Model;
 use rayon::prelude::*;
-use std::io::IsTerminal;
 
 /// One value of the study and what it gave.
 struct Row {
@@ -58,21 +56,7 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     let wants = |m: Metric| metrics.contains(&m);
 
     // A study of more than a few values shows its progress, on a terminal only.
-    let bar = (last - first >= 8 && std::io::stderr().is_terminal()).then(|| {
-        let bar = ProgressBar::with_draw_target(
-            Some((last - first) as u64),
-            ProgressDrawTarget::stderr(),
-        );
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:40}] {pos}/{len} values, {elapsed} (eta {eta})",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_prefix(name.clone());
-        bar
-    });
+    let bar = crate::frf::progress_bar(last - first >= 8, last - first, &name, "values");
     let rows: Vec<Row> = (first..last)
         .into_par_iter()
         .map(|index| -> Result<Row, Failure> {
