@@ -178,7 +178,16 @@ pub fn refined_extrema(
     out
 }
 
+/// Models up to this many free coordinates seed the search with their poles and zeros.
+pub const SEED_LIMIT: usize = 200;
+
 /// The refined peaks and notches of one channel over `frequency_hz` (increasing).
+///
+/// For models of at most [`SEED_LIMIT`] free coordinates, the damped frequency of every
+/// oscillatory pole and zero inside the grid is added as a sample, so a resonance or an
+/// antiresonance narrower than the grid spacing is not missed. (Each is added a hair
+/// above the root, `1e-9` relative, so an undamped root is not sampled exactly on its
+/// singularity.)
 pub fn channel_extrema(
     model: &Model,
     output: usize,
@@ -186,10 +195,37 @@ pub fn channel_extrema(
     frequency_hz: &[f64],
 ) -> Result<Vec<Extremum>, FrfError> {
     let mut channel = ChannelResponse::new(model, output, input)?;
-    let samples: Vec<f64> = frequency_hz.iter().map(|&f| channel.magnitude(f)).collect();
-    Ok(refined_extrema(frequency_hz, &samples, |f| {
-        channel.magnitude(f)
-    }))
+    let grid = seeded_grid(model, output, input, frequency_hz);
+    let samples: Vec<f64> = grid.iter().map(|&f| channel.magnitude(f)).collect();
+    Ok(refined_extrema(&grid, &samples, |f| channel.magnitude(f)))
+}
+
+/// `frequency_hz` with the model's root frequencies inside it (see [`channel_extrema`]).
+fn seeded_grid(model: &Model, output: usize, input: usize, frequency_hz: &[f64]) -> Vec<f64> {
+    let (Some(&lo), Some(&hi)) = (frequency_hz.first(), frequency_hz.last()) else {
+        return frequency_hz.to_vec();
+    };
+    if model.n_free > SEED_LIMIT || frequency_hz.len() < 3 {
+        return frequency_hz.to_vec();
+    }
+    let mut roots: Vec<c64> = Vec::new();
+    // A failing eigen-analysis only means no seeds: the grid alone is searched.
+    if let Ok(p) = crate::eigen::poles(model) {
+        roots.extend(p.iter().map(|p| p.lambda));
+    }
+    if let Ok(z) = crate::eigen::zeros(model, output, input) {
+        roots.extend(z.iter().map(|z| z.s));
+    }
+    let mut grid = frequency_hz.to_vec();
+    for s in roots {
+        let f = s.im.abs() / TAU * (1.0 + 1e-9);
+        if s.im.abs() > 1e-9 * s.norm() && f > lo && f < hi {
+            grid.push(f);
+        }
+    }
+    grid.sort_by(f64::total_cmp);
+    grid.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
+    grid
 }
 
 #[cfg(test)]
@@ -254,5 +290,59 @@ mod refine_tests {
             "{:?}",
             notches[0]
         );
+    }
+}
+
+#[cfg(test)]
+mod seed_tests {
+    use super::*;
+
+    #[test]
+    fn a_resonance_narrower_than_the_grid_is_found() {
+        // 1 kg on 1 N/m... scaled to 1 Hz, damping ratio 1e-5: the peak is 1e-5 wide, the
+        // grid's spacing 40 %.
+        let c = 2.0 * 1e-5 * std::f64::consts::TAU;
+        let src = format!(
+            "input base\nmass load = 1 kg\nspring k (base, load) k = 39.47841760435743\n\
+             damper c (base, load) c = {c}\noutput T = load\n"
+        );
+        let file = qcar_syntax::parse(&src, qcar_syntax::FileId::MAIN).unwrap();
+        let model = qcar_model::compile(&file, &Default::default()).unwrap();
+        let grid: Vec<f64> = (0..12).map(|k| 0.1 * 1.5f64.powi(k)).collect();
+        let peaks: Vec<Extremum> = channel_extrema(&model, 0, 0, &grid)
+            .unwrap()
+            .into_iter()
+            .filter(|e| e.kind == ExtremumKind::Peak)
+            .collect();
+        assert_eq!(peaks.len(), 1, "{peaks:?}");
+        // |T| = |1 + 2 i z r| / |1 - r^2 + 2 i z r| peaks within 1e-9 of r = 1, at about
+        // 1 / (2 z) = 5e4.
+        assert!((peaks[0].frequency_hz - 1.0).abs() < 1e-8, "{:?}", peaks[0]);
+        assert!(
+            (peaks[0].magnitude / 5e4 - 1.0).abs() < 1e-3,
+            "{:?}",
+            peaks[0]
+        );
+        // The pole's damped frequency is one of the samples.
+        let seeded = seeded_grid(&model, 0, 0, &grid);
+        assert_eq!(seeded.len(), grid.len() + 1);
+        assert!(seeded.iter().any(|f| (f - 1.0).abs() < 1e-8), "{seeded:?}");
+    }
+
+    #[test]
+    fn a_resonance_between_two_rising_samples_is_found() {
+        // Two masses: a narrow resonance near 3 Hz sits on the flank of a broad one, and
+        // the coarse grid sees no local maximum there at all.
+        let src = "input base\nmass a = 1 kg\nmass b = 0.01 kg\n\
+                   spring k1 (base, a) k = 39.478\ndamper c1 (base, a) c = 5\n\
+                   spring k2 (a, b) k = 3.5531\ndamper c2 (a, b) c = 0.0001\noutput T = a\n";
+        let file = qcar_syntax::parse(src, qcar_syntax::FileId::MAIN).unwrap();
+        let model = qcar_model::compile(&file, &Default::default()).unwrap();
+        let grid: Vec<f64> = (0..9).map(|k| 0.1 * 2f64.powi(k)).collect();
+        let seeded = channel_extrema(&model, 0, 0, &grid).unwrap();
+        let mut channel = ChannelResponse::new(&model, 0, 0).unwrap();
+        let samples: Vec<f64> = grid.iter().map(|&f| channel.magnitude(f)).collect();
+        let unseeded = refined_extrema(&grid, &samples, |f| channel.magnitude(f));
+        assert!(seeded.len() > unseeded.len(), "{seeded:?} vs {unseeded:?}");
     }
 }
