@@ -125,66 +125,12 @@ pub fn tune(
     let below = |hz: &[f64]| hz.iter().filter(|&&f| f < target_hz).count();
 
     // A bracket [a, b] of values across which the count of roots below the target changes.
-    let candidates: Vec<f64> = match range {
-        Some((lo, hi)) => {
-            let n = 17;
-            let log = lo > 0.0 && hi > 0.0;
-            (0..n)
-                .map(|k| {
-                    let t = k as f64 / (n - 1) as f64;
-                    if log {
-                        (lo.ln() + t * (hi.ln() - lo.ln())).exp()
-                    } else {
-                        lo + t * (hi - lo)
-                    }
-                })
-                .collect()
-        }
-        None => Vec::new(),
-    };
-    let mut bracket = None;
-    if range.is_some() {
-        let mut prev: Option<(f64, usize)> = None;
-        for &v in &candidates {
-            let n = below(&roots(v)?);
-            if let Some((pv, pn)) = prev
-                && pn != n
-            {
-                bracket = Some(((pv, pn), (v, n)));
-                break;
-            }
-            prev = Some((v, n));
-        }
-    } else {
-        let n0 = below(&roots(start)?);
-        let (mut up, mut down) = ((start, n0), (start, n0));
-        for k in 1..=40 {
-            let scale = 2f64.powi(k);
-            for (side, value) in [(&mut up, start * scale), (&mut down, start / scale)] {
-                if bracket.is_some() || value == side.0 {
-                    continue;
-                }
-                // A model may not compile far from its design value; that side stops there.
-                let Ok(hz) = roots(value) else { continue };
-                let n = below(&hz);
-                if n != side.1 {
-                    bracket = Some((*side, (value, n)));
-                }
-                *side = (value, n);
-            }
-            if bracket.is_some() {
-                break;
-            }
-        }
-    }
-    let (lo, hi) = match range {
-        Some(r) => r,
-        None => (start / 2f64.powi(40), start * 2f64.powi(40)),
-    };
+    let bracket = find_bracket(|v| Ok(below(&roots(v)?)), start, range)?;
     let Some(((mut a, mut na), (mut b, mut nb))) = bracket else {
+        let (lo, hi) = searched(start, range);
         return Err(TuneError::NoCrossing {
-            lo: lo.min(hi),
-            hi: lo.max(hi),
+            lo,
+            hi,
             seen_hz: seen,
         });
     };
@@ -213,20 +159,12 @@ pub fn tune(
 
     // The crossing root is the (min(na, nb))-th lowest on both sides.
     let index = na.min(nb);
-    let mut failure = None;
-    let mut offset = |v: f64| match roots(v) {
-        Ok(hz) => hz.get(index).map_or(f64::NAN, |f| f / target_hz - 1.0),
-        Err(e) => {
-            failure.get_or_insert(e);
-            f64::NAN
-        }
+    let offset = |v: f64| -> Result<f64, TuneError> {
+        Ok(roots(v)?
+            .get(index)
+            .map_or(f64::NAN, |f| f / target_hz - 1.0))
     };
-    let xtol = 1e-15 * a.abs().max(b.abs());
-    let value = brent_root(&mut offset, a, b, xtol);
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    let value = value.unwrap_or(0.5 * (a + b));
+    let value = fallible_root(offset, a, b, 1e-15 * a.abs().max(b.abs()))?;
     let achieved = roots(value)?.get(index).copied().unwrap_or(f64::NAN);
     let close = (achieved / target_hz - 1.0).abs() <= TUNE_TOL;
     if !close {
@@ -279,62 +217,88 @@ pub fn tune_measure(
         }
         Ok(m - target)
     };
-    let mut bracket = None;
-    match range {
-        Some((lo, hi)) => {
-            let n = 17;
-            let log = lo > 0.0 && hi > 0.0;
-            let mut prev: Option<(f64, f64)> = None;
-            for k in 0..n {
-                let t = k as f64 / (n - 1) as f64;
-                let v = if log {
-                    lo * (hi / lo).powf(t)
-                } else {
-                    lo + t * (hi - lo)
-                };
-                let d = eval(v)?;
-                if let Some((pv, pd)) = prev
-                    && (pd <= 0.0) != (d <= 0.0)
-                {
-                    bracket = Some((pv, v));
-                    break;
-                }
-                prev = Some((v, d));
+    let bracket = find_bracket(|v| Ok(eval(v)? <= 0.0), start, range)?;
+    let Some(((a, _), (b, _))) = bracket else {
+        let (lo, hi) = searched(start, range);
+        return Err(TuneError::MeasureNotReached { lo, hi, seen });
+    };
+    let value = fallible_root(&mut eval, a, b, 1e-13 * a.abs().max(b.abs()))?;
+    let achieved = eval(value)? + target;
+    Ok((value, achieved, evaluations))
+}
+
+/// How far the search widens from its start: factors of 2 up to `2^WIDEN`.
+const WIDEN: i32 = 40;
+/// How many points of a given range are scanned.
+const SCAN: usize = 17;
+
+/// The values searched: `range`, or `start` widened by `2^WIDEN` both ways; as (lo, hi).
+fn searched(start: f64, range: Option<(f64, f64)>) -> (f64, f64) {
+    let (a, b) = range.unwrap_or((start / 2f64.powi(WIDEN), start * 2f64.powi(WIDEN)));
+    (a.min(b), a.max(b))
+}
+
+/// Two neighbouring values, with their classes, across which `class` changes: scanning
+/// [`SCAN`] points of `range` (geometric when both ends are positive), or widening from
+/// `start` by factors of 2 on both sides. A value where `class` fails stops the widening
+/// on that side (a model may not compile far from its design value); in a scan, or at
+/// the start, it is an error. `None` when no change is found.
+#[allow(clippy::type_complexity)]
+fn find_bracket<K: PartialEq + Copy>(
+    mut class: impl FnMut(f64) -> Result<K, TuneError>,
+    start: f64,
+    range: Option<(f64, f64)>,
+) -> Result<Option<((f64, K), (f64, K))>, TuneError> {
+    if let Some((lo, hi)) = range {
+        let log = lo > 0.0 && hi > 0.0;
+        let mut prev: Option<(f64, K)> = None;
+        for k in 0..SCAN {
+            let t = k as f64 / (SCAN - 1) as f64;
+            let v = if log {
+                lo * (hi / lo).powf(t)
+            } else {
+                lo + t * (hi - lo)
+            };
+            let c = class(v)?;
+            if let Some(p) = prev
+                && p.1 != c
+            {
+                return Ok(Some((p, (v, c))));
             }
+            prev = Some((v, c));
         }
-        None => {
-            let d0 = eval(start)?;
-            let (mut up, mut down) = (start, start);
-            for k in 1..=40 {
-                let scale = 2f64.powi(k);
-                for (side, value) in [(&mut up, start * scale), (&mut down, start / scale)] {
-                    if bracket.is_some() {
-                        break;
-                    }
-                    let Ok(d) = eval(value) else { continue };
-                    if (d <= 0.0) != (d0 <= 0.0) {
-                        bracket = Some((*side, value));
-                    }
-                    *side = value;
-                }
-                if bracket.is_some() {
-                    break;
-                }
+        return Ok(None);
+    }
+    let c0 = class(start)?;
+    let (mut up, mut down) = (Some((start, c0)), Some((start, c0)));
+    for k in 1..=WIDEN {
+        let scale = 2f64.powi(k);
+        for (side, value) in [(&mut up, start * scale), (&mut down, start / scale)] {
+            let Some(last) = *side else { continue };
+            if value == last.0 {
+                continue;
+            }
+            match class(value) {
+                Ok(c) if c != last.1 => return Ok(Some((last, (value, c)))),
+                Ok(c) => *side = Some((value, c)),
+                Err(_) => *side = None,
             }
         }
     }
-    let Some((a, b)) = bracket else {
-        let (lo, hi) = range.unwrap_or((start / 2f64.powi(40), start * 2f64.powi(40)));
-        return Err(TuneError::MeasureNotReached {
-            lo: lo.min(hi),
-            hi: lo.max(hi),
-            seen,
-        });
-    };
+    Ok(None)
+}
+
+/// Brent's root of `f` on `[a, b]`, where evaluating `f` may fail: the first failure is
+/// the result. Without a sign change inside, the middle of the bracket.
+fn fallible_root(
+    mut f: impl FnMut(f64) -> Result<f64, TuneError>,
+    a: f64,
+    b: f64,
+    xtol: f64,
+) -> Result<f64, TuneError> {
     let mut failure = None;
-    let xtol = 1e-13 * a.abs().max(b.abs());
-    let value = brent_root(
-        |v| match eval(v) {
+    let root = brent_root(
+        |v| match f(v) {
             Ok(d) => d,
             Err(e) => {
                 failure.get_or_insert(e);
@@ -345,10 +309,8 @@ pub fn tune_measure(
         b,
         xtol,
     );
-    if let Some(e) = failure {
-        return Err(e);
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(root.unwrap_or(0.5 * (a + b))),
     }
-    let value = value.unwrap_or(0.5 * (a + b));
-    let achieved = eval(value)? + target;
-    Ok((value, achieved, evaluations))
 }
