@@ -26,8 +26,10 @@ pub use frf::{
     output_row,
 };
 pub use peaks::{
-    ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, channel_extrema, find_extrema,
-    refined_extrema,
+    ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, SEED_LIMIT, channel_extrema,
+    channel_extrema_seeded, find_extrema, refined_extrema, seed_roots,
 };
 pub use solve1d::{brent_min, brent_root};
-pub use tune::{TUNE_TOL, TuneError, TuneTarget, Tuned, root_frequencies, tune, tune_measure};
+pub use tune::{
+    TUNE_TOL, TuneError, TuneTarget, Tuned, oscillatory_hz, root_frequencies, tune, tune_measure,
+};

@@ -194,29 +194,51 @@ pub fn channel_extrema(
     input: usize,
     frequency_hz: &[f64],
 ) -> Result<Vec<Extremum>, FrfError> {
+    let roots = seed_roots(model, output, input);
+    channel_extrema_seeded(model, output, input, frequency_hz, &roots)
+}
+
+/// [`channel_extrema`] with the roots (rad/s) to seed the grid with given, for a caller
+/// that has computed the poles and zeros already.
+pub fn channel_extrema_seeded(
+    model: &Model,
+    output: usize,
+    input: usize,
+    frequency_hz: &[f64],
+    roots: &[c64],
+) -> Result<Vec<Extremum>, FrfError> {
     let mut channel = ChannelResponse::new(model, output, input)?;
-    let grid = seeded_grid(model, output, input, frequency_hz);
+    let grid = seeded_grid(frequency_hz, roots);
     let samples: Vec<f64> = grid.iter().map(|&f| channel.magnitude(f)).collect();
     Ok(refined_extrema(&grid, &samples, |f| channel.magnitude(f)))
 }
 
-/// `frequency_hz` with the model's root frequencies inside it (see [`channel_extrema`]).
-fn seeded_grid(model: &Model, output: usize, input: usize, frequency_hz: &[f64]) -> Vec<f64> {
-    let (Some(&lo), Some(&hi)) = (frequency_hz.first(), frequency_hz.last()) else {
-        return frequency_hz.to_vec();
-    };
-    if model.n_free > SEED_LIMIT || frequency_hz.len() < 3 {
-        return frequency_hz.to_vec();
+/// The poles and the channel's zeros (rad/s) for models of at most [`SEED_LIMIT`] free
+/// coordinates; none for larger ones, or where an eigen-analysis fails (then the grid
+/// alone is searched).
+pub fn seed_roots(model: &Model, output: usize, input: usize) -> Vec<c64> {
+    let mut roots = Vec::new();
+    if model.n_free > SEED_LIMIT {
+        return roots;
     }
-    let mut roots: Vec<c64> = Vec::new();
-    // A failing eigen-analysis only means no seeds: the grid alone is searched.
     if let Ok(p) = crate::eigen::poles(model) {
         roots.extend(p.iter().map(|p| p.lambda));
     }
     if let Ok(z) = crate::eigen::zeros(model, output, input) {
         roots.extend(z.iter().map(|z| z.s));
     }
+    roots
+}
+
+/// `frequency_hz` with the damped frequency of every oscillatory root inside it.
+fn seeded_grid(frequency_hz: &[f64], roots: &[c64]) -> Vec<f64> {
     let mut grid = frequency_hz.to_vec();
+    let (Some(&lo), Some(&hi)) = (frequency_hz.first(), frequency_hz.last()) else {
+        return grid;
+    };
+    if frequency_hz.len() < 3 {
+        return grid;
+    }
     for s in roots {
         let f = s.im.abs() / TAU * (1.0 + 1e-9);
         if s.im.abs() > 1e-9 * s.norm() && f > lo && f < hi {
@@ -324,7 +346,7 @@ mod seed_tests {
             peaks[0]
         );
         // The pole's damped frequency is one of the samples.
-        let seeded = seeded_grid(&model, 0, 0, &grid);
+        let seeded = seeded_grid(&grid, &seed_roots(&model, 0, 0));
         assert_eq!(seeded.len(), grid.len() + 1);
         assert!(seeded.iter().any(|f| (f - 1.0).abs() < 1e-8), "{seeded:?}");
     }

@@ -190,11 +190,17 @@ pub fn root_frequencies(model: &Model, target: TuneTarget) -> Result<Vec<f64>, E
         },
         TuneTarget::Pole => poles(model)?.into_iter().map(|p| p.lambda).collect(),
     };
-    Ok(roots
-        .into_iter()
+    Ok(oscillatory_hz(&roots))
+}
+
+/// The natural frequencies (Hz) of the oscillatory roots (Im s > 0) among `roots` (rad/s),
+/// in their order.
+pub fn oscillatory_hz(roots: &[faer::c64]) -> Vec<f64> {
+    roots
+        .iter()
         .filter(|s| s.im > 1e-9 * s.norm())
         .map(|s| s.norm() / std::f64::consts::TAU)
-        .collect())
+        .collect()
 }
 
 /// Finds the value of a parameter at which a scalar measure of the model (say, the peak of

@@ -4,7 +4,7 @@ use crate::load::load;
 use crate::peaks::{Digits, extrema_table_with};
 use crate::text::num;
 use crate::{AnalyzeArgs, Failure, PlotKind, Scale, SweepArgs};
-use qcar::analysis::channel_extrema;
+use qcar::analysis::{SEED_LIMIT, channel_extrema_seeded};
 use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
@@ -93,9 +93,10 @@ pub fn report(model: &Model) -> Result<String, Failure> {
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
     out.push_str("\npoles (one of each pair, Im >= 0)\n");
-    match qcar::analysis::poles(model) {
+    let poles = qcar::analysis::poles(model);
+    match &poles {
         Ok(poles) => out.push_str(
-            &crate::eigen::poles_table(model, &poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
+            &crate::eigen::poles_table(model, poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
         ),
         Err(e) => out.push_str(&format!("  not computed: {e}\n")),
     }
@@ -111,7 +112,18 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         out.push_str(&format!("\n{} / {}\n", r.output, r.input));
         let (o, i) = qcar::analysis::channel(model, &r.output, Some(&r.input))
             .map_err(|e| Failure::Numerical(e.to_string()))?;
-        match qcar::analysis::zeros(model, o, i) {
+        // The poles and zeros seed the peak search, as in `channel_extrema`.
+        let mut seeds = Vec::new();
+        let zeros = qcar::analysis::zeros(model, o, i);
+        if model.n_free <= SEED_LIMIT {
+            if let Ok(p) = &poles {
+                seeds.extend(p.iter().map(|p| p.lambda));
+            }
+            if let Ok(z) = &zeros {
+                seeds.extend(z.iter().map(|z| z.s));
+            }
+        }
+        match zeros {
             Ok(zeros) if zeros.is_empty() => out.push_str("  zeros: none\n"),
             Ok(zeros) => {
                 let list: Vec<String> = zeros
@@ -135,7 +147,7 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             }
             Err(e) => out.push_str(&format!("  zeros: not computed: {e}\n")),
         }
-        let extrema = channel_extrema(model, o, i, &frf.frequency_hz)
+        let extrema = channel_extrema_seeded(model, o, i, &frf.frequency_hz, &seeds)
             .map_err(|e| Failure::Numerical(e.to_string()))?;
         let digits = Digits {
             frequency: 4,

@@ -9,7 +9,8 @@ use crate::load::Project;
 use crate::text::{num, table};
 use crate::{Failure, FrfFormat, Metric, StudyArgs};
 use qcar::analysis::{
-    ChannelResponse, Extremum, ExtremumKind, TuneTarget, channel_extrema, poles, root_frequencies,
+    ChannelResponse, EigenError, Extremum, ExtremumKind, SEED_LIMIT, channel_extrema_seeded,
+    oscillatory_hz, poles, zeros,
 };
 use qcar::model::Model;
 use rayon::prelude::*;
@@ -134,8 +135,24 @@ fn row(
     low_band: (f64, f64),
     wants: &impl Fn(Metric) -> bool,
 ) -> Result<Row, Failure> {
+    // The poles and zeros, computed once: for their metrics and to seed the peak search.
+    let seeding = model.n_free <= SEED_LIMIT;
+    let pole_list = (wants(Metric::Poles) || seeding).then(|| poles(model));
+    let zero_list = (wants(Metric::Zeros) || seeding).then(|| match zeros(model, o, i) {
+        Err(EigenError::IdenticallyZero) => Ok(Vec::new()),
+        other => other,
+    });
+    let mut seeds = Vec::new();
+    if seeding {
+        if let Some(Ok(p)) = &pole_list {
+            seeds.extend(p.iter().map(|p| p.lambda));
+        }
+        if let Some(Ok(z)) = &zero_list {
+            seeds.extend(z.iter().map(|z| z.s));
+        }
+    }
     let numerical = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
-    let extrema = channel_extrema(model, o, i, grid).map_err(numerical)?;
+    let extrema = channel_extrema_seeded(model, o, i, grid, &seeds).map_err(numerical)?;
     let mut channel = ChannelResponse::new(model, o, i).map_err(numerical)?;
     let mut largest = |b: (f64, f64)| band_max(&extrema, &mut channel, grid, b);
     let in_band = |kind| -> Vec<Extremum> {
@@ -145,35 +162,27 @@ fn row(
             .copied()
             .collect()
     };
-    let zeros_hz = if wants(Metric::Zeros) {
-        root_frequencies(
-            model,
-            TuneTarget::Zero {
-                output: o,
-                input: i,
-            },
-        )
-        .map(|mut z| {
-            z.sort_by(f64::total_cmp);
-            z
-        })
-        .map_err(|e| e.to_string())
-    } else {
-        Ok(Vec::new())
+    let zeros_hz = match zero_list.filter(|_| wants(Metric::Zeros)) {
+        Some(Ok(z)) => {
+            let s: Vec<_> = z.iter().map(|z| z.s).collect();
+            let mut hz = oscillatory_hz(&s);
+            hz.sort_by(f64::total_cmp);
+            Ok(hz)
+        }
+        Some(Err(e)) => Err(e.to_string()),
+        None => Ok(Vec::new()),
     };
-    let poles = if wants(Metric::Poles) {
-        poles(model)
-            .map(|p| {
-                let mut list: Vec<(f64, f64)> = p
-                    .iter()
-                    .map(|p| (p.natural_frequency_hz(), p.damping_ratio()))
-                    .collect();
-                list.sort_by(|a, b| a.0.total_cmp(&b.0));
-                list
-            })
-            .map_err(|e| e.to_string())
-    } else {
-        Ok(Vec::new())
+    let poles = match pole_list.filter(|_| wants(Metric::Poles)) {
+        Some(Ok(p)) => {
+            let mut list: Vec<(f64, f64)> = p
+                .iter()
+                .map(|p| (p.natural_frequency_hz(), p.damping_ratio()))
+                .collect();
+            list.sort_by(|a, b| a.0.total_cmp(&b.0));
+            Ok(list)
+        }
+        Some(Err(e)) => Err(e.to_string()),
+        None => Ok(Vec::new()),
     };
     Ok(Row {
         index,
