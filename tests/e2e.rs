@@ -1,29 +1,10 @@
 //! End-to-end: the built `qcar` binary on every shipped model and example, its JSON, CSV
 //! and Matrix Market output, its exit codes, and snapshots of the human-readable reports.
 
+mod cli;
+
+use cli::{qcar, root, stderr, stdout};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn qcar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qcar"))
-        .args(args)
-        .current_dir(root())
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("the qcar binary runs")
-}
-
-fn stdout(out: &Output) -> String {
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8(out.stderr.clone()).unwrap()
-}
 
 /// Every `.qcar` file under `models/` and `examples/` except deliberately invalid ones.
 fn shipped_models() -> Vec<String> {

@@ -1,24 +1,11 @@
 //! End-to-end: the design-study commands (`peaks`, `compare`, `tune`, `sweep`, `plot`),
 //! frequencies with units and `MODEL@CASE` references, through the built binary.
 
+mod cli;
 mod common;
 
+use cli::qcar;
 use common::paper::{five_dof_reference, golden_extrema};
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn qcar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qcar"))
-        .args(args)
-        .current_dir(root())
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("the qcar binary runs")
-}
 
 fn ok(args: &[&str]) -> String {
     let out = qcar(args);
