@@ -7,6 +7,7 @@
 //! them; a failed value is remembered as failed so one mistake gives one diagnostic.
 
 use crate::assembly::assemble;
+use crate::elaborate::{EnvId, Flat, Local, ROOT};
 use crate::eval::{Form, Quantity, Value};
 use crate::form::LinearForm;
 use crate::model::*;
@@ -14,7 +15,7 @@ use crate::network::Network;
 use crate::units::{Dim, Exps, UNIT_NAMES, lookup_unit};
 use qcar_syntax::ast::{self, BinaryOp, ExprKind, StmtKind, UnaryOp};
 use qcar_syntax::{Diagnostic, Diagnostics, Span, suggest};
-use rustc_hash::FxHashMap as HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// What to evaluate the parameters under.
 #[derive(Debug, Clone, Default)]
@@ -47,11 +48,12 @@ pub fn compile_with_loader(
     options: &CompileOptions,
     loader: Option<&mut dyn crate::elaborate::SourceLoader>,
 ) -> Result<Model, Vec<Diagnostic>> {
-    // A file in the core language compiles as it is, without a copy.
+    // A file in the core language compiles as it is.
     if !crate::elaborate::needs_elaboration(&file.stmts) {
-        return compile_flat(file, options);
+        return compile_flat(&Flat::plain(file), options);
     }
-    let (flat, set) = crate::elaborate::elaborate(file, options, loader)?;
+    let (libraries, diags) = crate::elaborate::load_imports(file, loader);
+    let (flat, set) = crate::elaborate::elaborate(file, &libraries, options, diags)?;
     let options = CompileOptions {
         set,
         ..options.clone()
@@ -59,15 +61,15 @@ pub fn compile_with_loader(
     compile_flat(&flat, &options)
 }
 
-/// Compiles a file in the core language (no components, loops or indexed names).
-pub(crate) fn compile_flat(
-    file: &ast::SourceFile,
-    options: &CompileOptions,
+/// Compiles an elaborated model (see [`crate::elaborate`]).
+pub(crate) fn compile_flat<'a>(
+    flat: &'a Flat<'a>,
+    options: &'a CompileOptions,
 ) -> Result<Model, Vec<Diagnostic>> {
-    let mut cx = Compiler::new(options);
-    cx.declare(file);
-    cx.choose_param_values(file, options);
-    let model = cx.build(file, options);
+    let mut cx = Compiler::new(flat);
+    cx.declare();
+    cx.choose_param_values(options);
+    let model = cx.build(options);
     let diagnostics = cx.diags.into_vec();
     if diagnostics.iter().any(Diagnostic::is_error) {
         return Err(diagnostics);
@@ -80,9 +82,9 @@ pub(crate) fn compile_flat(
 #[derive(Debug, Clone, Copy)]
 enum Decl<'a> {
     Param,
-    Let(&'a ast::Expr),
+    Let(&'a ast::Expr, EnvId),
     Coord(usize),
-    Point(&'a ast::Expr),
+    Point(&'a ast::Expr, EnvId),
     /// An element declared by a spring/damper/inerter/lever statement.
     Element,
     Force,
@@ -93,9 +95,9 @@ impl Decl<'_> {
     fn what(&self) -> &'static str {
         match self {
             Decl::Param => "a param",
-            Decl::Let(_) => "a let",
+            Decl::Let(..) => "a let",
             Decl::Coord(_) => "a coordinate",
-            Decl::Point(_) => "a point",
+            Decl::Point(..) => "a point",
             Decl::Element => "an element",
             Decl::Force => "a force input",
             Decl::Output => "an output",
@@ -111,7 +113,7 @@ struct Symbol<'a> {
 struct CoordDecl<'a> {
     name: &'a str,
     kind: CoordKind,
-    mass: Option<&'a ast::Expr>,
+    mass: Option<(&'a ast::Expr, EnvId)>,
     span: Span,
 }
 
@@ -124,6 +126,7 @@ struct ParamChoice<'a> {
 }
 
 struct Compiler<'a> {
+    flat: &'a Flat<'a>,
     symbols: HashMap<&'a str, Symbol<'a>>,
     /// Declaration order of params and lets, for reporting.
     param_order: Vec<&'a str>,
@@ -133,16 +136,21 @@ struct Compiler<'a> {
     /// Position of each declared coordinate in the final (free first) numbering.
     coord_index: Vec<usize>,
     coord_dims: Vec<Option<Dim>>,
+    /// Each coordinate's mass, once evaluated (`Some(None)`: it failed).
+    masses: Vec<Option<Option<Quantity>>>,
+    /// Params, lets and points, once evaluated.
     cache: HashMap<&'a str, Option<Value>>,
     active: Vec<(&'a str, Span)>,
-    used: std::collections::HashSet<&'a str>,
+    used: HashSet<&'a str>,
     diags: Diagnostics,
-    _options: std::marker::PhantomData<&'a CompileOptions>,
+    /// Scratch space for the concrete text of a name being resolved.
+    name_buf: String,
 }
 
 impl<'a> Compiler<'a> {
-    fn new(_options: &'a CompileOptions) -> Self {
+    fn new(flat: &'a Flat<'a>) -> Self {
         Compiler {
+            flat,
             symbols: HashMap::default(),
             param_order: Vec::new(),
             let_order: Vec::new(),
@@ -150,23 +158,27 @@ impl<'a> Compiler<'a> {
             coords: Vec::new(),
             coord_index: Vec::new(),
             coord_dims: Vec::new(),
+            masses: Vec::new(),
             cache: HashMap::default(),
             active: Vec::new(),
-            used: Default::default(),
+            used: HashSet::default(),
             diags: Diagnostics::default(),
-            _options: std::marker::PhantomData,
+            name_buf: String::new(),
         }
     }
 
     // ---- pass 1: names ------------------------------------------------------------------
 
-    fn declare(&mut self, file: &'a ast::SourceFile) {
-        for stmt in &file.stmts {
+    fn declare(&mut self) {
+        let flat = self.flat;
+        self.symbols.reserve(flat.stmts.len());
+        for fs in &flat.stmts {
+            let (stmt, text, env) = (fs.stmt, flat.name(fs), fs.env);
             let (name, decl) = match &stmt.kind {
                 StmtKind::Param { name, value } => {
-                    self.param_order.push(&name.text);
+                    self.param_order.push(text);
                     self.params.insert(
-                        &name.text,
+                        text,
                         ParamChoice {
                             default: value,
                             chosen: value,
@@ -176,27 +188,29 @@ impl<'a> Compiler<'a> {
                     (name, Decl::Param)
                 }
                 StmtKind::Let { name, value } => {
-                    self.let_order.push(&name.text);
-                    (name, Decl::Let(value))
+                    self.let_order.push(text);
+                    (name, Decl::Let(value, env))
                 }
-                StmtKind::Input { name } => {
-                    (&name.ident, self.add_coord(name, CoordKind::Input, None))
-                }
-                StmtKind::Node { name } => {
-                    (&name.ident, self.add_coord(name, CoordKind::Node, None))
-                }
+                StmtKind::Input { name } => (
+                    &name.ident,
+                    self.add_coord(text, name.span, CoordKind::Input, None),
+                ),
+                StmtKind::Node { name } => (
+                    &name.ident,
+                    self.add_coord(text, name.span, CoordKind::Node, None),
+                ),
                 StmtKind::Mass {
                     name,
                     value,
                     at: None,
                 } => (
                     &name.ident,
-                    self.add_coord(name, CoordKind::Mass, Some(value)),
+                    self.add_coord(text, name.span, CoordKind::Mass, Some((value, env))),
                 ),
                 StmtKind::Mass {
                     name, at: Some(_), ..
                 } => (&name.ident, Decl::Element),
-                StmtKind::Point { name, form } => (&name.ident, Decl::Point(form)),
+                StmtKind::Point { name, form } => (&name.ident, Decl::Point(form, env)),
                 StmtKind::Element { name, .. } => (&name.ident, Decl::Element),
                 StmtKind::Force { name, .. } => (&name.ident, Decl::Force),
                 StmtKind::Output { name, .. } => (&name.ident, Decl::Output),
@@ -211,7 +225,7 @@ impl<'a> Compiler<'a> {
                     continue;
                 }
             };
-            self.define(name, decl);
+            self.define(text, name.span, decl);
         }
         // Free coordinates first, prescribed after, each in declaration order.
         let n_free = self
@@ -234,52 +248,48 @@ impl<'a> Compiler<'a> {
             })
             .collect();
         self.coord_dims = vec![None; self.coords.len()];
+        self.masses = vec![None; self.coords.len()];
     }
 
     fn add_coord(
         &mut self,
-        name: &'a ast::Ident,
+        name: &'a str,
+        span: Span,
         kind: CoordKind,
-        mass: Option<&'a ast::Expr>,
+        mass: Option<(&'a ast::Expr, EnvId)>,
     ) -> Decl<'a> {
         self.coords.push(CoordDecl {
-            name: &name.text,
+            name,
             kind,
             mass,
-            span: name.span,
+            span,
         });
         Decl::Coord(self.coords.len() - 1)
     }
 
-    fn define(&mut self, name: &'a ast::Ident, decl: Decl<'a>) {
-        if matches!(name.text.as_str(), "ground" | "pi") {
-            let d = Diagnostic::error(name.span, format!("`{}` is a reserved name", name.text))
+    fn define(&mut self, name: &'a str, span: Span, decl: Decl<'a>) {
+        if matches!(name, "ground" | "pi") {
+            let d = Diagnostic::error(span, format!("`{name}` is a reserved name"))
                 .with_hint("choose another name");
             self.diags.push(d);
             return;
         }
-        if let Some(previous) = self.symbols.get(name.text.as_str()) {
-            let d = Diagnostic::error(name.span, format!("`{}` is declared twice", name.text))
+        if let Some(previous) = self.symbols.get(name) {
+            let d = Diagnostic::error(span, format!("`{name}` is declared twice"))
                 .with_label(previous.span, format!("first declared here as {}", previous.decl.what()))
                 .with_hint("every param, let, coordinate, point, element, input and output needs its own name");
             self.diags.push(d);
             return;
         }
-        self.symbols.insert(
-            &name.text,
-            Symbol {
-                decl,
-                span: name.span,
-            },
-        );
+        self.symbols.insert(name, Symbol { decl, span });
     }
 
     // ---- cases and overrides --------------------------------------------------------------
 
-    fn choose_param_values(&mut self, file: &'a ast::SourceFile, options: &'a CompileOptions) {
+    fn choose_param_values(&mut self, options: &'a CompileOptions) {
         let mut cases: HashMap<&str, Span> = HashMap::default();
         let mut selected = None;
-        for stmt in &file.stmts {
+        for stmt in self.flat.stmts.iter().map(|s| s.stmt) {
             let StmtKind::Case { name, overrides } = &stmt.kind else {
                 continue;
             };
@@ -354,7 +364,7 @@ impl<'a> Compiler<'a> {
             Diagnostic::error(span, message)
         };
         if let Some(Symbol {
-            decl: Decl::Let(_),
+            decl: Decl::Let(..),
             span,
         }) = self.symbols.get(name)
         {
@@ -404,7 +414,7 @@ impl<'a> Compiler<'a> {
         self.active.push((name, use_span));
         let value = match self.symbols.get(name).map(|s| s.decl) {
             Some(Decl::Param) => self.eval_param(name),
-            Some(Decl::Let(expr)) | Some(Decl::Point(expr)) => self.eval(expr),
+            Some(Decl::Let(expr, env)) | Some(Decl::Point(expr, env)) => self.eval(expr, env),
             _ => unreachable!("eval_named is only called for params, lets and points"),
         };
         self.active.pop();
@@ -418,11 +428,11 @@ impl<'a> Compiler<'a> {
 
     fn eval_param(&mut self, name: &'a str) -> Option<Value> {
         let choice = self.params[name];
-        let default = self.eval_scalar(choice.default, "a param's value")?;
+        let default = self.eval_scalar(choice.default, ROOT, "a param's value")?;
         if choice.source == ValueSource::Default {
             return Some(Value::Scalar(default));
         }
-        let chosen = self.eval_scalar(choice.chosen, "a param's value")?;
+        let chosen = self.eval_scalar(choice.chosen, ROOT, "a param's value")?;
         match (default.dim, chosen.dim) {
             (Dim::Known(d), Dim::Free) => Some(Value::Scalar(Quantity {
                 value: chosen.value,
@@ -448,8 +458,8 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn eval_scalar(&mut self, expr: &'a ast::Expr, what: &str) -> Option<Quantity> {
-        match self.eval(expr)? {
+    fn eval_scalar(&mut self, expr: &'a ast::Expr, env: EnvId, what: &str) -> Option<Quantity> {
+        match self.eval(expr, env)? {
             Value::Scalar(q) => Some(q),
             Value::Form(_) => {
                 let d = Diagnostic::error(
@@ -463,8 +473,8 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn eval_form(&mut self, expr: &'a ast::Expr, what: &str) -> Option<Form> {
-        match self.eval(expr)? {
+    fn eval_form(&mut self, expr: &'a ast::Expr, env: EnvId, what: &str) -> Option<Form> {
+        match self.eval(expr, env)? {
             Value::Form(f) => Some(f),
             Value::Scalar(_) => {
                 let d = Diagnostic::error(
@@ -490,7 +500,7 @@ impl<'a> Compiler<'a> {
         self.coord_dims[i] = Some(Dim::Known(Exps::LENGTH));
         let dim = match self.coords[i].mass {
             None => Dim::Known(Exps::LENGTH),
-            Some(expr) => match self.mass_value(i, expr) {
+            Some((expr, env)) => match self.mass_value(i, expr, env) {
                 Some(q) if q.dim.exps() == Exps([1, 2, 0]) => Dim::Known(Exps::NONE),
                 _ => Dim::Known(Exps::LENGTH),
             },
@@ -499,15 +509,11 @@ impl<'a> Compiler<'a> {
         dim
     }
 
-    fn mass_value(&mut self, i: usize, expr: &'a ast::Expr) -> Option<Quantity> {
-        let key = self.coords[i].name;
-        if let Some(v) = self.cache.get(key) {
-            return match v {
-                Some(Value::Scalar(q)) => Some(*q),
-                _ => None,
-            };
+    fn mass_value(&mut self, i: usize, expr: &'a ast::Expr, env: EnvId) -> Option<Quantity> {
+        if let Some(q) = self.masses[i] {
+            return q;
         }
-        let q = self.eval_scalar(expr, "a mass");
+        let q = self.eval_scalar(expr, env, "a mass");
         let q = q.and_then(|q| {
             if q.dim.fits(Exps::MASS) || q.dim.fits(Exps([1, 2, 0])) {
                 Some(q)
@@ -524,11 +530,11 @@ impl<'a> Compiler<'a> {
                 None
             }
         });
-        self.cache.insert(key, q.map(Value::Scalar));
+        self.masses[i] = Some(q);
         q
     }
 
-    fn eval(&mut self, expr: &'a ast::Expr) -> Option<Value> {
+    fn eval(&mut self, expr: &'a ast::Expr, env: EnvId) -> Option<Value> {
         let value = match &expr.kind {
             ExprKind::Number { value, unit } => {
                 let mut q = Quantity {
@@ -544,10 +550,10 @@ impl<'a> Compiler<'a> {
                 }
                 Value::Scalar(q)
             }
-            ExprKind::Path(path) => return self.eval_path(path, expr.span),
-            ExprKind::Call { func, args } => return self.eval_call(func, args, expr.span),
+            ExprKind::Path(path) => return self.eval_path(path, expr.span, env),
+            ExprKind::Call { func, args } => return self.eval_call(func, args, expr.span, env),
             ExprKind::Unary { op, operand } => {
-                let v = self.eval(operand)?;
+                let v = self.eval(operand, env)?;
                 match (op, v) {
                     (UnaryOp::Plus, v) => v,
                     (UnaryOp::Neg, Value::Scalar(q)) => Value::Scalar(Quantity {
@@ -561,7 +567,7 @@ impl<'a> Compiler<'a> {
                 }
             }
             ExprKind::Binary { op, lhs, rhs } => {
-                let (l, r) = (self.eval(lhs), self.eval(rhs));
+                let (l, r) = (self.eval(lhs, env), self.eval(rhs, env));
                 self.binary(*op, l?, r?, lhs, rhs, expr.span)?
             }
         };
@@ -646,45 +652,68 @@ impl<'a> Compiler<'a> {
         ok.then_some((scale, exps))
     }
 
-    fn eval_path(&mut self, path: &'a ast::Path, span: Span) -> Option<Value> {
-        let Some(ident) = path.simple_name() else {
-            let d = Diagnostic::error(
-                span,
-                "dotted and indexed names need components, which this version does not have yet",
-            )
-            .with_hint("use a plain name");
-            self.diags.push(d);
-            return None;
+    /// The model-level name `path` means in `env` (`tire.m[3]`), as one of the symbols'
+    /// keys when it is declared; `Err` with the text when it is not, `None` when an index
+    /// failed (reported).
+    fn resolve_name(&mut self, path: &'a ast::Path, env: EnvId) -> Option<Result<&'a str, String>> {
+        let mut buf = std::mem::take(&mut self.name_buf);
+        let mut index_errors = Vec::new();
+        let ok = self.flat.write_name(path, env, &mut buf, &mut index_errors);
+        self.diags.extend(index_errors);
+        let found = match self.symbols.get_key_value(buf.as_str()) {
+            Some((key, _)) => Ok(*key),
+            None => Err(buf.clone()),
         };
-        let name = ident.text.as_str();
-        match name {
-            "pi" => {
-                // A pure number like a bare literal: `2*pi*f0` has f0's dimension.
-                return Some(Value::Scalar(Quantity {
-                    value: std::f64::consts::PI,
-                    dim: Dim::Free,
-                }));
+        self.name_buf = buf;
+        ok.then_some(found)
+    }
+
+    fn eval_path(&mut self, path: &'a ast::Path, span: Span, env: EnvId) -> Option<Value> {
+        if let Some(ident) = path.simple_name() {
+            match self.flat.lookup(&ident.text, env) {
+                Some(Local::LoopVar(v)) => {
+                    return Some(Value::Scalar(Quantity {
+                        value: v as f64,
+                        dim: Dim::Free,
+                    }));
+                }
+                Some(Local::Bound(b)) => return self.eval(b.expr, b.env),
+                None => {}
             }
-            "ground" => {
-                return Some(Value::Form(Form {
-                    form: LinearForm::default(),
-                    dim: Dim::Free,
-                }));
-            }
-            _ => {}
         }
-        let Some(decl) = self.symbols.get(name).map(|s| s.decl) else {
-            let mut d = Diagnostic::error(span, format!("unknown name `{name}`"));
-            let names = self.symbols.keys().copied().chain(["ground", "pi"]);
-            if let Some(s) = suggest(name, names) {
-                d = d.with_hint(format!("did you mean `{s}`?"));
-            }
-            self.diags.push(d);
-            return None;
+        let name = match self.resolve_name(path, env)? {
+            Ok(name) => name,
+            Err(text) => match text.as_str() {
+                "pi" | "ground" => {
+                    return Some(if text == "pi" {
+                        // A pure number like a bare literal: `2*pi*f0` has f0's dimension.
+                        Value::Scalar(Quantity {
+                            value: std::f64::consts::PI,
+                            dim: Dim::Free,
+                        })
+                    } else {
+                        Value::Form(Form {
+                            form: LinearForm::default(),
+                            dim: Dim::Free,
+                        })
+                    });
+                }
+                _ => {
+                    let mut d = Diagnostic::error(span, format!("unknown name `{text}`"));
+                    let names = self.symbols.keys().copied().chain(["ground", "pi"]);
+                    if let Some(s) = suggest(&text, names) {
+                        d = d.with_hint(format!("did you mean `{s}`?"));
+                    }
+                    self.diags.push(d);
+                    return None;
+                }
+            },
         };
+        // `ground` and `pi` are never declared (`define` refuses them).
+        let decl = self.symbols[name].decl;
         self.used.insert(name);
         match decl {
-            Decl::Param | Decl::Let(_) | Decl::Point(_) => self.eval_named(name, span),
+            Decl::Param | Decl::Let(..) | Decl::Point(..) => self.eval_named(name, span),
             Decl::Coord(i) => {
                 let dim = self.coord_dim(i);
                 Some(Value::Form(Form {
@@ -711,6 +740,7 @@ impl<'a> Compiler<'a> {
         func: &'a ast::Ident,
         args: &'a [ast::Expr],
         span: Span,
+        env: EnvId,
     ) -> Option<Value> {
         let name = func.text.as_str();
         if matches!(name, "vel" | "acc" | "force") {
@@ -747,7 +777,7 @@ impl<'a> Compiler<'a> {
         }
         let mut values = Vec::with_capacity(arity);
         for arg in args {
-            values.push(self.eval_scalar(arg, "a function argument"));
+            values.push(self.eval_scalar(arg, env, "a function argument"));
         }
         let values: Vec<Quantity> = values.into_iter().collect::<Option<_>>()?;
         let x = values[0];
@@ -967,19 +997,20 @@ impl<'a> Compiler<'a> {
 
     // ---- pass 2: the model -----------------------------------------------------------------
 
-    fn build(&mut self, file: &'a ast::SourceFile, options: &CompileOptions) -> Option<Model> {
+    fn build(&mut self, options: &CompileOptions) -> Option<Model> {
         let mut name = None;
         let mut description = None;
         let mut sweep = None;
         let mut elements = Vec::new();
         let mut grounded = Vec::new();
-        let mut element_of: HashMap<&str, usize> = HashMap::default();
         let mut forces = Vec::new();
         let mut output_stmts = Vec::new();
         let mut model_span: Option<Span> = None;
         let mut sweep_span: Option<Span> = None;
 
-        for stmt in &file.stmts {
+        let flat = self.flat;
+        for fs in &flat.stmts {
+            let (stmt, env, decl_name) = (fs.stmt, fs.env, flat.name(fs));
             match &stmt.kind {
                 StmtKind::Model {
                     name: n,
@@ -999,38 +1030,37 @@ impl<'a> Compiler<'a> {
                     // Evaluate every one so errors show even where unused.
                     if self
                         .symbols
-                        .get(name.text.as_str())
+                        .get(decl_name)
                         .is_some_and(|s| s.span == name.span)
                     {
-                        self.eval_named(&name.text, name.span);
+                        self.eval_named(decl_name, name.span);
                     }
                 }
                 StmtKind::Point { name, .. } => {
                     if self
                         .symbols
-                        .get(name.text.as_str())
+                        .get(decl_name)
                         .is_some_and(|s| s.span == name.span)
                     {
-                        self.eval_named(&name.text, name.span);
+                        self.eval_named(decl_name, name.span);
                     }
                 }
-                StmtKind::Mass { name, value, at } => {
+                StmtKind::Mass { value, at, .. } => {
                     let element = match at {
                         None => {
-                            let Some(Decl::Coord(i)) =
-                                self.symbols.get(name.text.as_str()).map(|s| s.decl)
+                            let Some(Decl::Coord(i)) = self.symbols.get(decl_name).map(|s| s.decl)
                             else {
                                 continue;
                             };
                             let dim = self.coord_dim(i).exps();
-                            let mass = self.mass_value(i, value);
+                            let mass = self.mass_value(i, value, env);
                             mass.map(|q| {
                                 (q.value, LinearForm::coordinate(self.coord_index[i]), dim)
                             })
                         }
                         Some(at) => {
-                            let form = self.eval_form(at, "the form a mass moves with");
-                            let mass = self.eval_scalar(value, "a mass");
+                            let form = self.eval_form(at, env, "the form a mass moves with");
+                            let mass = self.eval_scalar(value, env, "a mass");
                             match (form, mass) {
                                 (Some(form), Some(mass)) => {
                                     let need = coefficient_exps(ElementKind::Mass, form.dim.exps());
@@ -1045,14 +1075,14 @@ impl<'a> Compiler<'a> {
                         if coefficient < 0.0 {
                             let d = Diagnostic::error(
                                 value.span,
-                                format!("mass `{}` is negative ({coefficient} kg)", name.text),
+                                format!("mass `{decl_name}` is negative ({coefficient} kg)"),
                             )
                             .with_hint("a mass must be positive");
                             self.diags.push(d);
                         } else if coefficient == 0.0 {
                             let d = Diagnostic::error(
                                 value.span,
-                                format!("mass `{}` is zero", name.text),
+                                format!("mass `{decl_name}` is zero"),
                             )
                             .with_hint("declare a massless coordinate with `node NAME`");
                             self.diags.push(d);
@@ -1060,14 +1090,13 @@ impl<'a> Compiler<'a> {
                         if form.is_zero() {
                             let d = Diagnostic::error(
                                 stmt.span,
-                                format!("mass `{}` moves with ground: it adds nothing", name.text),
+                                format!("mass `{decl_name}` moves with ground: it adds nothing"),
                             );
                             self.diags.push(d);
                             continue;
                         }
-                        element_of.insert(&name.text, elements.len());
                         elements.push(Element {
-                            name: name.text.clone(),
+                            name: decl_name.to_string(),
                             kind: ElementKind::Mass,
                             coefficient,
                             loss: 0.0,
@@ -1080,25 +1109,24 @@ impl<'a> Compiler<'a> {
                 }
                 StmtKind::Element {
                     kind,
-                    name,
                     terminals,
                     args,
+                    ..
                 } => {
                     if let Some((element, ground)) =
-                        self.element(kind, name, terminals, args, stmt.span)
+                        self.element(kind, decl_name, terminals, args, stmt.span, env)
                     {
-                        element_of.insert(&name.text, elements.len());
                         elements.push(element);
                         grounded.push(ground);
                     }
                 }
-                StmtKind::Force { name, at } => {
-                    if let Some(form) = self.eval_form(at, "a force's point of application") {
+                StmtKind::Force { at, .. } => {
+                    if let Some(form) = self.eval_form(at, env, "a force's point of application") {
                         let free = self.free_part(&form.form);
                         if free.is_zero() {
                             let d = Diagnostic::error(
                                 at.span,
-                                format!("force `{}` acts on no free coordinate", name.text),
+                                format!("force `{decl_name}` acts on no free coordinate"),
                             )
                             .with_hint(
                                 "apply a force to a mass or a node, not to ground or an input",
@@ -1106,14 +1134,16 @@ impl<'a> Compiler<'a> {
                             self.diags.push(d);
                         } else {
                             forces.push(Input {
-                                name: name.text.clone(),
+                                name: decl_name.to_string(),
                                 kind: InputKind::Force { form: free },
                                 span: stmt.span,
                             });
                         }
                     }
                 }
-                StmtKind::Output { name, value } => output_stmts.push((name, value, stmt.span)),
+                StmtKind::Output { value, .. } => {
+                    output_stmts.push((decl_name, value, stmt.span, env))
+                }
                 StmtKind::Sweep {
                     from,
                     to,
@@ -1130,7 +1160,7 @@ impl<'a> Compiler<'a> {
                         continue;
                     }
                     sweep_span = Some(stmt.span);
-                    sweep = self.sweep(from, to, points, spacing.as_ref());
+                    sweep = self.sweep(from, to, points, spacing.as_ref(), env);
                 }
                 StmtKind::Input { .. }
                 | StmtKind::Node { .. }
@@ -1142,18 +1172,32 @@ impl<'a> Compiler<'a> {
             }
         }
 
+        // Element names, for outputs that observe an element's force.
+        let observes_force = output_stmts.iter().any(|(_, value, _, _)| {
+            matches!(&value.kind, ExprKind::Call { func, .. } if func.text == "force")
+        });
+        let element_of: HashMap<&str, usize> = if observes_force {
+            elements
+                .iter()
+                .enumerate()
+                .map(|(i, e)| (e.name.as_str(), i))
+                .collect()
+        } else {
+            HashMap::default()
+        };
         let mut outputs = Vec::new();
-        for (name, value, span) in output_stmts {
-            if let Some(kind) = self.output(value, &element_of) {
+        for (name, value, span, env) in output_stmts {
+            if let Some(kind) = self.output(value, env, &element_of) {
                 outputs.push(Output {
-                    name: name.text.clone(),
+                    name: name.to_string(),
                     kind,
                     span,
                 });
             }
         }
+        drop(element_of);
 
-        self.check_unselected_cases(file, options);
+        self.check_unselected_cases(options);
         self.warn_unused_params();
 
         let coords: Vec<Coordinate> = {
@@ -1236,10 +1280,10 @@ impl<'a> Compiler<'a> {
         let matrices = assemble(coords.len(), &elements);
         let params = self.values_of(&self.param_order.clone(), true);
         let lets = self.values_of(&self.let_order.clone(), false);
-        let case_names = file
+        let case_names = flat
             .stmts
             .iter()
-            .filter_map(|s| match &s.kind {
+            .filter_map(|s| match &s.stmt.kind {
                 StmtKind::Case { name, .. } => Some(name.text.clone()),
                 _ => None,
             })
@@ -1290,8 +1334,8 @@ impl<'a> Compiler<'a> {
 
     /// Evaluates the values of every case not selected, so their mistakes show without
     /// `--case`: each must evaluate and have its param's dimension.
-    fn check_unselected_cases(&mut self, file: &'a ast::SourceFile, options: &CompileOptions) {
-        for stmt in &file.stmts {
+    fn check_unselected_cases(&mut self, options: &CompileOptions) {
+        for stmt in self.flat.stmts.iter().map(|s| s.stmt) {
             let StmtKind::Case { name, overrides } = &stmt.kind else {
                 continue;
             };
@@ -1303,8 +1347,8 @@ impl<'a> Compiler<'a> {
                     continue;
                 };
                 let (Some(default), Some(value)) = (
-                    self.eval_scalar(choice.default, "a param's value"),
-                    self.eval_scalar(&arg.value, "a case value"),
+                    self.eval_scalar(choice.default, ROOT, "a param's value"),
+                    self.eval_scalar(&arg.value, ROOT, "a case value"),
                 ) else {
                     continue;
                 };
@@ -1391,10 +1435,11 @@ impl<'a> Compiler<'a> {
     fn element(
         &mut self,
         kind: &qcar_syntax::Spanned<ast::ElementKind>,
-        name: &'a ast::Ident,
+        name: &'a str,
         terminals: &'a [ast::Expr],
         args: &'a [ast::Arg],
         span: Span,
+        env: EnvId,
     ) -> Option<(Element, bool)> {
         let keyword = kind.node.keyword();
         let (model_kind, keys, required): (ElementKind, &[&str], &[&str]) = match kind.node {
@@ -1404,7 +1449,11 @@ impl<'a> Compiler<'a> {
             ast::ElementKind::Lever => (ElementKind::Lever, &["ratio", "mass"], &["ratio", "mass"]),
         };
         let mut ok = true;
-        let mut found: HashMap<&str, &'a ast::Expr> = HashMap::default();
+        // The arguments by key (a handful: a linear search).
+        let mut found: Vec<(&str, &'a ast::Expr)> = Vec::with_capacity(args.len());
+        let get = |found: &[(&str, &'a ast::Expr)], key: &str| {
+            found.iter().find(|(k, _)| *k == key).map(|(_, e)| *e)
+        };
         for arg in args {
             let key = arg.name.text.as_str();
             if !keys.contains(&key) {
@@ -1418,14 +1467,16 @@ impl<'a> Compiler<'a> {
                 };
                 self.diags.push(d);
                 ok = false;
-            } else if found.insert(key, &arg.value).is_some() {
+            } else if get(&found, key).is_some() {
                 let d = Diagnostic::error(arg.name.span, format!("`{key}` is given twice"));
                 self.diags.push(d);
                 ok = false;
+            } else {
+                found.push((key, &arg.value));
             }
         }
         for key in required {
-            if !found.contains_key(key) {
+            if get(&found, key).is_none() {
                 let example = match *key {
                     "k" => "k = 20 kN/m",
                     "c" => "c = 2 kN*s/m",
@@ -1433,11 +1484,9 @@ impl<'a> Compiler<'a> {
                     "ratio" => "ratio = 3.3",
                     _ => "mass = 0.5 kg",
                 };
-                let d = Diagnostic::error(
-                    span,
-                    format!("{keyword} `{}` is missing `{key} = ...`", name.text),
-                )
-                .with_hint(format!("add e.g. `{example}`"));
+                let d =
+                    Diagnostic::error(span, format!("{keyword} `{name}` is missing `{key} = ...`"))
+                        .with_hint(format!("add e.g. `{example}`"));
                 self.diags.push(d);
                 ok = false;
             }
@@ -1466,9 +1515,9 @@ impl<'a> Compiler<'a> {
             self.diags.push(d);
             return None;
         }
-        let p = self.eval_form(&terminals[0], "a terminal");
+        let p = self.eval_form(&terminals[0], env, "a terminal");
         let q = match terminals.get(1) {
-            Some(t) => self.eval_form(t, "a terminal"),
+            Some(t) => self.eval_form(t, env, "a terminal"),
             None => Some(Form {
                 form: LinearForm::default(),
                 dim: Dim::Free,
@@ -1477,8 +1526,8 @@ impl<'a> Compiler<'a> {
         // Evaluate the coefficients even if a terminal failed, to report their errors too.
         if p.is_none() || q.is_none() {
             for key in keys {
-                if let Some(expr) = found.get(key) {
-                    self.eval_scalar(expr, "a coefficient");
+                if let Some(expr) = get(&found, key) {
+                    self.eval_scalar(expr, env, "a coefficient");
                 }
             }
         }
@@ -1487,8 +1536,8 @@ impl<'a> Compiler<'a> {
             let d = Diagnostic::error(
                 span,
                 format!(
-                    "the terminals of `{}` differ in dimension: {} and {}",
-                    name.text, p.dim, q.dim
+                    "the terminals of `{name}` differ in dimension: {} and {}",
+                    p.dim, q.dim
                 ),
             )
             .with_label(terminals[0].span, format!("in {}", p.dim))
@@ -1498,10 +1547,11 @@ impl<'a> Compiler<'a> {
         };
         let grounded = terminals.len() == 1 || p.form.is_zero() || q.form.is_zero();
         let form = if lever {
-            let r = self.eval_scalar(found.get("ratio")?, "a lever ratio")?;
+            let ratio_expr = get(&found, "ratio")?;
+            let r = self.eval_scalar(ratio_expr, env, "a lever ratio")?;
             if !r.dim.fits(Exps::NONE) {
                 let d = Diagnostic::error(
-                    found["ratio"].span,
+                    ratio_expr.span,
                     format!("a lever ratio is dimensionless; this is in {}", r.dim),
                 );
                 self.diags.push(d);
@@ -1515,9 +1565,9 @@ impl<'a> Compiler<'a> {
         };
         if form.is_zero() {
             let msg = if lever {
-                format!("lever `{}` moves its mass with ground", name.text)
+                format!("lever `{name}` moves its mass with ground")
             } else {
-                format!("{keyword} `{}` connects a point to itself", name.text)
+                format!("{keyword} `{name}` connects a point to itself")
             };
             let d = Diagnostic::error(span, msg).with_hint("an element needs two different ends; a grounded element is written `(x)` or `(x, ground)`");
             self.diags.push(d);
@@ -1525,8 +1575,8 @@ impl<'a> Compiler<'a> {
         }
         let form_dim = dim.exps();
         let main_key = required[required.len() - 1];
-        let coef_expr = found.get(main_key).copied()?;
-        let coef = self.eval_scalar(coef_expr, "a coefficient")?;
+        let coef_expr = get(&found, main_key)?;
+        let coef = self.eval_scalar(coef_expr, env, "a coefficient")?;
         let need = coefficient_exps(model_kind, form_dim);
         let what = match model_kind {
             ElementKind::Spring => "a spring's k",
@@ -1536,8 +1586,8 @@ impl<'a> Compiler<'a> {
         };
         ok &= self.check_coefficient(coef_expr, coef, need, what, main_key);
         let mut loss = 0.0;
-        if let Some(loss_expr) = found.get("loss") {
-            let l = self.eval_scalar(loss_expr, "a loss factor")?;
+        if let Some(loss_expr) = get(&found, "loss") {
+            let l = self.eval_scalar(loss_expr, env, "a loss factor")?;
             if !l.dim.fits(Exps::NONE) {
                 let d = Diagnostic::error(
                     loss_expr.span,
@@ -1551,7 +1601,7 @@ impl<'a> Compiler<'a> {
         if model_kind == ElementKind::Lever && coef.value < 0.0 {
             let d = Diagnostic::error(
                 coef_expr.span,
-                format!("lever `{}` has a negative mass", name.text),
+                format!("lever `{name}` has a negative mass"),
             );
             self.diags.push(d);
             ok = false;
@@ -1559,17 +1609,14 @@ impl<'a> Compiler<'a> {
         if coef.value == 0.0 {
             let d = Diagnostic::warning(
                 coef_expr.span,
-                format!(
-                    "{keyword} `{}` has {main_key} = 0: it adds nothing",
-                    name.text
-                ),
+                format!("{keyword} `{name}` has {main_key} = 0: it adds nothing"),
             );
             self.diags.push(d);
         }
         ok.then(|| {
             (
                 Element {
-                    name: name.text.clone(),
+                    name: name.to_string(),
                     kind: model_kind,
                     coefficient: coef.value,
                     loss,
@@ -1585,6 +1632,7 @@ impl<'a> Compiler<'a> {
     fn output(
         &mut self,
         value: &'a ast::Expr,
+        env: EnvId,
         element_of: &HashMap<&str, usize>,
     ) -> Option<OutputKind> {
         if let ExprKind::Call { func, args } = &value.kind
@@ -1599,17 +1647,23 @@ impl<'a> Compiler<'a> {
             let arg = &args[0];
             return match func.text.as_str() {
                 "vel" => self
-                    .eval_form(arg, "the argument of `vel`")
+                    .eval_form(arg, env, "the argument of `vel`")
                     .map(|f| OutputKind::Velocity(f.form)),
                 "acc" => self
-                    .eval_form(arg, "the argument of `acc`")
+                    .eval_form(arg, env, "the argument of `acc`")
                     .map(|f| OutputKind::Acceleration(f.form)),
                 _ => {
-                    let name = match &arg.kind {
-                        ExprKind::Path(p) => p.simple_name().map(|i| i.text.as_str()),
+                    // A name of the model (not a loop variable or a bound param).
+                    let path = match &arg.kind {
+                        ExprKind::Path(p)
+                            if p.simple_name()
+                                .is_none_or(|i| self.flat.lookup(&i.text, env).is_none()) =>
+                        {
+                            Some(p)
+                        }
                         _ => None,
                     };
-                    let Some(name) = name else {
+                    let Some(path) = path else {
                         let d = Diagnostic::error(
                             arg.span,
                             "`force(...)` takes the name of an element",
@@ -1618,6 +1672,11 @@ impl<'a> Compiler<'a> {
                         self.diags.push(d);
                         return None;
                     };
+                    let text = match self.resolve_name(path, env)? {
+                        Ok(name) => name.to_string(),
+                        Err(text) => text,
+                    };
+                    let name = text.as_str();
                     if let Some(&e) = element_of.get(name) {
                         return Some(OutputKind::Force { element: e });
                     }
@@ -1659,7 +1718,7 @@ impl<'a> Compiler<'a> {
                 }
             };
         }
-        self.eval_form(value, "an output")
+        self.eval_form(value, env, "an output")
             .map(|f| OutputKind::Displacement(f.form))
     }
 
@@ -1669,9 +1728,10 @@ impl<'a> Compiler<'a> {
         to: &'a ast::Expr,
         points: &'a ast::Expr,
         spacing: Option<&qcar_syntax::Spanned<ast::Spacing>>,
+        env: EnvId,
     ) -> Option<Sweep> {
         let freq = |this: &mut Self, e: &'a ast::Expr| -> Option<f64> {
-            let q = this.eval_scalar(e, "a sweep frequency")?;
+            let q = this.eval_scalar(e, env, "a sweep frequency")?;
             if !q.dim.fits(Exps::FREQUENCY) {
                 let d = Diagnostic::error(
                     e.span,
@@ -1684,7 +1744,7 @@ impl<'a> Compiler<'a> {
             Some(q.value)
         };
         let (f0, f1) = (freq(self, from), freq(self, to));
-        let n = self.eval_scalar(points, "a number of points");
+        let n = self.eval_scalar(points, env, "a number of points");
         let (f0, f1, n) = (f0?, f1?, n?);
         if !n.dim.fits(Exps::NONE)
             || n.value.fract() != 0.0

@@ -1,21 +1,27 @@
-//! Elaboration: `import`, `component`/`use` and `for` expanded into the flat core
-//! language that [`crate::compile`] lowers.
+//! Elaboration: `import`, `component`/`use` and `for` expanded into the flat list of core
+//! statements that [`crate::compile`] lowers.
 //!
 //! Every declared name gets its concrete text: `m[i]` in a loop becomes `m[1]`, `m[2]`,
-//! ...; inside an instance `tire` of a component, its own names become `tire.m[1]`. In
-//! expressions, loop variables become numbers, a component's params and ports become the
-//! expressions bound at its `use`, and its own names get the instance prefix; any other
-//! name is the model's top level (so `ground`, `pi` and the model's params stay visible).
+//! ...; inside an instance `tire` of a component, its own names become `tire.m[1]`.
+//! Expressions are not rewritten or copied. Each flat statement points at its statement in
+//! the source tree and at an *environment*: a chain of frames holding the loop variables'
+//! values and the component instance, whose params and ports are bound to expressions in
+//! the environment of its `use`. The compiler resolves names through that chain as it
+//! evaluates ([`Flat::lookup`], [`Flat::write_name`]): a loop variable is a number, a
+//! param or port is its bound expression, a name the component declares gets the
+//! instance prefix, and any other name is the model's top level (so `ground`, `pi` and
+//! the model's params stay visible). A 100,000-segment loop so costs one small frame per
+//! iteration and one name per declaration, not a copy of its expressions.
+//!
 //! Loop bounds and indices are whole numbers computed from literals, loop variables,
 //! component params and the model's top-level params (under the case and `--set`).
-//! Spans are kept, so a diagnostic in a library points into the library's file.
+//! Spans are the source's, so a diagnostic in a library points into the library's file.
 
 use crate::compile::{CompileOptions, Override, compile_flat};
-use qcar_syntax::ast::{
-    self, DeclName, Expr, ExprKind, Ident, Path, Segment, SourceFile, Stmt, StmtKind,
-};
+use qcar_syntax::ast::{self, DeclName, Expr, ExprKind, Ident, Path, SourceFile, Stmt, StmtKind};
 use qcar_syntax::{Diagnostic, FileId, Span, suggest};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::fmt::Write as _;
 
 /// Reads imported files for the elaborator (the library does no IO itself).
 pub trait SourceLoader {
@@ -29,38 +35,310 @@ const MAX_DEPTH: usize = 64;
 /// Statements one elaboration may produce at most (a loop bound gone wrong).
 const MAX_STATEMENTS: usize = 20_000_000;
 
-/// Expands the file; returns the flat file and the `--set` overrides that are left for
-/// the compiler (those of component params, `instance.param`, are used up here).
-pub fn elaborate(
-    file: &SourceFile,
-    options: &CompileOptions,
-    loader: Option<&mut dyn SourceLoader>,
-) -> Result<(SourceFile, Vec<Override>), Vec<Diagnostic>> {
-    if !needs_elaboration(&file.stmts) {
-        return Ok((file.clone(), options.set.clone()));
+/// An environment: an index into [`Flat`]'s frames.
+pub(crate) type EnvId = u32;
+/// The model's top level.
+pub(crate) const ROOT: EnvId = 0;
+
+/// The elaborated model: its core statements in order, each with its concrete name and
+/// the environment its expressions are evaluated in.
+pub(crate) struct Flat<'a> {
+    pub stmts: Vec<FlatStmt<'a>>,
+    frames: Vec<Frame<'a>>,
+    instances: Vec<Instance<'a>>,
+    /// The locals of each component (names its body declares), by component index.
+    locals: Vec<HashSet<&'a str>>,
+    /// Every concrete name, back to back; [`FlatStmt`] holds a range into it.
+    names: String,
+    /// The model's top-level params (SI values) for indices.
+    top: HashMap<String, f64>,
+}
+
+/// A core statement of the elaborated model.
+#[derive(Clone, Copy)]
+pub(crate) struct FlatStmt<'a> {
+    pub stmt: &'a Stmt,
+    pub env: EnvId,
+    /// The declared name's range in [`Flat::names`] (empty for unnamed statements).
+    name: (u32, u32),
+}
+
+struct Frame<'a> {
+    parent: EnvId,
+    kind: FrameKind<'a>,
+}
+
+enum FrameKind<'a> {
+    Root,
+    Loop {
+        var: &'a str,
+        value: i64,
+    },
+    /// A component instance's body: its first `visible` params are in scope (all of them,
+    /// except while a param's default is evaluated, which sees the params before it).
+    Instance {
+        instance: u32,
+        visible: u32,
+    },
+}
+
+struct Instance<'a> {
+    /// `tire.` for instance `tire`.
+    prefix: String,
+    component: u32,
+    params: Vec<(&'a str, Binding<'a>)>,
+    ports: Vec<(&'a str, Binding<'a>)>,
+}
+
+/// A component param or port: the expression bound to it and where that is evaluated.
+#[derive(Clone, Copy)]
+pub(crate) struct Binding<'a> {
+    pub expr: &'a Expr,
+    pub env: EnvId,
+}
+
+/// What a plain name means in an environment, when it is not a model-level name.
+pub(crate) enum Local<'a> {
+    LoopVar(i64),
+    Bound(Binding<'a>),
+}
+
+impl<'a> Flat<'a> {
+    fn new() -> Self {
+        Flat {
+            stmts: Vec::new(),
+            frames: vec![Frame {
+                parent: ROOT,
+                kind: FrameKind::Root,
+            }],
+            instances: Vec::new(),
+            locals: Vec::new(),
+            names: String::new(),
+            top: HashMap::default(),
+        }
     }
-    let mut e = Elaborator {
-        components: HashMap::default(),
-        top: HashMap::default(),
-        sets: HashMap::default(),
-        diags: Vec::new(),
-        produced: 0,
-    };
-    // Imports, recursively, and the components they and this file define.
+
+    /// The file as it is: every statement at the top level, named as written. For a file
+    /// in the core language (see [`needs_elaboration`]).
+    pub fn plain(file: &'a SourceFile) -> Self {
+        let mut flat = Flat::new();
+        flat.names.reserve(file.stmts.len() * 8);
+        flat.stmts.reserve(file.stmts.len());
+        for stmt in &file.stmts {
+            let start = flat.names.len();
+            if let Some(name) = stmt_name(stmt) {
+                flat.names.push_str(&name.text);
+            }
+            flat.stmts.push(FlatStmt {
+                stmt,
+                env: ROOT,
+                name: (start as u32, flat.names.len() as u32),
+            });
+        }
+        flat
+    }
+
+    /// The concrete name a statement declares (`tire.m[3]`), `""` for unnamed ones.
+    pub fn name(&self, s: &FlatStmt<'a>) -> &str {
+        &self.names[s.name.0 as usize..s.name.1 as usize]
+    }
+
+    /// A loop variable or a component param or port named `name` in `env`, innermost
+    /// first; `None` for any other name. Frames stop at the instance: a component's body
+    /// does not see the loops around its `use`.
+    pub fn lookup(&self, name: &str, env: EnvId) -> Option<Local<'a>> {
+        let mut env = env;
+        loop {
+            let frame = &self.frames[env as usize];
+            match &frame.kind {
+                FrameKind::Root => return None,
+                FrameKind::Loop { var, value } => {
+                    if *var == name {
+                        return Some(Local::LoopVar(*value));
+                    }
+                }
+                FrameKind::Instance { instance, visible } => {
+                    let inst = &self.instances[*instance as usize];
+                    let param = inst.params[..*visible as usize]
+                        .iter()
+                        .find(|(n, _)| *n == name);
+                    let found = param.or_else(|| inst.ports.iter().find(|(n, _)| *n == name));
+                    return found.map(|(_, b)| Local::Bound(*b));
+                }
+            }
+            env = frame.parent;
+        }
+    }
+
+    /// The instance prefix a name written `first...` gets in `env`: the innermost
+    /// instance's, if its component declares `first`.
+    fn prefix(&self, first: &str, env: EnvId) -> &str {
+        let mut env = env;
+        loop {
+            let frame = &self.frames[env as usize];
+            match &frame.kind {
+                FrameKind::Root => return "",
+                FrameKind::Loop { .. } => env = frame.parent,
+                FrameKind::Instance { instance, .. } => {
+                    let inst = &self.instances[*instance as usize];
+                    return if self.locals[inst.component as usize].contains(first) {
+                        &inst.prefix
+                    } else {
+                        ""
+                    };
+                }
+            }
+        }
+    }
+
+    /// Writes the model-level name `path` means in `env` into `out` (`tire.m[3]` for
+    /// `m[i - 1]` in instance `tire` with `i = 4`). `false` if an index failed (its error
+    /// is reported).
+    pub fn write_name(
+        &self,
+        path: &Path,
+        env: EnvId,
+        out: &mut String,
+        diags: &mut Vec<Diagnostic>,
+    ) -> bool {
+        out.clear();
+        out.push_str(self.prefix(&path.segments[0].name.text, env));
+        let mut ok = true;
+        for (k, seg) in path.segments.iter().enumerate() {
+            if k > 0 {
+                out.push('.');
+            }
+            out.push_str(&seg.name.text);
+            if let Some(index) = &seg.index {
+                match self.index(index, env, diags) {
+                    Some(i) => {
+                        let _ = write!(out, "[{i}]");
+                    }
+                    None => ok = false,
+                }
+            }
+        }
+        ok
+    }
+
+    /// A whole number from an index or a loop bound.
+    pub fn index(&self, expr: &Expr, env: EnvId, diags: &mut Vec<Diagnostic>) -> Option<i64> {
+        let value = self.number(expr, env, diags)?;
+        if value.fract() != 0.0 || !value.is_finite() || value.abs() > 1e12 {
+            diags.push(Diagnostic::error(
+                expr.span,
+                format!("an index or loop bound must be a whole number; this is {value}"),
+            ));
+            return None;
+        }
+        Some(value as i64)
+    }
+
+    /// The value of an index expression: numbers, loop variables, component params, the
+    /// model's params and arithmetic (units are ignored: indices are pure numbers).
+    fn number(&self, e: &Expr, env: EnvId, diags: &mut Vec<Diagnostic>) -> Option<f64> {
+        use ast::BinaryOp::*;
+        Some(match &e.kind {
+            ExprKind::Number { value, .. } => *value,
+            ExprKind::Path(path) => {
+                if let Some(ident) = path.simple_name() {
+                    match self.lookup(&ident.text, env) {
+                        Some(Local::LoopVar(v)) => return Some(v as f64),
+                        Some(Local::Bound(b)) => return self.number(b.expr, b.env, diags),
+                        None => {}
+                    }
+                }
+                let mut name = String::new();
+                if !self.write_name(path, env, &mut name, diags) {
+                    return None;
+                }
+                match self.top.get(&name) {
+                    Some(v) => *v,
+                    None => {
+                        let names = self.top.keys().map(String::as_str);
+                        let hint = suggest(&name, names).map(|s| format!("did you mean `{s}`?"));
+                        let mut d = Diagnostic::error(
+                            e.span,
+                            format!(
+                                "`{name}` is not known here: an index or loop bound may use numbers, loop variables, component params and the model's params"
+                            ),
+                        );
+                        if let Some(h) = hint {
+                            d.hints.push(h);
+                        }
+                        diags.push(d);
+                        return None;
+                    }
+                }
+            }
+            ExprKind::Unary { op, operand } => {
+                let v = self.number(operand, env, diags)?;
+                if *op == ast::UnaryOp::Neg { -v } else { v }
+            }
+            ExprKind::Binary { op, lhs, rhs } => {
+                let a = self.number(lhs, env, diags)?;
+                let b = self.number(rhs, env, diags)?;
+                match op {
+                    Add => a + b,
+                    Sub => a - b,
+                    Mul => a * b,
+                    Div => a / b,
+                    Pow => a.powf(b),
+                }
+            }
+            ExprKind::Call { func, .. } => {
+                diags.push(Diagnostic::error(
+                    e.span,
+                    format!("`{}` is not allowed in an index or loop bound", func.text),
+                ));
+                return None;
+            }
+        })
+    }
+}
+
+/// Reads the files `file` imports, recursively, each once: the libraries, in an order
+/// where every file comes after those it imports, and the errors found.
+pub(crate) fn load_imports(
+    file: &SourceFile,
+    loader: Option<&mut dyn SourceLoader>,
+) -> (Vec<SourceFile>, Vec<Diagnostic>) {
     let mut libraries = Vec::new();
+    let mut diags = Vec::new();
     let mut loader = loader;
-    e.collect_imports(
+    collect_imports(
         file,
         FileId::MAIN,
         &mut loader,
         &mut vec![FileId::MAIN],
         &mut HashSet::default(),
         &mut libraries,
+        &mut diags,
     );
+    (libraries, diags)
+}
+
+/// Expands the file (its imported `libraries` read by [`load_imports`]); returns the flat
+/// model and the `--set` overrides that are left for the compiler (those of component
+/// params, `instance.param`, are used up here).
+pub(crate) fn elaborate<'a>(
+    file: &'a SourceFile,
+    libraries: &'a [SourceFile],
+    options: &'a CompileOptions,
+    diags: Vec<Diagnostic>,
+) -> Result<(Flat<'a>, Vec<Override>), Vec<Diagnostic>> {
+    let mut e = Elaborator {
+        components: HashMap::default(),
+        defs: Vec::new(),
+        flat: Flat::new(),
+        sets: HashMap::default(),
+        diags,
+        produced: 0,
+    };
     for stmt in &file.stmts {
         e.define_component(stmt);
     }
-    for lib in &libraries {
+    for lib in libraries {
         for stmt in &lib.stmts {
             e.define_component(stmt);
         }
@@ -69,7 +347,7 @@ pub fn elaborate(
     let mut rest = Vec::new();
     for o in &options.set {
         if o.name.contains('.') {
-            e.sets.insert(o.name.clone(), o.value.clone());
+            e.sets.insert(o.name.clone(), &o.value);
         } else {
             rest.push(o.clone());
         }
@@ -93,28 +371,26 @@ pub fn elaborate(
             _ => None,
         })
         .collect();
-    let param_sets = rest
-        .iter()
-        .filter(|o| declared.contains(o.name.as_str()))
-        .cloned()
-        .collect();
     let param_options = CompileOptions {
         case: options.case.clone(),
-        set: param_sets,
+        set: rest
+            .iter()
+            .filter(|o| declared.contains(o.name.as_str()))
+            .cloned()
+            .collect(),
         default_name: None,
     };
-    match compile_flat(&params_only, &param_options) {
+    match compile_flat(&Flat::plain(&params_only), &param_options) {
         Ok(model) => {
             for p in &model.params {
-                e.top.insert(p.name.clone(), p.value);
+                e.flat.top.insert(p.name.clone(), p.value);
             }
         }
         Err(d) => return Err(d),
     }
-    let mut out = Vec::new();
-    let scope = Scope::top();
-    e.expand(&file.stmts, &scope, &mut out, 0);
-    let unused_sets: Vec<String> = e.sets.keys().cloned().collect();
+    e.expand(&file.stmts, ROOT, false, 0);
+    let mut unused_sets: Vec<&String> = e.sets.keys().collect();
+    unused_sets.sort();
     for name in unused_sets {
         e.diags.push(
             Diagnostic::error_unspanned(format!("--set {name}: no instance has this param"))
@@ -124,7 +400,7 @@ pub fn elaborate(
     if e.diags.iter().any(Diagnostic::is_error) {
         return Err(e.diags);
     }
-    Ok((SourceFile { stmts: out }, rest))
+    Ok((e.flat, rest))
 }
 
 pub(crate) fn needs_elaboration(stmts: &[Stmt]) -> bool {
@@ -153,59 +429,114 @@ fn decl_name(stmt: &Stmt) -> Option<&DeclName> {
     }
 }
 
-struct ComponentDef {
-    name: Ident,
-    params: Vec<ast::ComponentParam>,
-    ports: Vec<Ident>,
-    body: Vec<Stmt>,
-    /// Names its body declares (without indices), which get the instance prefix.
-    locals: HashSet<String>,
+/// The name a core statement declares, as written.
+fn stmt_name(stmt: &Stmt) -> Option<&Ident> {
+    match &stmt.kind {
+        StmtKind::Param { name, .. } | StmtKind::Let { name, .. } => Some(name),
+        _ => decl_name(stmt).map(|n| &n.ident),
+    }
 }
 
-struct Elaborator {
-    components: HashMap<String, ComponentDef>,
-    /// The model's top-level params (SI values).
-    top: HashMap<String, f64>,
+#[allow(clippy::too_many_arguments)]
+fn collect_imports(
+    file: &SourceFile,
+    id: FileId,
+    loader: &mut Option<&mut dyn SourceLoader>,
+    stack: &mut Vec<FileId>,
+    seen: &mut HashSet<FileId>,
+    out: &mut Vec<SourceFile>,
+    diags: &mut Vec<Diagnostic>,
+) {
+    for stmt in &file.stmts {
+        let StmtKind::Import { path } = &stmt.kind else {
+            continue;
+        };
+        let Some(l) = loader.as_deref_mut() else {
+            diags.push(
+                Diagnostic::error(
+                    path.span,
+                    "imports need files: this model was compiled from a string",
+                )
+                .with_hint(
+                    "compile it with a loader (the `qcar` command does) or paste the components in",
+                ),
+            );
+            continue;
+        };
+        let (lib_id, text) = match l.load(&path.node, id) {
+            Ok(x) => x,
+            Err(message) => {
+                diags.push(Diagnostic::error(
+                    path.span,
+                    format!("cannot import \"{}\": {message}", path.node),
+                ));
+                continue;
+            }
+        };
+        if stack.contains(&lib_id) {
+            diags.push(Diagnostic::error(
+                path.span,
+                format!(
+                    "import cycle: \"{}\" imports itself, directly or through others",
+                    path.node
+                ),
+            ));
+            continue;
+        }
+        if !seen.insert(lib_id) {
+            continue; // already imported through another path
+        }
+        let lib = match qcar_syntax::parse(&text, lib_id) {
+            Ok(lib) => lib,
+            Err(d) => {
+                diags.extend(d);
+                continue;
+            }
+        };
+        for s in &lib.stmts {
+            if !matches!(s.kind, StmtKind::Component { .. } | StmtKind::Import { .. }) {
+                diags.push(
+                    Diagnostic::error(
+                        s.span,
+                        "a library holds only `component` and `import` statements",
+                    )
+                    .with_label(path.span, "imported here"),
+                );
+            }
+        }
+        stack.push(lib_id);
+        collect_imports(&lib, lib_id, loader, stack, seen, out, diags);
+        stack.pop();
+        out.push(lib);
+    }
+}
+
+struct ComponentDef<'a> {
+    name: &'a Ident,
+    params: &'a [ast::ComponentParam],
+    ports: &'a [Ident],
+    body: &'a [Stmt],
+}
+
+struct Elaborator<'a> {
+    /// Component index by name.
+    components: HashMap<&'a str, u32>,
+    defs: Vec<ComponentDef<'a>>,
+    flat: Flat<'a>,
     /// `--set instance.param=EXPR`, removed as they are used.
-    sets: HashMap<String, Expr>,
+    sets: HashMap<String, &'a Expr>,
     diags: Vec<Diagnostic>,
     produced: usize,
 }
 
-/// What names mean where an expression is elaborated.
-#[derive(Clone)]
-struct Scope {
-    /// `tire.` inside instance `tire`; empty at the top level.
-    prefix: String,
-    loop_vars: HashMap<String, i64>,
-    params: HashMap<String, Expr>,
-    ports: HashMap<String, Expr>,
-    locals: HashSet<String>,
-    /// Whether this is a component's body (where model-level statements are refused).
-    in_component: bool,
-}
-
-impl Scope {
-    fn top() -> Scope {
-        Scope {
-            prefix: String::new(),
-            loop_vars: HashMap::default(),
-            params: HashMap::default(),
-            ports: HashMap::default(),
-            locals: HashSet::default(),
-            in_component: false,
-        }
-    }
-}
-
-fn collect_locals(stmts: &[Stmt], out: &mut HashSet<String>) {
+fn collect_locals<'a>(stmts: &'a [Stmt], out: &mut HashSet<&'a str>) {
     for s in stmts {
         if let Some(n) = decl_name(s) {
-            out.insert(n.text.clone());
+            out.insert(&n.text);
         }
         match &s.kind {
             StmtKind::Let { name, .. } => {
-                out.insert(name.text.clone());
+                out.insert(&name.text);
             }
             StmtKind::For { body, .. } => collect_locals(body, out),
             _ => {}
@@ -213,88 +544,13 @@ fn collect_locals(stmts: &[Stmt], out: &mut HashSet<String>) {
     }
 }
 
-impl Elaborator {
+impl<'a> Elaborator<'a> {
     fn error(&mut self, span: Span, message: impl Into<String>) -> &mut Diagnostic {
         self.diags.push(Diagnostic::error(span, message));
         self.diags.last_mut().unwrap()
     }
 
-    fn collect_imports(
-        &mut self,
-        file: &SourceFile,
-        id: FileId,
-        loader: &mut Option<&mut dyn SourceLoader>,
-        stack: &mut Vec<FileId>,
-        seen: &mut HashSet<FileId>,
-        out: &mut Vec<SourceFile>,
-    ) {
-        for stmt in &file.stmts {
-            let StmtKind::Import { path } = &stmt.kind else {
-                continue;
-            };
-            let Some(l) = loader.as_deref_mut() else {
-                self.error(
-                    path.span,
-                    "imports need files: this model was compiled from a string",
-                )
-                .hints
-                .push(
-                    "compile it with a loader (the `qcar` command does) or paste the components in"
-                        .into(),
-                );
-                continue;
-            };
-            let (lib_id, text) = match l.load(&path.node, id) {
-                Ok(x) => x,
-                Err(message) => {
-                    self.error(
-                        path.span,
-                        format!("cannot import \"{}\": {message}", path.node),
-                    );
-                    continue;
-                }
-            };
-            if stack.contains(&lib_id) {
-                self.error(
-                    path.span,
-                    format!(
-                        "import cycle: \"{}\" imports itself, directly or through others",
-                        path.node
-                    ),
-                );
-                continue;
-            }
-            if !seen.insert(lib_id) {
-                continue; // already imported through another path
-            }
-            let lib = match qcar_syntax::parse(&text, lib_id) {
-                Ok(lib) => lib,
-                Err(d) => {
-                    self.diags.extend(d);
-                    continue;
-                }
-            };
-            for s in &lib.stmts {
-                if !matches!(s.kind, StmtKind::Component { .. } | StmtKind::Import { .. }) {
-                    self.error(
-                        s.span,
-                        "a library holds only `component` and `import` statements",
-                    )
-                    .labels
-                    .push(qcar_syntax::Label {
-                        span: path.span,
-                        message: "imported here".into(),
-                    });
-                }
-            }
-            stack.push(lib_id);
-            self.collect_imports(&lib, lib_id, loader, stack, seen, out);
-            stack.pop();
-            out.push(lib);
-        }
-    }
-
-    fn define_component(&mut self, stmt: &Stmt) {
+    fn define_component(&mut self, stmt: &'a Stmt) {
         let StmtKind::Component {
             name,
             params,
@@ -304,8 +560,8 @@ impl Elaborator {
         else {
             return;
         };
-        if let Some(first) = self.components.get(&name.text) {
-            let first = first.name.span;
+        if let Some(&first) = self.components.get(name.text.as_str()) {
+            let first = self.defs[first as usize].name.span;
             self.error(
                 name.span,
                 format!("component `{}` is defined twice", name.text),
@@ -319,175 +575,50 @@ impl Elaborator {
         }
         let mut locals = HashSet::default();
         collect_locals(body, &mut locals);
-        self.components.insert(
-            name.text.clone(),
-            ComponentDef {
-                name: name.clone(),
-                params: params.clone(),
-                ports: ports.clone(),
-                body: body.clone(),
-                locals,
-            },
-        );
+        self.components.insert(&name.text, self.defs.len() as u32);
+        self.defs.push(ComponentDef {
+            name,
+            params,
+            ports,
+            body,
+        });
+        self.flat.locals.push(locals);
     }
 
-    /// A number as an expression.
-    fn number(value: f64, span: Span) -> Expr {
-        Expr {
-            kind: ExprKind::Number { value, unit: None },
-            span,
-        }
+    fn push_frame(&mut self, parent: EnvId, kind: FrameKind<'a>) -> EnvId {
+        self.flat.frames.push(Frame { parent, kind });
+        (self.flat.frames.len() - 1) as EnvId
     }
 
-    fn ident(text: String, span: Span) -> Ident {
-        Ident { text, span }
-    }
-
-    /// Substitutes loop variables, component params and ports, and gives local names
-    /// their instance prefix and indices their values.
-    fn subst(&mut self, expr: &Expr, scope: &Scope) -> Expr {
-        let kind = match &expr.kind {
-            ExprKind::Number { .. } => return expr.clone(),
-            ExprKind::Path(path) => return self.subst_path(path, expr.span, scope),
-            ExprKind::Call { func, args } => ExprKind::Call {
-                func: func.clone(),
-                args: args.iter().map(|a| self.subst(a, scope)).collect(),
-            },
-            ExprKind::Unary { op, operand } => ExprKind::Unary {
-                op: *op,
-                operand: Box::new(self.subst(operand, scope)),
-            },
-            ExprKind::Binary { op, lhs, rhs } => ExprKind::Binary {
-                op: *op,
-                lhs: Box::new(self.subst(lhs, scope)),
-                rhs: Box::new(self.subst(rhs, scope)),
-            },
+    /// Appends the concrete name a declaration gets in `env` to the names, and returns
+    /// its range (`None` if its index failed; the error is reported).
+    fn declare(&mut self, ident: &Ident, index: Option<&Expr>, env: EnvId) -> Option<(u32, u32)> {
+        let index = match index {
+            Some(index) => Some(self.flat.index(index, env, &mut self.diags)?),
+            None => None,
         };
-        Expr {
-            kind,
-            span: expr.span,
+        let flat = &mut self.flat;
+        let start = flat.names.len();
+        // Every name a component declares is its own: it gets the instance's prefix.
+        if let FrameKind::Instance { instance, .. } =
+            flat.frames[instance_frame(&flat.frames, env) as usize].kind
+        {
+            flat.names
+                .push_str(&flat.instances[instance as usize].prefix);
         }
+        flat.names.push_str(&ident.text);
+        if let Some(i) = index {
+            let _ = write!(flat.names, "[{i}]");
+        }
+        Some((start as u32, flat.names.len() as u32))
     }
 
-    fn subst_path(&mut self, path: &Path, span: Span, scope: &Scope) -> Expr {
-        let first = &path.segments[0];
-        if path.segments.len() == 1 && first.index.is_none() {
-            let n = first.name.text.as_str();
-            if let Some(&v) = scope.loop_vars.get(n) {
-                return Self::number(v as f64, span);
-            }
-            if let Some(e) = scope.params.get(n) {
-                return e.clone();
-            }
-            if let Some(e) = scope.ports.get(n) {
-                return e.clone();
-            }
-        }
-        let mut text = String::new();
-        if scope.locals.contains(&first.name.text) {
-            text.push_str(&scope.prefix);
-        }
-        for (k, seg) in path.segments.iter().enumerate() {
-            if k > 0 {
-                text.push('.');
-            }
-            text.push_str(&seg.name.text);
-            if let Some(index) = &seg.index {
-                match self.index(index, scope) {
-                    Some(i) => text.push_str(&format!("[{i}]")),
-                    None => text.push_str("[?]"),
-                }
-            }
-        }
-        Expr {
-            kind: ExprKind::Path(Path {
-                segments: vec![Segment {
-                    name: Self::ident(text, span),
-                    index: None,
-                }],
-            }),
-            span,
-        }
+    fn push(&mut self, stmt: &'a Stmt, env: EnvId, name: (u32, u32)) {
+        self.produced += 1;
+        self.flat.stmts.push(FlatStmt { stmt, env, name });
     }
 
-    /// A whole number from an index or a loop bound.
-    fn index(&mut self, expr: &Expr, scope: &Scope) -> Option<i64> {
-        let e = self.subst(expr, scope);
-        let value = self.number_of(&e)?;
-        if value.fract() != 0.0 || !value.is_finite() || value.abs() > 1e12 {
-            self.error(
-                expr.span,
-                format!("an index or loop bound must be a whole number; this is {value}"),
-            );
-            return None;
-        }
-        Some(value as i64)
-    }
-
-    /// The value of an elaborated expression made of numbers, the model's params and
-    /// arithmetic (units are ignored: indices are pure numbers).
-    fn number_of(&mut self, e: &Expr) -> Option<f64> {
-        use ast::BinaryOp::*;
-        Some(match &e.kind {
-            ExprKind::Number { value, .. } => *value,
-            ExprKind::Path(p) => {
-                let name = &p.segments[0].name.text;
-                match self.top.get(name) {
-                    Some(v) => *v,
-                    None => {
-                        let names: Vec<&str> = self.top.keys().map(String::as_str).collect();
-                        let hint = suggest(name, names).map(|s| format!("did you mean `{s}`?"));
-                        let d = self.error(
-                            e.span,
-                            format!("`{name}` is not known here: an index or loop bound may use numbers, loop variables, component params and the model's params"),
-                        );
-                        if let Some(h) = hint {
-                            d.hints.push(h);
-                        }
-                        return None;
-                    }
-                }
-            }
-            ExprKind::Unary { op, operand } => {
-                let v = self.number_of(operand)?;
-                if *op == ast::UnaryOp::Neg { -v } else { v }
-            }
-            ExprKind::Binary { op, lhs, rhs } => {
-                let (a, b) = (self.number_of(lhs)?, self.number_of(rhs)?);
-                match op {
-                    Add => a + b,
-                    Sub => a - b,
-                    Mul => a * b,
-                    Div => a / b,
-                    Pow => a.powf(b),
-                }
-            }
-            ExprKind::Call { func, .. } => {
-                self.error(
-                    e.span,
-                    format!("`{}` is not allowed in an index or loop bound", func.text),
-                );
-                return None;
-            }
-        })
-    }
-
-    /// The concrete name a declaration gets in `scope`.
-    fn declared(&mut self, name: &DeclName, scope: &Scope) -> DeclName {
-        let mut text = format!("{}{}", scope.prefix, name.text);
-        if let Some(index) = &name.index {
-            match self.index(index, scope) {
-                Some(i) => text.push_str(&format!("[{i}]")),
-                None => text.push_str("[?]"),
-            }
-        }
-        DeclName {
-            ident: Self::ident(text, name.span),
-            index: None,
-        }
-    }
-
-    fn expand(&mut self, stmts: &[Stmt], scope: &Scope, out: &mut Vec<Stmt>, depth: usize) {
+    fn expand(&mut self, stmts: &'a [Stmt], env: EnvId, in_component: bool, depth: usize) {
         for stmt in stmts {
             if self.produced > MAX_STATEMENTS {
                 self.error(
@@ -496,17 +627,13 @@ impl Elaborator {
                 );
                 return;
             }
-            self.expand_one(stmt, scope, out, depth);
+            self.expand_one(stmt, env, in_component, depth);
         }
     }
 
-    fn expand_one(&mut self, stmt: &Stmt, scope: &Scope, out: &mut Vec<Stmt>, depth: usize) {
+    fn expand_one(&mut self, stmt: &'a Stmt, env: EnvId, in_component: bool, depth: usize) {
         let span = stmt.span;
-        let mut push = |this: &mut Self, kind: StmtKind| {
-            this.produced += 1;
-            out.push(Stmt { kind, span });
-        };
-        if scope.in_component
+        if in_component
             && matches!(
                 stmt.kind,
                 StmtKind::Model { .. }
@@ -525,79 +652,41 @@ impl Elaborator {
                 .push("a component holds masses, nodes, points, elements, lets, `for` loops and `use`s; give it params and ports instead".into());
             return;
         }
-        let kind = match &stmt.kind {
-            StmtKind::Import { .. } | StmtKind::Component { .. } => return,
-            StmtKind::Model { .. }
-            | StmtKind::Sweep { .. }
-            | StmtKind::Case { .. }
-            | StmtKind::Param { .. } => {
-                // Model-level statements whose names are not scoped.
-                match &stmt.kind {
-                    StmtKind::Sweep {
-                        from,
-                        to,
-                        points,
-                        spacing,
-                    } => StmtKind::Sweep {
-                        from: self.subst(from, scope),
-                        to: self.subst(to, scope),
-                        points: self.subst(points, scope),
-                        spacing: spacing.clone(),
-                    },
-                    other => other.clone(),
+        match &stmt.kind {
+            StmtKind::Import { .. } | StmtKind::Component { .. } => {}
+            // Model-level statements, evaluated at the top level whatever loop they sit in.
+            StmtKind::Model { .. } | StmtKind::Case { .. } => self.push(stmt, ROOT, (0, 0)),
+            StmtKind::Param { name, .. } => {
+                if let Some(range) = self.declare(name, None, ROOT) {
+                    self.push(stmt, ROOT, range);
                 }
             }
-            StmtKind::Let { name, value } => StmtKind::Let {
-                name: Self::ident(format!("{}{}", scope.prefix, name.text), name.span),
-                value: self.subst(value, scope),
-            },
-            StmtKind::Input { name } => StmtKind::Input {
-                name: self.declared(name, scope),
-            },
-            StmtKind::Node { name } => StmtKind::Node {
-                name: self.declared(name, scope),
-            },
-            StmtKind::Force { name, at } => StmtKind::Force {
-                name: self.declared(name, scope),
-                at: self.subst(at, scope),
-            },
-            StmtKind::Mass { name, value, at } => StmtKind::Mass {
-                name: self.declared(name, scope),
-                value: self.subst(value, scope),
-                at: at.as_ref().map(|a| self.subst(a, scope)),
-            },
-            StmtKind::Point { name, form } => StmtKind::Point {
-                name: self.declared(name, scope),
-                form: self.subst(form, scope),
-            },
-            StmtKind::Element {
-                kind,
-                name,
-                terminals,
-                args,
-            } => StmtKind::Element {
-                kind: kind.clone(),
-                name: self.declared(name, scope),
-                terminals: terminals.iter().map(|t| self.subst(t, scope)).collect(),
-                args: args
-                    .iter()
-                    .map(|a| ast::Arg {
-                        name: a.name.clone(),
-                        value: self.subst(&a.value, scope),
-                    })
-                    .collect(),
-            },
-            StmtKind::Output { name, value } => StmtKind::Output {
-                name: self.declared(name, scope),
-                value: self.subst(value, scope),
-            },
+            StmtKind::Sweep { .. } => self.push(stmt, env, (0, 0)),
+            StmtKind::Let { name, .. } => {
+                if let Some(range) = self.declare(name, None, env) {
+                    self.push(stmt, env, range);
+                }
+            }
+            StmtKind::Input { name }
+            | StmtKind::Node { name }
+            | StmtKind::Force { name, .. }
+            | StmtKind::Mass { name, .. }
+            | StmtKind::Point { name, .. }
+            | StmtKind::Element { name, .. }
+            | StmtKind::Output { name, .. } => {
+                if let Some(range) = self.declare(&name.ident, name.index.as_deref(), env) {
+                    self.push(stmt, env, range);
+                }
+            }
             StmtKind::For {
                 var,
                 from,
                 to,
                 body,
             } => {
-                let (Some(a), Some(b)) = (self.index(from, scope), self.index(to, scope)) else {
+                let a = self.flat.index(from, env, &mut self.diags);
+                let b = self.flat.index(to, env, &mut self.diags);
+                let (Some(a), Some(b)) = (a, b) else {
                     return;
                 };
                 if b >= a && (b - a) as usize > MAX_STATEMENTS {
@@ -610,39 +699,45 @@ impl Elaborator {
                     );
                     return;
                 }
-                let mut inner = scope.clone();
+                if b >= a {
+                    let frames = (b - a + 1) as usize;
+                    self.flat.frames.reserve(frames);
+                    self.flat
+                        .stmts
+                        .reserve(frames.saturating_mul(body.len()).min(1 << 24));
+                }
                 for i in a..=b {
-                    inner.loop_vars.insert(var.text.clone(), i);
-                    self.expand(body, &inner, out, depth);
+                    let inner = self.push_frame(
+                        env,
+                        FrameKind::Loop {
+                            var: &var.text,
+                            value: i,
+                        },
+                    );
+                    self.expand(body, inner, in_component, depth);
                     if self.produced > MAX_STATEMENTS {
                         return;
                     }
                 }
-                return;
             }
             StmtKind::Use {
                 component,
                 name,
                 args,
                 ports,
-            } => {
-                self.instantiate(component, name, args, ports, span, scope, out, depth);
-                return;
-            }
-        };
-        push(self, kind);
+            } => self.instantiate(component, name, args, ports, span, env, depth),
+        }
     }
 
     #[allow(clippy::too_many_arguments)]
     fn instantiate(
         &mut self,
-        component: &Ident,
-        name: &DeclName,
-        args: &[ast::Arg],
-        ports: &[Expr],
+        component: &'a Ident,
+        name: &'a DeclName,
+        args: &'a [ast::Arg],
+        ports: &'a [Expr],
         span: Span,
-        scope: &Scope,
-        out: &mut Vec<Stmt>,
+        env: EnvId,
         depth: usize,
     ) {
         if depth >= MAX_DEPTH {
@@ -651,8 +746,8 @@ impl Elaborator {
                 .push("does a component use itself?".into());
             return;
         }
-        let Some(def) = self.components.get(&component.text) else {
-            let names: Vec<&str> = self.components.keys().map(String::as_str).collect();
+        let Some(&index) = self.components.get(component.text.as_str()) else {
+            let names: Vec<&str> = self.components.keys().copied().collect();
             let hint = suggest(&component.text, names.iter().copied())
                 .map(|s| format!("did you mean `{s}`?"));
             let d = self.error(
@@ -668,12 +763,14 @@ impl Elaborator {
             }
             return;
         };
-        let def_name = def.name.clone();
-        let def_params = def.params.clone();
-        let def_ports = def.ports.clone();
-        let body = def.body.clone();
-        let locals = def.locals.clone();
-        let instance = self.declared(name, scope);
+        let def = &self.defs[index as usize];
+        let (def_name, def_params, def_ports, body) = (def.name, def.params, def.ports, def.body);
+        let Some(range) = self.declare(&name.ident, name.index.as_deref(), env) else {
+            return;
+        };
+        let instance_name = self.flat.names[range.0 as usize..range.1 as usize].to_string();
+        // The instance's own name is not a statement: take it back off the names.
+        self.flat.names.truncate(range.0 as usize);
         if ports.len() != def_ports.len() {
             let list: Vec<&str> = def_ports.iter().map(|p| p.text.as_str()).collect();
             self.error(
@@ -709,28 +806,37 @@ impl Elaborator {
                     .push(hint.unwrap_or_else(|| format!("its params: {}", names.join(", "))));
             }
         }
-        let mut inner = Scope {
-            prefix: format!("{}.", instance.text),
-            loop_vars: HashMap::default(),
-            params: HashMap::default(),
-            ports: HashMap::default(),
-            locals,
-            in_component: true,
-        };
-        for (port, bound) in def_ports.iter().zip(ports) {
-            inner
-                .ports
-                .insert(port.text.clone(), self.subst(bound, scope));
-        }
-        for p in &def_params {
-            let key = format!("{}.{}", instance.text, p.name.text);
-            let value = if let Some(set) = self.sets.remove(&key) {
-                set
+        let instance = self.flat.instances.len() as u32;
+        self.flat.instances.push(Instance {
+            prefix: format!("{instance_name}."),
+            component: index,
+            params: Vec::with_capacity(def_params.len()),
+            ports: def_ports
+                .iter()
+                .zip(ports)
+                .map(|(port, bound)| (port.text.as_str(), Binding { expr: bound, env }))
+                .collect(),
+        });
+        for p in def_params {
+            let key = format!("{instance_name}.{}", p.name.text);
+            let binding = if let Some(set) = self.sets.remove(&key) {
+                Binding {
+                    expr: set,
+                    env: ROOT,
+                }
             } else if let Some(arg) = args.iter().find(|a| a.name.text == p.name.text) {
-                // Parenthesised by the tree: `n * k` with `n = a + b` stays (a + b) * k.
-                self.subst(&arg.value, scope)
+                Binding {
+                    expr: &arg.value,
+                    env,
+                }
             } else if let Some(default) = &p.default {
-                self.subst(default, &inner)
+                // A default sees the ports and the params before it.
+                let visible = self.flat.instances[instance as usize].params.len() as u32;
+                let inner = self.push_frame(env, FrameKind::Instance { instance, visible });
+                Binding {
+                    expr: default,
+                    env: inner,
+                }
             } else {
                 self.error(
                     span,
@@ -743,8 +849,23 @@ impl Elaborator {
                 .push(format!("add `{} = ...` to its parameter list", p.name.text));
                 continue;
             };
-            inner.params.insert(p.name.text.clone(), value);
+            self.flat.instances[instance as usize]
+                .params
+                .push((&p.name.text, binding));
         }
-        self.expand(&body, &inner, out, depth + 1);
+        let visible = self.flat.instances[instance as usize].params.len() as u32;
+        let inner = self.push_frame(env, FrameKind::Instance { instance, visible });
+        self.expand(body, inner, true, depth + 1);
+    }
+}
+
+/// The innermost instance frame around `env`, or the root.
+fn instance_frame(frames: &[Frame<'_>], env: EnvId) -> EnvId {
+    let mut env = env;
+    loop {
+        match frames[env as usize].kind {
+            FrameKind::Loop { .. } => env = frames[env as usize].parent,
+            _ => return env,
+        }
     }
 }
