@@ -140,6 +140,8 @@ struct Compiler<'a> {
     masses: Vec<Option<Option<Quantity>>>,
     /// Params, lets and points, once evaluated.
     cache: HashMap<&'a str, Option<Value>>,
+    /// Component params and ports, once evaluated, by binding id.
+    bound: Vec<Option<Option<Value>>>,
     active: Vec<(&'a str, Span)>,
     used: HashSet<&'a str>,
     diags: Diagnostics,
@@ -160,6 +162,7 @@ impl<'a> Compiler<'a> {
             coord_dims: Vec::new(),
             masses: Vec::new(),
             cache: HashMap::default(),
+            bound: vec![None; flat.bindings as usize],
             active: Vec::new(),
             used: HashSet::default(),
             diags: Diagnostics::default(),
@@ -655,13 +658,17 @@ impl<'a> Compiler<'a> {
     /// The model-level name `path` means in `env` (`tire.m[3]`), as one of the symbols'
     /// keys when it is declared; `Err` with the text when it is not, `None` when an index
     /// failed (reported).
-    fn resolve_name(&mut self, path: &'a ast::Path, env: EnvId) -> Option<Result<&'a str, String>> {
+    fn resolve_name(
+        &mut self,
+        path: &'a ast::Path,
+        env: EnvId,
+    ) -> Option<Result<(&'a str, Decl<'a>), String>> {
         let mut buf = std::mem::take(&mut self.name_buf);
         let mut index_errors = Vec::new();
         let ok = self.flat.write_name(path, env, &mut buf, &mut index_errors);
         self.diags.extend(index_errors);
         let found = match self.symbols.get_key_value(buf.as_str()) {
-            Some((key, _)) => Ok(*key),
+            Some((key, symbol)) => Ok((*key, symbol.decl)),
             None => Err(buf.clone()),
         };
         self.name_buf = buf;
@@ -677,12 +684,19 @@ impl<'a> Compiler<'a> {
                         dim: Dim::Free,
                     }));
                 }
-                Some(Local::Bound(b)) => return self.eval(b.expr, b.env),
+                Some(Local::Bound(b)) => {
+                    if let Some(value) = &self.bound[b.id as usize] {
+                        return value.clone();
+                    }
+                    let value = self.eval(b.expr, b.env);
+                    self.bound[b.id as usize] = Some(value.clone());
+                    return value;
+                }
                 None => {}
             }
         }
-        let name = match self.resolve_name(path, env)? {
-            Ok(name) => name,
+        let (name, decl) = match self.resolve_name(path, env)? {
+            Ok(found) => found,
             Err(text) => match text.as_str() {
                 "pi" | "ground" => {
                     return Some(if text == "pi" {
@@ -709,9 +723,11 @@ impl<'a> Compiler<'a> {
                 }
             },
         };
-        // `ground` and `pi` are never declared (`define` refuses them).
-        let decl = self.symbols[name].decl;
-        self.used.insert(name);
+        // `ground` and `pi` are never declared (`define` refuses them). Only params are
+        // reported when unused.
+        if let Decl::Param = decl {
+            self.used.insert(name);
+        }
         match decl {
             Decl::Param | Decl::Let(..) | Decl::Point(..) => self.eval_named(name, span),
             Decl::Coord(i) => {
@@ -1449,10 +1465,10 @@ impl<'a> Compiler<'a> {
             ast::ElementKind::Lever => (ElementKind::Lever, &["ratio", "mass"], &["ratio", "mass"]),
         };
         let mut ok = true;
-        // The arguments by key (a handful: a linear search).
-        let mut found: Vec<(&str, &'a ast::Expr)> = Vec::with_capacity(args.len());
-        let get = |found: &[(&str, &'a ast::Expr)], key: &str| {
-            found.iter().find(|(k, _)| *k == key).map(|(_, e)| *e)
+        // The arguments, by their key's position in `keys`.
+        let mut found: [Option<&'a ast::Expr>; 2] = [None; 2];
+        let get = |found: &[Option<&'a ast::Expr>; 2], key: &str| {
+            keys.iter().position(|k| *k == key).and_then(|i| found[i])
         };
         for arg in args {
             let key = arg.name.text.as_str();
@@ -1471,8 +1487,8 @@ impl<'a> Compiler<'a> {
                 let d = Diagnostic::error(arg.name.span, format!("`{key}` is given twice"));
                 self.diags.push(d);
                 ok = false;
-            } else {
-                found.push((key, &arg.value));
+            } else if let Some(i) = keys.iter().position(|k| *k == key) {
+                found[i] = Some(&arg.value);
             }
         }
         for key in required {
@@ -1673,7 +1689,7 @@ impl<'a> Compiler<'a> {
                         return None;
                     };
                     let text = match self.resolve_name(path, env)? {
-                        Ok(name) => name.to_string(),
+                        Ok((name, _)) => name.to_string(),
                         Err(text) => text,
                     };
                     let name = text.as_str();

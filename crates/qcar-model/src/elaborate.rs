@@ -52,6 +52,8 @@ pub(crate) struct Flat<'a> {
     names: String,
     /// The model's top-level params (SI values) for indices.
     top: HashMap<String, f64>,
+    /// How many bindings there are (their ids are `0..bindings`).
+    pub bindings: u32,
 }
 
 /// A core statement of the elaborated model.
@@ -91,10 +93,12 @@ struct Instance<'a> {
 }
 
 /// A component param or port: the expression bound to it and where that is evaluated.
+/// Its value is the same at every use, so the compiler evaluates it once, by `id`.
 #[derive(Clone, Copy)]
 pub(crate) struct Binding<'a> {
     pub expr: &'a Expr,
     pub env: EnvId,
+    pub id: u32,
 }
 
 /// What a plain name means in an environment, when it is not a model-level name.
@@ -115,6 +119,7 @@ impl<'a> Flat<'a> {
             locals: Vec::new(),
             names: String::new(),
             top: HashMap::default(),
+            bindings: 0,
         }
     }
 
@@ -613,6 +618,15 @@ impl<'a> Elaborator<'a> {
         Some((start as u32, flat.names.len() as u32))
     }
 
+    fn bind(&mut self, expr: &'a Expr, env: EnvId) -> Binding<'a> {
+        self.flat.bindings += 1;
+        Binding {
+            expr,
+            env,
+            id: self.flat.bindings - 1,
+        }
+    }
+
     fn push(&mut self, stmt: &'a Stmt, env: EnvId, name: (u32, u32)) {
         self.produced += 1;
         self.flat.stmts.push(FlatStmt { stmt, env, name });
@@ -807,36 +821,28 @@ impl<'a> Elaborator<'a> {
             }
         }
         let instance = self.flat.instances.len() as u32;
+        let mut port_bindings = Vec::with_capacity(ports.len());
+        for (port, bound) in def_ports.iter().zip(ports) {
+            let binding = self.bind(bound, env);
+            port_bindings.push((port.text.as_str(), binding));
+        }
         self.flat.instances.push(Instance {
             prefix: format!("{instance_name}."),
             component: index,
             params: Vec::with_capacity(def_params.len()),
-            ports: def_ports
-                .iter()
-                .zip(ports)
-                .map(|(port, bound)| (port.text.as_str(), Binding { expr: bound, env }))
-                .collect(),
+            ports: port_bindings,
         });
         for p in def_params {
             let key = format!("{instance_name}.{}", p.name.text);
             let binding = if let Some(set) = self.sets.remove(&key) {
-                Binding {
-                    expr: set,
-                    env: ROOT,
-                }
+                self.bind(set, ROOT)
             } else if let Some(arg) = args.iter().find(|a| a.name.text == p.name.text) {
-                Binding {
-                    expr: &arg.value,
-                    env,
-                }
+                self.bind(&arg.value, env)
             } else if let Some(default) = &p.default {
                 // A default sees the ports and the params before it.
                 let visible = self.flat.instances[instance as usize].params.len() as u32;
                 let inner = self.push_frame(env, FrameKind::Instance { instance, visible });
-                Binding {
-                    expr: default,
-                    env: inner,
-                }
+                self.bind(default, inner)
             } else {
                 self.error(
                     span,
