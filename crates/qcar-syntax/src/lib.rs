@@ -5,6 +5,7 @@
 
 pub mod ast;
 mod diagnostic;
+mod fast;
 mod parser;
 mod span;
 

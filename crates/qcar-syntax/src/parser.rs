@@ -27,6 +27,11 @@ pub const MAX_OPERATORS: usize = 4096;
 /// statement with a syntax error gets its own diagnostic, not just the first one.
 pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
     check_nesting(source, file).map_err(|d| vec![d])?;
+    // The hand-written parser handles the common valid files, exactly as pest would;
+    // anything else (and every syntax error) goes on to pest.
+    if let Some(stmts) = crate::fast::parse_fast(source, file) {
+        return Ok(SourceFile { stmts });
+    }
     // pest's detailed error tracking (the expected tokens at the farthest position) costs
     // about half the parse, so a file is parsed without it, and parsed again with it only
     // when there is a syntax error to explain.
@@ -38,7 +43,7 @@ pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> 
 }
 
 /// Parses the file in one piece (and explains its syntax errors).
-fn parse_whole(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
+pub(crate) fn parse_whole(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
     let mut pairs = match QcarParser::parse(Rule::file, source) {
         Ok(pairs) => pairs,
         Err(_) => {
@@ -58,6 +63,20 @@ fn parse_whole(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>
         .collect::<Result<_, _>>()
         .map_err(|d| vec![d])?;
     Ok(SourceFile { stmts })
+}
+
+/// The statements as pest parses and lowers them, or `None` on a syntax error (not
+/// explained): the reference that the fast path's tests compare it with.
+#[cfg(test)]
+pub(crate) fn parse_with_pest(source: &str, file: FileId) -> Option<Vec<Stmt>> {
+    let mut pairs = QcarParser::parse(Rule::file, source).ok()?;
+    let lower = Lower { file, offset: 0 };
+    pairs
+        .next()?
+        .into_inner()
+        .filter(|p| p.as_rule() != Rule::EOI)
+        .map(|p| lower.stmt(p).ok())
+        .collect()
 }
 
 /// Files at least this long are parsed in parts, one thread each.
@@ -253,7 +272,7 @@ fn shift_expr(expr: &mut Expr, offset: usize) {
 
 /// Refuses inputs nested deeper than [`MAX_NESTING`], with the span of the first opener
 /// past the limit.
-fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
+pub(crate) fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
     let mut depth = 0usize;
     let mut signs = 0usize;
     // Operators on one line: a chain `1 + 1 + ...` is as deep a tree as its length.
