@@ -49,9 +49,10 @@ fn cabs1(z: c64) -> f64 {
 #[inline(always)]
 fn recip(z: c64) -> c64 {
     // Smith's algorithm would guard against overflow of re^2 + im^2; the entries of a
-    // dynamic stiffness are far from 1e154, so the plain formula is exact enough.
-    let d = z.re * z.re + z.im * z.im;
-    c64::new(z.re / d, -z.im / d)
+    // dynamic stiffness are far from 1e154, so the plain formula is exact enough. One
+    // division, not two: it sits on the elimination's critical path.
+    let s = 1.0 / (z.re * z.re + z.im * z.im);
+    c64::new(z.re * s, -z.im * s)
 }
 
 /// Factors the band matrix in `ab` in place (`P A = L U`), writing the pivot rows to
@@ -177,91 +178,103 @@ fn solve_impl(
     }
 }
 
-/// Solves a tridiagonal system in place with partial pivoting (LAPACK's `zgtsv`: the
-/// elimination and the right-hand sides in one pass, no factor kept). `dl`, `d`, `du` are
-/// the sub-, main and superdiagonal (`dl[i] = A[i+1, i]`, `du[i] = A[i, i+1]`, length
-/// `n`, the last entry of `dl` and `du` unused) and are overwritten; `b` holds `nrhs`
-/// columns of length `n`. `false` if a pivot is exactly zero (singular).
+/// Solves `A X = B` for a tridiagonal `A` with partial pivoting (LAPACK's `zgtsv`: the
+/// elimination and the right-hand sides in one pass), where `entry` gives `A` in the band
+/// layout with one sub- and one superdiagonal (`entry(3j) = A[j-1, j]`,
+/// `entry(3j+1) = A[j, j]`, `entry(3j+2) = A[j+1, j]`). The entries are formed as the
+/// elimination reaches them, so a sweep fills no matrix of its own: one forward pass reads
+/// `A` and writes `U` (the reciprocal pivots and two superdiagonals) to `work` (length at
+/// least `3n`), one backward pass reads `U`. `b` holds `nrhs` columns of length `n` and
+/// is overwritten with `X`. `false` if a pivot is exactly zero or `X` is not finite.
 pub fn solve_tridiagonal(
-    dl: &mut [c64],
-    d: &mut [c64],
-    du: &mut [c64],
+    n: usize,
+    entry: impl Fn(usize) -> c64,
+    work: &mut [c64],
     b: &mut [c64],
     nrhs: usize,
 ) -> bool {
-    let n = d.len();
     if n == 0 {
         return true;
     }
-    assert!(dl.len() >= n && du.len() >= n && b.len() >= n * nrhs);
+    assert!(work.len() >= 3 * n && b.len() >= n * nrhs);
     if nrhs == 1 {
         // The common case, with the column loops gone.
-        return tridiagonal_impl(dl, d, du, b, n, 1);
+        return tridiagonal_impl(n, entry, work, b, 1);
     }
-    tridiagonal_impl(dl, d, du, b, n, nrhs)
+    tridiagonal_impl(n, entry, work, b, nrhs)
 }
 
 #[inline(always)]
 fn tridiagonal_impl(
-    dl: &mut [c64],
-    d: &mut [c64],
-    du: &mut [c64],
-    b: &mut [c64],
     n: usize,
+    entry: impl Fn(usize) -> c64,
+    work: &mut [c64],
+    b: &mut [c64],
     nrhs: usize,
 ) -> bool {
     let zero = c64::new(0.0, 0.0);
-    let (dl, d, du) = (&mut dl[..n], &mut d[..n], &mut du[..n]);
-    // After a row interchange at step i, dl[i] holds the fill A[i, i+2] (LAPACK's du2).
+    let (inv, rest) = work.split_at_mut(n);
+    let (u1, rest) = rest.split_at_mut(n);
+    let u2 = &mut rest[..n];
+    // Row i of the active matrix: its diagonal and superdiagonal (both changed by the
+    // step before), and the next row's original entries.
+    let mut d = entry(1);
+    let mut du = if n > 1 { entry(3) } else { zero };
     for i in 0..n - 1 {
-        if cabs1(d[i]) >= cabs1(dl[i]) {
+        let dl = entry(3 * i + 2);
+        let d_next = entry(3 * (i + 1) + 1);
+        let du_next = if i + 2 < n { entry(3 * (i + 2)) } else { zero };
+        if cabs1(d) >= cabs1(dl) {
             // No interchange: eliminate A[i+1, i] with row i.
-            if cabs1(d[i]) == 0.0 {
+            if cabs1(d) == 0.0 {
                 return false;
             }
-            let fact = dl[i] * recip(d[i]);
-            d[i + 1] -= fact * du[i];
+            let r = recip(d);
+            let fact = dl * r;
+            (inv[i], u1[i], u2[i]) = (r, du, zero);
             for c in 0..nrhs {
                 let col = &mut b[c * n..(c + 1) * n];
                 col[i + 1] -= fact * col[i];
             }
-            dl[i] = zero;
+            d = d_next - fact * du;
+            du = du_next;
         } else {
-            // Interchange rows i and i+1, then eliminate.
-            let fact = d[i] * recip(dl[i]);
-            d[i] = dl[i];
-            let temp = d[i + 1];
-            d[i + 1] = du[i] - fact * temp;
-            if i + 2 < n {
-                dl[i] = du[i + 1];
-                du[i + 1] = -fact * dl[i];
-            } else {
-                dl[i] = zero;
-            }
-            du[i] = temp;
+            // Interchange rows i and i+1, then eliminate; row i gets a fill A[i, i+2].
+            let r = recip(dl);
+            let fact = d * r;
+            (inv[i], u1[i], u2[i]) = (r, d_next, du_next);
             for c in 0..nrhs {
                 let col = &mut b[c * n..(c + 1) * n];
                 let t = col[i];
                 col[i] = col[i + 1];
                 col[i + 1] = t - fact * col[i + 1];
             }
+            d = du - fact * d_next;
+            du = -fact * du_next;
         }
     }
-    if cabs1(d[n - 1]) == 0.0 || !cabs1(d[n - 1]).is_finite() {
+    if cabs1(d) == 0.0 || !cabs1(d).is_finite() {
         return false;
     }
-    // Back substitution with U: diagonal d, superdiagonals du and dl (the fill).
+    inv[n - 1] = recip(d);
+    // Back substitution with U: reciprocal diagonal `inv`, superdiagonals `u1`, `u2`.
+    let mut finite = true;
     for c in 0..nrhs {
         let col = &mut b[c * n..(c + 1) * n];
-        col[n - 1] *= recip(d[n - 1]);
+        col[n - 1] *= inv[n - 1];
         if n > 1 {
-            col[n - 2] = (col[n - 2] - du[n - 2] * col[n - 1]) * recip(d[n - 2]);
+            col[n - 2] = (col[n - 2] - u1[n - 2] * col[n - 1]) * inv[n - 2];
         }
         for i in (0..n.saturating_sub(2)).rev() {
-            col[i] = (col[i] - du[i] * col[i + 1] - dl[i] * col[i + 2]) * recip(d[i]);
+            col[i] = (col[i] - u1[i] * col[i + 1] - u2[i] * col[i + 2]) * inv[i];
+            finite &= col[i].re.is_finite() & col[i].im.is_finite();
+        }
+        finite &= col[n - 1].re.is_finite() & col[n - 1].im.is_finite();
+        if n > 1 {
+            finite &= col[n - 2].re.is_finite() & col[n - 2].im.is_finite();
         }
     }
-    true
+    finite
 }
 
 #[cfg(test)]
@@ -378,26 +391,31 @@ mod tests {
                 let mut state = seed;
                 let shape = BandShape { n, kl: 1, ku: 1 };
                 let mut ab = vec![c64::new(0.0, 0.0); shape.len()];
-                let mut dl = vec![c64::new(0.0, 0.0); n];
-                let mut d = dl.clone();
-                let mut du = dl.clone();
                 for i in 0..n {
                     // Odd seeds: a weak diagonal, so rows are interchanged.
                     let scale = if seed % 2 == 1 { 1e-6 } else { 1.0 };
-                    d[i] = c64::new(lcg(&mut state), lcg(&mut state)) * scale;
-                    ab[shape.index(i, i)] = d[i];
+                    ab[shape.index(i, i)] = c64::new(lcg(&mut state), lcg(&mut state)) * scale;
                     if i + 1 < n {
-                        dl[i] = c64::new(lcg(&mut state), lcg(&mut state));
-                        du[i] = c64::new(lcg(&mut state), lcg(&mut state));
-                        ab[shape.index(i + 1, i)] = dl[i];
-                        ab[shape.index(i, i + 1)] = du[i];
+                        ab[shape.index(i + 1, i)] = c64::new(lcg(&mut state), lcg(&mut state));
+                        ab[shape.index(i, i + 1)] = c64::new(lcg(&mut state), lcg(&mut state));
                     }
                 }
                 let b: Vec<c64> = (0..n * nrhs)
                     .map(|_| c64::new(lcg(&mut state), lcg(&mut state)))
                     .collect();
                 let mut x = b.clone();
-                assert!(solve_tridiagonal(&mut dl, &mut d, &mut du, &mut x, nrhs));
+                // The band layout with three entries per column, as `Band` stores it.
+                let a = ab.clone();
+                let entry = |t: usize| {
+                    let j = t / 3;
+                    match (t % 3, j) {
+                        (0, 0) => c64::new(0.0, 0.0),
+                        (k, _) if j + k > n => c64::new(0.0, 0.0),
+                        (k, _) => a[shape.index(j + k - 1, j)],
+                    }
+                };
+                let mut work = vec![c64::new(0.0, 0.0); 3 * n];
+                assert!(solve_tridiagonal(n, entry, &mut work, &mut x, nrhs));
                 let mut ipiv = vec![0; n];
                 let mut dinv = vec![c64::new(0.0, 0.0); n];
                 assert!(factor(shape, &mut ab, &mut ipiv, &mut dinv));

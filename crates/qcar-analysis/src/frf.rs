@@ -301,6 +301,8 @@ impl<'m> SweepSystem<'m> {
         let zero = c64::new(0.0, 0.0);
         let (len, stack) = match &self.engine {
             Engine::Empty => (0, StackReq::EMPTY),
+            // The tridiagonal solver keeps `U` in three vectors and needs no pivot list.
+            Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => (3 * nf, StackReq::EMPTY),
             Engine::Band(b) => (b.shape.len(), StackReq::EMPTY),
             Engine::Sparse(s) => (
                 s.pattern.row_idx().len(),
@@ -312,10 +314,9 @@ impl<'m> SweepSystem<'m> {
             ),
         };
         values.resize(len, zero);
-        let pivots = if matches!(self.engine, Engine::Band(_)) {
-            nf
-        } else {
-            0
+        let pivots = match &self.engine {
+            Engine::Band(b) if !(b.shape.kl == 1 && b.shape.ku == 1) => nf,
+            _ => 0,
         };
         SweepWorkspace {
             values,
@@ -348,13 +349,11 @@ impl<'m> SweepSystem<'m> {
         match &self.engine {
             Engine::Empty => true,
             Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => {
-                // A chain: the tridiagonal solver, in one pass with the right-hand sides.
-                let (dl, rest) = ws.values.split_at_mut(nf);
-                let (d, rest) = rest.split_at_mut(nf);
-                let du = &mut rest[..nf];
-                fill_tridiagonal(b, omega, dl, d, du);
+                // A chain: the tridiagonal solver, in one pass with the right-hand sides,
+                // forming Z(w)'s entries as it goes.
+                let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
                 load_rhs(&mut ws.x);
-                band::solve_tridiagonal(dl, d, du, &mut ws.x, self.rhs.len()) && all_finite(&ws.x)
+                band::solve_tridiagonal(nf, z, &mut ws.values, &mut ws.x, self.rhs.len())
             }
             Engine::Band(b) => {
                 let shape = b.shape;
@@ -564,19 +563,6 @@ fn fill_band(b: &Band, omega: f64, ab: &mut [c64]) {
 
 /// `Z_ff(w)`'s three diagonals from a band of width 3 (`kl = ku = 1`): column `j` holds
 /// `A[j-1, j]`, `A[j, j]`, `A[j+1, j]`.
-fn fill_tridiagonal(b: &Band, omega: f64, dl: &mut [c64], d: &mut [c64], du: &mut [c64]) {
-    let w2 = omega * omega;
-    let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
-    let n = d.len();
-    for j in 0..n {
-        d[j] = z(3 * j + 1);
-        dl[j] = z(3 * j + 2);
-        if j > 0 {
-            du[j - 1] = z(3 * j);
-        }
-    }
-}
-
 /// The values of `mat`'s free-free block, aligned to `pattern` (which contains it).
 fn align<T: Copy + Default + std::ops::AddAssign>(
     pattern: &SymbolicSparseColMat<usize>,

@@ -7,9 +7,18 @@ use faer::sparse::{SparseColMat, Triplet};
 /// Assembles the three matrices over `n` coordinates. Duplicate entries sum (faer's
 /// triplet constructor does that), so each element just emits its outer product.
 pub fn assemble(n: usize, elements: &[Element]) -> Matrices {
-    let mut mass = Vec::new();
-    let mut damping = Vec::new();
-    let mut stiffness = Vec::new();
+    let mut count = [0usize; 3];
+    for element in elements {
+        let slot = match element.kind.matrix() {
+            MatrixKind::Mass => 0,
+            MatrixKind::Damping => 1,
+            MatrixKind::Stiffness => 2,
+        };
+        count[slot] += element.form.terms.len() * element.form.terms.len();
+    }
+    let mut mass = Vec::with_capacity(count[0]);
+    let mut damping = Vec::with_capacity(count[1]);
+    let mut stiffness = Vec::with_capacity(count[2]);
     for element in elements {
         for &(i, ci) in &element.form.terms {
             for &(j, cj) in &element.form.terms {

@@ -1017,8 +1017,9 @@ impl<'a> Compiler<'a> {
         let mut name = None;
         let mut description = None;
         let mut sweep = None;
-        let mut elements = Vec::new();
-        let mut grounded = Vec::new();
+        // At most one element per statement; untouched capacity costs no memory.
+        let mut elements = Vec::with_capacity(self.flat.stmts.len());
+        let mut grounded = Vec::with_capacity(self.flat.stmts.len());
         let mut forces = Vec::new();
         let mut output_stmts = Vec::new();
         let mut model_span: Option<Span> = None;
