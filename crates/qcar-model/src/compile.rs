@@ -106,8 +106,110 @@ impl Decl<'_> {
 }
 
 struct Symbol<'a> {
+    name: &'a str,
     decl: Decl<'a>,
     span: Span,
+}
+
+/// The declared names. Names that end in an index (`tire.m[3]`, made by loops) are kept
+/// by base and index, in vectors, so that a loop's 100,000 names cost no hashing of
+/// their own and are found, as `m[i - 1]` is evaluated, without formatting the index.
+#[derive(Default)]
+struct Symbols<'a> {
+    list: Vec<Symbol<'a>>,
+    plain: HashMap<&'a str, u32>,
+    indexed: HashMap<&'a str, IndexRun>,
+}
+
+/// The symbols `base[i]` of one base: a dense run from `first`, and any others.
+#[derive(Default)]
+struct IndexRun {
+    first: i64,
+    dense: Vec<u32>,
+    sparse: HashMap<i64, u32>,
+}
+
+const NO_SYMBOL: u32 = u32::MAX;
+
+impl IndexRun {
+    fn get(&self, i: i64) -> Option<u32> {
+        let k = i.checked_sub(self.first)?;
+        match usize::try_from(k).ok().and_then(|k| self.dense.get(k)) {
+            Some(&id) if id != NO_SYMBOL => Some(id),
+            Some(_) => None,
+            None => self.sparse.get(&i).copied(),
+        }
+    }
+
+    fn insert(&mut self, i: i64, id: u32) {
+        if self.dense.is_empty() && self.sparse.is_empty() {
+            self.first = i;
+        }
+        match i
+            .checked_sub(self.first)
+            .and_then(|k| usize::try_from(k).ok())
+        {
+            Some(k) if k < self.dense.len() => self.dense[k] = id,
+            // Growing the run by a little keeps it dense; far-off indices go aside.
+            Some(k) if k <= self.dense.len() + 64 => {
+                self.dense.resize(k, NO_SYMBOL);
+                self.dense.push(id);
+            }
+            _ => {
+                self.sparse.insert(i, id);
+            }
+        }
+    }
+}
+
+impl<'a> Symbols<'a> {
+    fn reserve(&mut self, n: usize) {
+        self.list.reserve(n);
+    }
+
+    fn id(&self, name: &str) -> Option<u32> {
+        match crate::elaborate::split_index(name) {
+            Some((base, i)) => self.indexed.get(base)?.get(i),
+            None => self.plain.get(name).copied(),
+        }
+    }
+
+    fn get(&self, name: &str) -> Option<&Symbol<'a>> {
+        self.id(name).map(|id| &self.list[id as usize])
+    }
+
+    /// `base[index]`, or `base` itself without an index.
+    fn get_parts(&self, base: &str, index: Option<i64>) -> Option<&Symbol<'a>> {
+        let id = match index {
+            Some(i) => self.indexed.get(base)?.get(i)?,
+            None => *self.plain.get(base)?,
+        };
+        Some(&self.list[id as usize])
+    }
+
+    fn get_key_value(&self, name: &str) -> Option<(&'a str, &Symbol<'a>)> {
+        self.get(name).map(|s| (s.name, s))
+    }
+
+    fn contains_key(&self, name: &str) -> bool {
+        self.id(name).is_some()
+    }
+
+    fn keys(&self) -> impl Iterator<Item = &'a str> + '_ {
+        self.list.iter().map(|s| s.name)
+    }
+
+    /// Adds a name that is not declared yet.
+    fn insert(&mut self, name: &'a str, decl: Decl<'a>, span: Span) {
+        let id = self.list.len() as u32;
+        self.list.push(Symbol { name, decl, span });
+        match crate::elaborate::split_index(name) {
+            Some((base, i)) => self.indexed.entry(base).or_default().insert(i, id),
+            None => {
+                self.plain.insert(name, id);
+            }
+        }
+    }
 }
 
 struct CoordDecl<'a> {
@@ -127,7 +229,7 @@ struct ParamChoice<'a> {
 
 struct Compiler<'a> {
     flat: &'a Flat<'a>,
-    symbols: HashMap<&'a str, Symbol<'a>>,
+    symbols: Symbols<'a>,
     /// Declaration order of params and lets, for reporting.
     param_order: Vec<&'a str>,
     let_order: Vec<&'a str>,
@@ -153,7 +255,7 @@ impl<'a> Compiler<'a> {
     fn new(flat: &'a Flat<'a>) -> Self {
         Compiler {
             flat,
-            symbols: HashMap::default(),
+            symbols: Symbols::default(),
             param_order: Vec::new(),
             let_order: Vec::new(),
             params: HashMap::default(),
@@ -284,7 +386,7 @@ impl<'a> Compiler<'a> {
             self.diags.push(d);
             return;
         }
-        self.symbols.insert(name, Symbol { decl, span });
+        self.symbols.insert(name, decl, span);
     }
 
     // ---- cases and overrides --------------------------------------------------------------
@@ -369,6 +471,7 @@ impl<'a> Compiler<'a> {
         if let Some(Symbol {
             decl: Decl::Let(..),
             span,
+            ..
         }) = self.symbols.get(name)
         {
             d = d
@@ -665,14 +768,20 @@ impl<'a> Compiler<'a> {
     ) -> Option<Result<(&'a str, Decl<'a>), String>> {
         let mut buf = std::mem::take(&mut self.name_buf);
         let mut index_errors = Vec::new();
-        let ok = self.flat.write_name(path, env, &mut buf, &mut index_errors);
+        let index = self.flat.write_base(path, env, &mut buf, &mut index_errors);
         self.diags.extend(index_errors);
-        let found = match self.symbols.get_key_value(buf.as_str()) {
-            Some((key, symbol)) => Ok((*key, symbol.decl)),
-            None => Err(buf.clone()),
-        };
+        let found = index.map(|index| match self.symbols.get_parts(&buf, index) {
+            Some(symbol) => Ok((symbol.name, symbol.decl)),
+            None => {
+                let mut text = buf.clone();
+                if let Some(i) = index {
+                    crate::elaborate::push_index(&mut text, i);
+                }
+                Err(text)
+            }
+        });
         self.name_buf = buf;
-        ok.then_some(found)
+        found
     }
 
     fn eval_path(&mut self, path: &'a ast::Path, span: Span, env: EnvId) -> Option<Value> {
@@ -714,7 +823,7 @@ impl<'a> Compiler<'a> {
                 }
                 _ => {
                     let mut d = Diagnostic::error(span, format!("unknown name `{text}`"));
-                    let names = self.symbols.keys().copied().chain(["ground", "pi"]);
+                    let names = self.symbols.keys().chain(["ground", "pi"]);
                     if let Some(s) = suggest(&text, names) {
                         d = d.with_hint(format!("did you mean `{s}`?"));
                     }
@@ -2009,6 +2118,46 @@ mod tests {
         assert_eq!(m.coefficient, 2.0);
         let d = model.elements.iter().find(|e| e.name == "d").unwrap();
         assert_eq!(d.coefficient, 50.0);
+    }
+
+    #[test]
+    fn indexed_names_are_found_by_base_and_index() {
+        // A dense run with a hole, far-off and negative indices, nested indices, a plain name.
+        let names = [
+            "m[1]",
+            "m[2]",
+            "m[4]",
+            "m[1000]",
+            "m[-3]",
+            "tire[2].m[7]",
+            "m",
+        ];
+        let mut symbols = Symbols::default();
+        for n in names {
+            symbols.insert(n, Decl::Element, Span::default());
+        }
+        for n in names {
+            assert_eq!(symbols.get(n).map(|s| s.name), Some(n));
+        }
+        for n in [
+            "m[3]",
+            "m[0]",
+            "m[999]",
+            "m[5]",
+            "tire[2].m[8]",
+            "tire.m[7]",
+            "x",
+        ] {
+            assert!(symbols.get(n).is_none(), "{n}");
+        }
+        let found = symbols.get_parts("tire[2].m", Some(7)).map(|s| s.name);
+        assert_eq!(found, Some("tire[2].m[7]"));
+        for i in [0, 7, -12, i64::MAX, i64::MIN] {
+            let mut text = String::from("s");
+            crate::elaborate::push_index(&mut text, i);
+            assert_eq!(text, format!("s[{i}]"));
+            assert_eq!(crate::elaborate::split_index(&text), Some(("s", i)));
+        }
     }
 
     #[test]

@@ -21,7 +21,6 @@ use crate::compile::{CompileOptions, Override, compile_flat};
 use qcar_syntax::ast::{self, DeclName, Expr, ExprKind, Ident, Path, SourceFile, Stmt, StmtKind};
 use qcar_syntax::{Diagnostic, FileId, Span, suggest};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
-use std::fmt::Write as _;
 
 /// Reads imported files for the elaborator (the library does no IO itself).
 pub trait SourceLoader {
@@ -206,9 +205,31 @@ impl<'a> Flat<'a> {
         out: &mut String,
         diags: &mut Vec<Diagnostic>,
     ) -> bool {
+        match self.write_base(path, env, out, diags) {
+            Some(Some(i)) => {
+                push_index(out, i);
+                true
+            }
+            Some(None) => true,
+            None => false,
+        }
+    }
+
+    /// [`Flat::write_name`] without the last segment's index, which is returned instead
+    /// (`tire.m` and `Some(3)`), so that an indexed name is found without formatting it.
+    /// `None` if an index failed (its error is reported).
+    pub fn write_base(
+        &self,
+        path: &Path,
+        env: EnvId,
+        out: &mut String,
+        diags: &mut Vec<Diagnostic>,
+    ) -> Option<Option<i64>> {
         out.clear();
         out.push_str(self.prefix(&path.segments[0].name.text, env));
         let mut ok = true;
+        let last = path.segments.len() - 1;
+        let mut last_index = None;
         for (k, seg) in path.segments.iter().enumerate() {
             if k > 0 {
                 out.push('.');
@@ -216,14 +237,13 @@ impl<'a> Flat<'a> {
             out.push_str(&seg.name.text);
             if let Some(index) = &seg.index {
                 match self.index(index, env, diags) {
-                    Some(i) => {
-                        let _ = write!(out, "[{i}]");
-                    }
+                    Some(i) if k == last => last_index = Some(i),
+                    Some(i) => push_index(out, i),
                     None => ok = false,
                 }
             }
         }
-        ok
+        ok.then_some(last_index)
     }
 
     /// A whole number from an index or a loop bound.
@@ -613,7 +633,7 @@ impl<'a> Elaborator<'a> {
         }
         flat.names.push_str(&ident.text);
         if let Some(i) = index {
-            let _ = write!(flat.names, "[{i}]");
+            push_index(&mut flat.names, i);
         }
         Some((start as u32, flat.names.len() as u32))
     }
@@ -863,6 +883,35 @@ impl<'a> Elaborator<'a> {
         let inner = self.push_frame(env, FrameKind::Instance { instance, visible });
         self.expand(body, inner, true, depth + 1);
     }
+}
+
+/// Appends `[i]` (without `fmt`'s machinery: names are made by the hundred thousand).
+pub(crate) fn push_index(out: &mut String, i: i64) {
+    let mut digits = [0u8; 20];
+    let mut k = digits.len();
+    let mut v = i.unsigned_abs();
+    loop {
+        k -= 1;
+        digits[k] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.push('[');
+    if i < 0 {
+        out.push('-');
+    }
+    out.push_str(std::str::from_utf8(&digits[k..]).expect("ASCII digits"));
+    out.push(']');
+}
+
+/// A name made by [`push_index`] split back into its base and its last index
+/// (`tire.m[3]` into `tire.m` and 3); `None` for a name without a final index.
+pub(crate) fn split_index(name: &str) -> Option<(&str, i64)> {
+    let inner = name.strip_suffix(']')?;
+    let open = inner.rfind('[')?;
+    Some((&name[..open], inner[open + 1..].parse().ok()?))
 }
 
 /// The innermost instance frame around `env`, or the root.
