@@ -319,9 +319,14 @@ fn singular_frequencies_are_nan_on_every_path() {
 
 #[test]
 fn responses_at_is_the_sweep_at_one_frequency() {
-    let model = compile(&scrambled_chain(60, 9));
-    let freqs = [0.3, 3.0];
-    for solver in [Solver::Banded, Solver::SparseLu] {
+    // A chain (tridiagonal: the sweep solves frequencies in pairs, the odd one alone) and
+    // a wider band; each value must be exactly the single-frequency one.
+    for (model, solver) in [
+        (compile(&scrambled_chain(60, 0)), Solver::Auto),
+        (compile(&scrambled_chain(60, 9)), Solver::Banded),
+        (compile(&scrambled_chain(60, 9)), Solver::SparseLu),
+    ] {
+        let freqs = [0.3, 3.0, 7.0];
         let frf = sweep(&model, &freqs, solver, true);
         let system = SweepSystem::with_solver(&model, solver).unwrap();
         let mut scratch = Vec::new();

@@ -193,88 +193,122 @@ pub fn solve_tridiagonal(
     b: &mut [c64],
     nrhs: usize,
 ) -> bool {
-    if n == 0 {
-        return true;
-    }
-    assert!(work.len() >= 3 * n && b.len() >= n * nrhs);
-    if nrhs == 1 {
-        // The common case, with the column loops gone.
-        return tridiagonal_impl(n, entry, work, b, 1);
-    }
-    tridiagonal_impl(n, entry, work, b, nrhs)
+    let [ok] = solve_tridiagonal_batch::<1>(n, |t| [entry(t)], work, b, nrhs);
+    ok
 }
 
-#[inline(always)]
-fn tridiagonal_impl(
+/// [`solve_tridiagonal`] for `K` systems of the same size at once (a sweep's neighbouring
+/// frequencies): `entry(t)` gives the entry `t` of each, `work` holds at least `3 n K`
+/// values and `b` the `K` systems' right-hand sides one after the other (`n * nrhs` each).
+/// The elimination is a chain of dependent divisions and products; running `K`
+/// independent chains side by side lets the processor overlap them. Each system's
+/// arithmetic is exactly that of [`solve_tridiagonal`] on it alone.
+pub fn solve_tridiagonal_batch<const K: usize>(
     n: usize,
-    entry: impl Fn(usize) -> c64,
+    entry: impl Fn(usize) -> [c64; K],
     work: &mut [c64],
     b: &mut [c64],
     nrhs: usize,
-) -> bool {
+) -> [bool; K] {
+    if n == 0 {
+        return [true; K];
+    }
+    assert!(work.len() >= 3 * n * K && b.len() >= n * nrhs * K);
+    if nrhs == 1 {
+        // The common case, with the column loops gone.
+        return tridiagonal_impl::<K>(n, entry, work, b, 1);
+    }
+    tridiagonal_impl::<K>(n, entry, work, b, nrhs)
+}
+
+#[inline(always)]
+fn tridiagonal_impl<const K: usize>(
+    n: usize,
+    entry: impl Fn(usize) -> [c64; K],
+    work: &mut [c64],
+    b: &mut [c64],
+    nrhs: usize,
+) -> [bool; K] {
     let zero = c64::new(0.0, 0.0);
-    let (inv, rest) = work.split_at_mut(n);
-    let (u1, rest) = rest.split_at_mut(n);
-    let u2 = &mut rest[..n];
+    let block = n * nrhs;
+    // `U` row by row: for row i and system k, at 3 (i K + k): the reciprocal pivot and
+    // the two superdiagonals.
+    let u = |i: usize, k: usize| 3 * (i * K + k);
+    let mut ok = [true; K];
     // Row i of the active matrix: its diagonal and superdiagonal (both changed by the
-    // step before), and the next row's original entries.
+    // step before); the next row's entries are read as they are needed.
     let mut d = entry(1);
-    let mut du = if n > 1 { entry(3) } else { zero };
+    let mut du = if n > 1 { entry(3) } else { [zero; K] };
     for i in 0..n - 1 {
         let dl = entry(3 * i + 2);
         let d_next = entry(3 * (i + 1) + 1);
-        let du_next = if i + 2 < n { entry(3 * (i + 2)) } else { zero };
-        if cabs1(d) >= cabs1(dl) {
-            // No interchange: eliminate A[i+1, i] with row i.
-            if cabs1(d) == 0.0 {
-                return false;
-            }
-            let r = recip(d);
-            let fact = dl * r;
-            (inv[i], u1[i], u2[i]) = (r, du, zero);
-            for c in 0..nrhs {
-                let col = &mut b[c * n..(c + 1) * n];
-                col[i + 1] -= fact * col[i];
-            }
-            d = d_next - fact * du;
-            du = du_next;
+        let du_next = if i + 2 < n {
+            entry(3 * (i + 2))
         } else {
-            // Interchange rows i and i+1, then eliminate; row i gets a fill A[i, i+2].
-            let r = recip(dl);
-            let fact = d * r;
-            (inv[i], u1[i], u2[i]) = (r, d_next, du_next);
-            for c in 0..nrhs {
-                let col = &mut b[c * n..(c + 1) * n];
-                let t = col[i];
-                col[i] = col[i + 1];
-                col[i + 1] = t - fact * col[i + 1];
+            [zero; K]
+        };
+        for k in 0..K {
+            let at = u(i, k);
+            if cabs1(d[k]) >= cabs1(dl[k]) {
+                // No interchange: eliminate A[i+1, i] with row i.
+                ok[k] &= cabs1(d[k]) != 0.0;
+                let r = recip(d[k]);
+                let fact = dl[k] * r;
+                work[at] = r;
+                work[at + 1] = du[k];
+                work[at + 2] = zero;
+                for c in 0..nrhs {
+                    let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
+                    col[i + 1] -= fact * col[i];
+                }
+                d[k] = d_next[k] - fact * du[k];
+                du[k] = du_next[k];
+            } else {
+                // Interchange rows i and i+1, then eliminate; row i gets a fill A[i, i+2].
+                let r = recip(dl[k]);
+                let fact = d[k] * r;
+                work[at] = r;
+                work[at + 1] = d_next[k];
+                work[at + 2] = du_next[k];
+                for c in 0..nrhs {
+                    let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
+                    let t = col[i];
+                    col[i] = col[i + 1];
+                    col[i + 1] = t - fact * col[i + 1];
+                }
+                d[k] = du[k] - fact * d_next[k];
+                du[k] = -fact * du_next[k];
             }
-            d = du - fact * d_next;
-            du = -fact * du_next;
         }
     }
-    if cabs1(d) == 0.0 || !cabs1(d).is_finite() {
-        return false;
+    for k in 0..K {
+        ok[k] &= cabs1(d[k]) != 0.0 && cabs1(d[k]).is_finite();
+        work[u(n - 1, k)] = recip(d[k]);
     }
-    inv[n - 1] = recip(d);
-    // Back substitution with U: reciprocal diagonal `inv`, superdiagonals `u1`, `u2`.
-    let mut finite = true;
+    // Back substitution with U: reciprocal diagonal, superdiagonals.
+    let finite = |z: c64| z.re.is_finite() & z.im.is_finite();
     for c in 0..nrhs {
-        let col = &mut b[c * n..(c + 1) * n];
-        col[n - 1] *= inv[n - 1];
-        if n > 1 {
-            col[n - 2] = (col[n - 2] - u1[n - 2] * col[n - 1]) * inv[n - 2];
+        for k in 0..K {
+            let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
+            col[n - 1] *= work[u(n - 1, k)];
+            ok[k] &= finite(col[n - 1]);
+            if n > 1 {
+                let at = u(n - 2, k);
+                col[n - 2] = (col[n - 2] - work[at + 1] * col[n - 1]) * work[at];
+                ok[k] &= finite(col[n - 2]);
+            }
         }
         for i in (0..n.saturating_sub(2)).rev() {
-            col[i] = (col[i] - u1[i] * col[i + 1] - u2[i] * col[i + 2]) * inv[i];
-            finite &= col[i].re.is_finite() & col[i].im.is_finite();
-        }
-        finite &= col[n - 1].re.is_finite() & col[n - 1].im.is_finite();
-        if n > 1 {
-            finite &= col[n - 2].re.is_finite() & col[n - 2].im.is_finite();
+            for k in 0..K {
+                let at = u(i, k);
+                let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
+                col[i] =
+                    (col[i] - work[at + 1] * col[i + 1] - work[at + 2] * col[i + 2]) * work[at];
+                ok[k] &= finite(col[i]);
+            }
         }
     }
-    finite
+    ok
 }
 
 #[cfg(test)]

@@ -104,6 +104,9 @@ pub const BAND_FILL_LIMIT: usize = 8;
 /// whatever their bandwidth: a dense LU of that size beats the sparse machinery.
 pub const SMALL_MODEL: usize = 64;
 
+/// Frequencies the tridiagonal solver takes at once.
+const PAIR: usize = 2;
+
 /// `M`, `C`, `K`'s free-free block in band storage under a bandwidth-reducing order.
 #[derive(Debug)]
 struct Band {
@@ -301,8 +304,11 @@ impl<'m> SweepSystem<'m> {
         let zero = c64::new(0.0, 0.0);
         let (len, stack) = match &self.engine {
             Engine::Empty => (0, StackReq::EMPTY),
-            // The tridiagonal solver keeps `U` in three vectors and needs no pivot list.
-            Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => (3 * nf, StackReq::EMPTY),
+            // The tridiagonal solver keeps `U` in three vectors and needs no pivot list; it
+            // solves two frequencies at a time.
+            Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => {
+                (3 * nf * PAIR, StackReq::EMPTY)
+            }
             Engine::Band(b) => (b.shape.len(), StackReq::EMPTY),
             Engine::Sparse(s) => (
                 s.pattern.row_idx().len(),
@@ -324,8 +330,17 @@ impl<'m> SweepSystem<'m> {
             diag_inv: vec![zero; pivots],
             numeric: NumericLu::new(),
             stack: MemBuffer::new(stack),
-            x: vec![zero; nf * self.rhs.len()],
+            x: vec![zero; nf * self.rhs.len() * self.batch()],
         }
+    }
+
+    /// How many frequencies one solve takes: two for the tridiagonal solver, else one.
+    fn batch(&self) -> usize {
+        if self.is_tridiagonal() { PAIR } else { 1 }
+    }
+
+    fn is_tridiagonal(&self) -> bool {
+        matches!(&self.engine, Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1)
     }
 
     /// Solves `Z_ff(w) X = B` for every input into `ws.x`; `false` if `Z_ff` is singular
@@ -333,27 +348,16 @@ impl<'m> SweepSystem<'m> {
     fn solve_into(&self, omega: f64, ws: &mut SweepWorkspace) -> bool {
         let nf = self.model.n_free;
         let w2 = omega * omega;
-        let zero = c64::new(0.0, 0.0);
-        let load_rhs = |x: &mut [c64]| {
-            for (j, entries) in self.rhs.iter().enumerate() {
-                let col = &mut x[j * nf..(j + 1) * nf];
-                col.fill(zero);
-                for e in entries {
-                    col[e.row] = c64::new(
-                        w2 * e.mass - e.stiffness.re,
-                        -omega * e.damping - e.stiffness.im,
-                    );
-                }
-            }
-        };
+        let load_rhs = |x: &mut [c64]| self.load_rhs(omega, x);
         match &self.engine {
             Engine::Empty => true,
             Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => {
                 // A chain: the tridiagonal solver, in one pass with the right-hand sides,
                 // forming Z(w)'s entries as it goes.
                 let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
-                load_rhs(&mut ws.x);
-                band::solve_tridiagonal(nf, z, &mut ws.values, &mut ws.x, self.rhs.len())
+                let x = &mut ws.x[..nf * self.rhs.len()];
+                load_rhs(x);
+                band::solve_tridiagonal(nf, z, &mut ws.values, x, self.rhs.len())
             }
             Engine::Band(b) => {
                 let shape = b.shape;
@@ -400,6 +404,73 @@ impl<'m> SweepSystem<'m> {
         if !self.solve_into(omega, ws) {
             return false;
         }
+        self.outputs_into(omega, &ws.x, out);
+        true
+    }
+
+    /// [`SweepSystem::responses_into`] at two frequencies, solved together where the
+    /// solver can (the tridiagonal one: see [`band::solve_tridiagonal_batch`]); the
+    /// results are exactly those of two single calls.
+    pub fn responses_pair_into(
+        &self,
+        omegas: [f64; 2],
+        ws: &mut SweepWorkspace,
+        out: [&mut [c64]; 2],
+    ) -> [bool; 2] {
+        let [out_a, out_b] = out;
+        let b = match &self.engine {
+            Engine::Band(b) if self.is_tridiagonal() => b,
+            _ => {
+                return [
+                    self.responses_into(omegas[0], ws, out_a),
+                    self.responses_into(omegas[1], ws, out_b),
+                ];
+            }
+        };
+        let nf = self.model.n_free;
+        let block = nf * self.rhs.len();
+        let w2 = omegas.map(|w| w * w);
+        let z = |t: usize| {
+            let (k, m, c) = (b.stiffness[t], b.mass[t], b.damping[t]);
+            [0, 1].map(|s| k + c64::new(-w2[s] * m, omegas[s] * c))
+        };
+        for s in 0..PAIR {
+            self.load_rhs(omegas[s], &mut ws.x[s * block..(s + 1) * block]);
+        }
+        let ok = band::solve_tridiagonal_batch::<PAIR>(
+            nf,
+            z,
+            &mut ws.values,
+            &mut ws.x[..PAIR * block],
+            self.rhs.len(),
+        );
+        if ok[0] {
+            self.outputs_into(omegas[0], &ws.x[..block], out_a);
+        }
+        if ok[1] {
+            self.outputs_into(omegas[1], &ws.x[block..2 * block], out_b);
+        }
+        ok
+    }
+
+    /// The right-hand sides `-Z_fp(w) Y` of every input into `x` (one column each).
+    fn load_rhs(&self, omega: f64, x: &mut [c64]) {
+        let nf = self.model.n_free;
+        let w2 = omega * omega;
+        for (j, entries) in self.rhs.iter().enumerate() {
+            let col = &mut x[j * nf..(j + 1) * nf];
+            col.fill(c64::new(0.0, 0.0));
+            for e in entries {
+                col[e.row] = c64::new(
+                    w2 * e.mass - e.stiffness.re,
+                    -omega * e.damping - e.stiffness.im,
+                );
+            }
+        }
+    }
+
+    /// The outputs at `omega` from the solutions `x` (one column per input).
+    fn outputs_into(&self, omega: f64, x_all: &[c64], out: &mut [c64]) {
         let nf = self.model.n_free;
         let n_in = self.rhs.len();
         for (o, eval) in self.outputs.iter().enumerate() {
@@ -410,7 +481,7 @@ impl<'m> SweepSystem<'m> {
                 Gain::Element(e) => Some(self.model.elements[e].impedance(omega)),
             };
             for j in 0..n_in {
-                let x = &ws.x[j * nf..(j + 1) * nf];
+                let x = &x_all[j * nf..(j + 1) * nf];
                 let mut acc = c64::new(0.0, 0.0);
                 for &(row, c) in &eval.free {
                     acc += x[row] * c;
@@ -430,7 +501,6 @@ impl<'m> SweepSystem<'m> {
                 };
             }
         }
-        true
     }
 
     /// Every response (output-major: for each output, one value per input) at one
@@ -724,11 +794,31 @@ pub fn frequency_response_with(
     let mut flat = vec![c64::new(0.0, 0.0); n_freq * stride];
     let mut singular = vec![false; n_freq];
     let run = |ws: &mut SweepWorkspace, freqs: &[f64], rows: &mut [c64], flags: &mut [bool]| {
-        for ((&f, row), flag) in freqs.iter().zip(rows.chunks_exact_mut(stride)).zip(flags) {
-            if !system.responses_into(TAU * f, ws, &mut row[..n_resp]) {
-                *flag = true;
-                row.fill(c64::new(f64::NAN, f64::NAN));
+        let nan = c64::new(f64::NAN, f64::NAN);
+        // Two frequencies at a time (the tridiagonal solver overlaps them), then the odd one.
+        let pairs = freqs.len() / 2;
+        let (rows2, rows1) = rows.split_at_mut(2 * pairs * stride);
+        let (flags2, flags1) = flags.split_at_mut(2 * pairs);
+        for ((f, row), flag) in freqs
+            .chunks_exact(2)
+            .zip(rows2.chunks_exact_mut(2 * stride))
+            .zip(flags2.chunks_exact_mut(2))
+        {
+            let (a, b) = row.split_at_mut(stride);
+            let omegas = [TAU * f[0], TAU * f[1]];
+            let ok = system.responses_pair_into(omegas, ws, [&mut a[..n_resp], &mut b[..n_resp]]);
+            for (s, part) in [a, b].into_iter().enumerate() {
+                if !ok[s] {
+                    flag[s] = true;
+                    part.fill(nan);
+                }
             }
+        }
+        if let [f] = freqs[2 * pairs..]
+            && !system.responses_into(TAU * f, ws, &mut rows1[..n_resp])
+        {
+            flags1[0] = true;
+            rows1.fill(nan);
         }
         if let Some(progress) = options.progress {
             progress(freqs.len());
@@ -741,7 +831,8 @@ pub fn frequency_response_with(
     };
     // Enough chunks to balance the threads and to report progress often; each needs no
     // allocation of its own (workspaces are per rayon job).
-    let chunk = n_freq.div_ceil(threads * 32).max(1);
+    // Even, so that the tridiagonal solver's pairs do not straddle chunks.
+    let chunk = n_freq.div_ceil(threads * 32).max(1).next_multiple_of(2);
     if threads > 1 && n_freq > 1 {
         frequency_hz
             .par_chunks(chunk)
