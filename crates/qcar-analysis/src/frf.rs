@@ -434,8 +434,8 @@ impl<'m> SweepSystem<'m> {
             let (k, m, c) = (b.stiffness[t], b.mass[t], b.damping[t]);
             [0, 1].map(|s| k + c64::new(-w2[s] * m, omegas[s] * c))
         };
-        for s in 0..PAIR {
-            self.load_rhs(omegas[s], &mut ws.x[s * block..(s + 1) * block]);
+        for (&omega, x) in omegas.iter().zip(ws.x.chunks_exact_mut(block)) {
+            self.load_rhs(omega, x);
         }
         let ok = band::solve_tridiagonal_batch::<PAIR>(
             nf,
