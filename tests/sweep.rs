@@ -341,3 +341,15 @@ fn responses_at_is_the_sweep_at_one_frequency() {
         }
     }
 }
+
+#[test]
+fn a_model_without_inputs_sweeps_to_no_responses() {
+    // Tridiagonal, so frequencies go in pairs with nothing to load.
+    let text = "mass a = 1 kg\nmass b = 1 kg\nspring s (a) k = 10 N/m\nspring t (a, b) k = 10 N/m\noutput x = b\n";
+    let model = compile(text);
+    for serial in [true, false] {
+        let frf = sweep(&model, &[1.0, 2.0, 3.0], Solver::Auto, serial);
+        assert!(frf.responses.is_empty());
+        assert!(frf.singular_hz.is_empty());
+    }
+}

@@ -434,7 +434,8 @@ impl<'m> SweepSystem<'m> {
             let (k, m, c) = (b.stiffness[t], b.mass[t], b.damping[t]);
             [0, 1].map(|s| k + c64::new(-w2[s] * m, omegas[s] * c))
         };
-        for (&omega, x) in omegas.iter().zip(ws.x.chunks_exact_mut(block)) {
+        // (`max(1)`: a model without inputs has nothing to load.)
+        for (&omega, x) in omegas.iter().zip(ws.x.chunks_exact_mut(block.max(1))) {
             self.load_rhs(omega, x);
         }
         let ok = band::solve_tridiagonal_batch::<PAIR>(
