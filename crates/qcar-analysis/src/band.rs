@@ -46,6 +46,23 @@ fn cabs1(z: c64) -> f64 {
     z.re.abs() + z.im.abs()
 }
 
+/// Magnitudes below this are flushed to zero in the tridiagonal solver's eliminated
+/// right-hand sides and solutions. Along a long lossy chain the response decays geometrically, through
+/// the subnormal numbers below 2.2e-308, where every operation costs a processor about a
+/// hundred times more; a 50,000-mass chain spent most of its sweep there. Zero in their
+/// place is what a processor's flush-to-zero mode gives, 280 orders of magnitude below
+/// any displacement or force in SI units.
+const FLUSH_BELOW: f64 = 1e-280;
+
+#[inline(always)]
+fn flush(z: c64) -> c64 {
+    if cabs1(z) < FLUSH_BELOW {
+        c64::new(0.0, 0.0)
+    } else {
+        z
+    }
+}
+
 #[inline(always)]
 fn recip(z: c64) -> c64 {
     // Smith's algorithm would guard against overflow of re^2 + im^2; the entries of a
@@ -248,37 +265,46 @@ fn tridiagonal_impl<const K: usize>(
             [zero; K]
         };
         for k in 0..K {
-            let at = u(i, k);
-            if cabs1(d[k]) >= cabs1(dl[k]) {
-                // No interchange: eliminate A[i+1, i] with row i.
-                ok[k] &= cabs1(d[k]) != 0.0;
-                let r = recip(d[k]);
-                let fact = dl[k] * r;
-                work[at] = r;
-                work[at + 1] = du[k];
-                work[at + 2] = zero;
-                for c in 0..nrhs {
-                    let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
-                    col[i + 1] -= fact * col[i];
-                }
-                d[k] = d_next[k] - fact * du[k];
-                du[k] = du_next[k];
+            // Partial pivoting: row i+1 becomes the pivot row when its entry in column i
+            // is the larger. Near ties the choice flips from row to row unpredictably,
+            // so it is made with selects, not branches: the pivot row `p` (its entries
+            // in columns i, i+1, i+2) and the other row `o`, then `o - fact * p`.
+            let swap = cabs1(d[k]) < cabs1(dl[k]);
+            let (p0, p1, p2) = if swap {
+                (dl[k], d_next[k], du_next[k])
             } else {
-                // Interchange rows i and i+1, then eliminate; row i gets a fill A[i, i+2].
-                let r = recip(dl[k]);
-                let fact = d[k] * r;
-                work[at] = r;
-                work[at + 1] = d_next[k];
-                work[at + 2] = du_next[k];
-                for c in 0..nrhs {
-                    let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
-                    let t = col[i];
-                    col[i] = col[i + 1];
-                    col[i + 1] = t - fact * col[i + 1];
+                (d[k], du[k], zero)
+            };
+            let (o0, o1, o2) = if swap {
+                (d[k], du[k], zero)
+            } else {
+                (dl[k], d_next[k], du_next[k])
+            };
+            ok[k] &= cabs1(p0) != 0.0;
+            let r = recip(p0);
+            let fact = o0 * r;
+            let at = u(i, k);
+            work[at] = r;
+            work[at + 1] = p1;
+            work[at + 2] = p2;
+            for c in 0..nrhs {
+                let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
+                let (bp, bo) = if swap {
+                    (col[i + 1], col[i])
+                } else {
+                    (col[i], col[i + 1])
+                };
+                col[i] = bp;
+                col[i + 1] = bo - fact * bp;
+                // Once a decaying right-hand side is flushed, the rows after it stay
+                // exactly zero, so every 16th row is enough (and keeps the check off
+                // the critical path).
+                if i % 16 == 0 {
+                    col[i + 1] = flush(col[i + 1]);
                 }
-                d[k] = du[k] - fact * d_next[k];
-                du[k] = -fact * du_next[k];
             }
+            d[k] = o1 - fact * p1;
+            du[k] = o2 - fact * p2;
         }
     }
     for k in 0..K {
@@ -304,6 +330,11 @@ fn tridiagonal_impl<const K: usize>(
                 let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
                 col[i] =
                     (col[i] - work[at + 1] * col[i + 1] - work[at + 2] * col[i + 2]) * work[at];
+                // Likewise for a solution decaying towards the top: two rows in a row
+                // flushed, and (where the right-hand side is zero) the rest stay zero.
+                if i % 16 < 2 {
+                    col[i] = flush(col[i]);
+                }
                 ok[k] &= finite(col[i]);
             }
         }
@@ -416,6 +447,54 @@ mod tests {
         let mut ipiv = vec![0; 2];
         let mut dinv = vec![c64::new(0.0, 0.0); 2];
         assert!(!factor(shape, &mut ab, &mut ipiv, &mut dinv));
+    }
+
+    #[test]
+    fn a_solution_decaying_past_the_subnormals_is_flushed_to_zero() {
+        // diag 2.5, off-diagonals -1: from a unit load at either end the solution falls by
+        // a factor 2 a row, below 1e-308 after about 1,000 rows.
+        let n = 3000;
+        let shape = BandShape { n, kl: 1, ku: 1 };
+        let entry = |t: usize| match t % 3 {
+            1 => c64::new(2.5, 0.1),
+            0 if t >= 3 => c64::new(-1.0, 0.0),
+            2 if t / 3 + 1 < n => c64::new(-1.0, 0.0),
+            _ => c64::new(0.0, 0.0),
+        };
+        for load in [0, n - 1] {
+            let mut x = vec![c64::new(0.0, 0.0); n];
+            x[load] = c64::new(1.0, 0.0);
+            let mut work = vec![c64::new(0.0, 0.0); 3 * n];
+            assert!(solve_tridiagonal(n, entry, &mut work, &mut x, 1));
+            // The reference: the band LU, without flushing.
+            let mut ab = vec![c64::new(0.0, 0.0); shape.len()];
+            for j in 0..n {
+                for (k, i) in [(0, j.wrapping_sub(1)), (1, j), (2, j + 1)] {
+                    if i < n {
+                        ab[shape.index(i, j)] = entry(3 * j + k);
+                    }
+                }
+            }
+            let (mut ipiv, mut dinv) = (vec![0; n], vec![c64::new(0.0, 0.0); n]);
+            assert!(factor(shape, &mut ab, &mut ipiv, &mut dinv));
+            let mut y = vec![c64::new(0.0, 0.0); n];
+            y[load] = c64::new(1.0, 0.0);
+            solve(shape, &ab, &ipiv, &dinv, &mut y);
+            let mut flushed = 0;
+            for i in 0..n {
+                let (a, b) = (x[i], y[i]);
+                assert!(!a.re.is_subnormal() && !a.im.is_subnormal(), "row {i}: {a}");
+                if b.norm() > 1e-250 {
+                    assert!((a - b).norm() <= 1e-12 * b.norm(), "row {i}: {a} vs {b}");
+                } else if a == c64::new(0.0, 0.0) {
+                    flushed += 1;
+                } else {
+                    assert!(a.norm() < 1e-250, "row {i}: {a}");
+                }
+            }
+            // The tail is exactly zero, never subnormal.
+            assert!(flushed > n / 2, "{flushed} rows flushed");
+        }
     }
 
     #[test]
