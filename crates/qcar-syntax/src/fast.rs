@@ -30,14 +30,25 @@ use crate::span::{FileId, Span, Spanned};
 
 /// The file's statements, or `None` to let pest parse it (see the module comment).
 pub(crate) fn parse_fast(source: &str, file: FileId) -> Option<Vec<Stmt>> {
+    parse_fast_range(source, file, 0, source.len())
+}
+
+/// The statements of `source[start..end]` parsed as a file of its own, with spans in the
+/// whole `source`; for a large file parsed in parts, cut between statements.
+pub(crate) fn parse_fast_range(
+    source: &str,
+    file: FileId,
+    start: usize,
+    end: usize,
+) -> Option<Vec<Stmt>> {
     // Spans are u32 byte offsets; leave anything near that size to pest.
-    if source.len() >= u32::MAX as usize {
+    if source.len() >= u32::MAX as usize || !source.is_char_boundary(end) || start > end {
         return None;
     }
     let mut p = Parser {
-        src: source,
-        b: source.as_bytes(),
-        pos: 0,
+        src: &source[..end],
+        b: &source.as_bytes()[..end],
+        pos: start,
         file,
         depth: 0,
         infixes: 0,

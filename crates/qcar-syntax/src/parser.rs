@@ -27,16 +27,21 @@ pub const MAX_OPERATORS: usize = 4096;
 /// statement with a syntax error gets its own diagnostic, not just the first one.
 pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
     check_nesting(source, file).map_err(|d| vec![d])?;
-    // The hand-written parser handles the common valid files, exactly as pest would;
-    // anything else (and every syntax error) goes on to pest.
-    if let Some(stmts) = crate::fast::parse_fast(source, file) {
+    // The hand-written parser handles the common valid files, exactly as pest would
+    // (a large one in parts, on several threads); anything else (and every syntax error)
+    // goes on to pest.
+    let fast_part = |start, end| crate::fast::parse_fast_range(source, file, start, end);
+    if let Some(stmts) = parse_in_parts(source, PARALLEL_PARSE_BYTES, fast_part)
+        .or_else(|| crate::fast::parse_fast(source, file))
+    {
         return Ok(SourceFile { stmts });
     }
     // pest's detailed error tracking (the expected tokens at the farthest position) costs
     // about half the parse, so a file is parsed without it, and parsed again with it only
     // when there is a syntax error to explain.
     pest::set_error_detail(false);
-    if let Some(stmts) = parse_in_parts(source, file, PARALLEL_PARSE_BYTES) {
+    let pest = |start, end| pest_part(source, file, start, end);
+    if let Some(stmts) = parse_in_parts(source, PARALLEL_PARSE_BYTES, pest) {
         return Ok(SourceFile { stmts });
     }
     parse_whole(source, file)
@@ -82,11 +87,15 @@ pub(crate) fn parse_with_pest(source: &str, file: FileId) -> Option<Vec<Stmt>> {
 /// Files at least this long are parsed in parts, one thread each.
 const PARALLEL_PARSE_BYTES: usize = 1 << 20;
 
-/// A file of at least `min_bytes` parsed as consecutive runs of whole statements on several threads (a run
-/// of statements is itself a file, and the file is their concatenation at line breaks),
-/// the spans shifted back to the whole file. `None` for a small file, and whenever any
-/// part fails: the caller then parses the whole file and reports its errors as usual.
-fn parse_in_parts(source: &str, file: FileId, min_bytes: usize) -> Option<Vec<Stmt>> {
+/// A file of at least `min_bytes` parsed as consecutive runs of whole statements on
+/// several threads by `part(start, end)` (a run of statements is itself a file, and the
+/// file is their concatenation at line breaks), with spans in the whole file. `None` for
+/// a small file, and whenever any part fails: the caller then parses the whole file.
+fn parse_in_parts(
+    source: &str,
+    min_bytes: usize,
+    part: impl Fn(usize, usize) -> Option<Vec<Stmt>> + Sync,
+) -> Option<Vec<Stmt>> {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(8);
@@ -104,36 +113,38 @@ fn parse_in_parts(source: &str, file: FileId, min_bytes: usize) -> Option<Vec<St
     }
     cuts.push(source.len());
     let parts: Vec<(usize, usize)> = cuts.windows(2).map(|w| (w[0], w[1])).collect();
+    let part = &part;
     let results: Vec<Option<Vec<Stmt>>> = std::thread::scope(|scope| {
         let handles: Vec<_> = parts
             .iter()
-            .map(|&(start, end)| {
-                scope.spawn(move || {
-                    let text = &source[start..end];
-                    let mut pairs = QcarParser::parse(Rule::file, text).ok()?;
-                    let lower = Lower {
-                        file,
-                        offset: start,
-                    };
-                    pairs
-                        .next()?
-                        .into_inner()
-                        .filter(|p| p.as_rule() != Rule::EOI)
-                        .map(|p| lower.stmt(p).ok())
-                        .collect::<Option<Vec<_>>>()
-                })
-            })
+            .map(|&(start, end)| scope.spawn(move || part(start, end)))
             .collect();
         handles
             .into_iter()
             .map(|h| h.join().ok().flatten())
             .collect()
     });
-    let mut stmts = Vec::new();
+    let mut stmts = Vec::with_capacity(results.iter().flatten().map(Vec::len).sum());
     for part in results {
         stmts.extend(part?);
     }
     Some(stmts)
+}
+
+/// A part of a file parsed by pest, its spans shifted to the whole file.
+fn pest_part(source: &str, file: FileId, start: usize, end: usize) -> Option<Vec<Stmt>> {
+    let text = &source[start..end];
+    let mut pairs = QcarParser::parse(Rule::file, text).ok()?;
+    let lower = Lower {
+        file,
+        offset: start,
+    };
+    pairs
+        .next()?
+        .into_inner()
+        .filter(|p| p.as_rule() != Rule::EOI)
+        .map(|p| lower.stmt(p).ok())
+        .collect::<Option<Vec<_>>>()
 }
 
 /// At most this many syntax errors are reported for one file.
@@ -892,16 +903,24 @@ mod tests {
             k += 1;
         }
         pest::set_error_detail(false);
-        let Some(parts) = parse_in_parts(&text, FileId::MAIN, 0) else {
+        let whole = parse_whole(&text, FileId::MAIN).unwrap();
+        let (file, text_ref) = (FileId::MAIN, &text);
+        let pest = |start, end| pest_part(text_ref, file, start, end);
+        let fast = |start, end| crate::fast::parse_fast_range(text_ref, file, start, end);
+        let Some(by_pest) = parse_in_parts(&text, 0, pest) else {
             // One core: nothing to compare.
             return;
         };
-        let whole = parse_whole(&text, FileId::MAIN).unwrap();
-        assert_eq!(parts.len(), whole.stmts.len());
-        assert_eq!(format!("{parts:?}"), format!("{:?}", whole.stmts));
+        let by_fast = parse_in_parts(&text, 0, fast).expect("the fast path takes every part");
+        assert_eq!(by_pest, whole.stmts);
+        assert_eq!(by_fast, whole.stmts);
         // A syntax error in a part sends the caller to the whole-file parse.
         text.push_str("spring broken (road m0) k = 1\n");
-        assert!(parse_in_parts(&text, FileId::MAIN, 0).is_none());
+        let text_ref = &text;
+        let pest = |start, end| pest_part(text_ref, file, start, end);
+        let fast = |start, end| crate::fast::parse_fast_range(text_ref, file, start, end);
+        assert!(parse_in_parts(&text, 0, pest).is_none());
+        assert!(parse_in_parts(&text, 0, fast).is_none());
     }
 
     fn parse_ok(src: &str) -> SourceFile {
