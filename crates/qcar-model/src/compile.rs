@@ -79,6 +79,11 @@ pub(crate) fn compile_flat<'a>(
     Ok(model)
 }
 
+/// Models with at least this many elements build their network and matrices in
+/// parallel (a thread costs more than the work below it; studies compile small models by
+/// the thousand).
+const PARALLEL_ASSEMBLY: usize = 20_000;
+
 #[derive(Debug, Clone, Copy)]
 enum Decl<'a> {
     Param,
@@ -1382,8 +1387,22 @@ impl<'a> Compiler<'a> {
             );
         }
 
-        let network = Network::build(&coords, &elements, &grounded);
-        let floating = network.floating_coordinates(&coords, &elements);
+        // The network (and the search for floating coordinates) and the matrices are
+        // independent; a large model builds them on two threads.
+        let network_of = || {
+            let network = Network::build(&coords, &elements, &grounded);
+            let floating = network.floating_coordinates(&coords, &elements);
+            (network, floating)
+        };
+        let ((network, floating), matrices) = if elements.len() >= PARALLEL_ASSEMBLY {
+            std::thread::scope(|scope| {
+                let network = scope.spawn(network_of);
+                let matrices = assemble(coords.len(), &elements);
+                (network.join().expect("the network builds"), matrices)
+            })
+        } else {
+            (network_of(), assemble(coords.len(), &elements))
+        };
         if !floating.is_empty() {
             let names: Vec<String> = floating
                 .iter()
@@ -1403,7 +1422,6 @@ impl<'a> Compiler<'a> {
             self.diags.push(d.with_hint("tie the coordinate to ground or an input with a spring, or expect an infinite response at 0 Hz"));
         }
 
-        let matrices = assemble(coords.len(), &elements);
         let params = self.values_of(&self.param_order.clone(), true);
         let lets = self.values_of(&self.let_order.clone(), false);
         let case_names = flat
