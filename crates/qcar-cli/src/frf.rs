@@ -200,7 +200,6 @@ fn column_prefix(model: &Model, r: &qcar::Response) -> String {
 }
 
 fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) -> String {
-    use std::fmt::Write as _;
     let mut out = String::from("frequency_hz");
     for &i in selected {
         let p = column_prefix(model, &frf.responses[i]);
@@ -211,27 +210,29 @@ fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) ->
     out.push('\n');
     // Formatting floats is most of the time of a long sweep's CSV: rows in blocks, the
     // blocks on all cores, joined in order (the text is the same as one thread's).
+    let sep = u8::try_from(sep).expect("an ASCII separator");
     let rows = |range: std::ops::Range<usize>| {
-        let mut text = String::with_capacity(range.len() * (1 + 5 * selected.len()) * 22);
+        let mut text = Vec::with_capacity(range.len() * (1 + 5 * selected.len()) * 22);
+        let mut buf = zmij::Buffer::new();
         for k in range {
-            write!(text, "{:e}", frf.frequency_hz[k]).expect("writing to a String");
+            crate::text::push_exp(&mut text, frf.frequency_hz[k], &mut buf);
             for &i in selected {
                 let v = frf.responses[i].values[k];
                 let mag = v.norm();
-                write!(
-                    text,
-                    "{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}{sep}{:e}",
+                for x in [
                     mag,
                     20.0 * mag.log10(),
                     v.im.atan2(v.re).to_degrees(),
                     v.re,
-                    v.im
-                )
-                .expect("writing to a String");
+                    v.im,
+                ] {
+                    text.push(sep);
+                    crate::text::push_exp(&mut text, x, &mut buf);
+                }
             }
-            text.push('\n');
+            text.push(b'\n');
         }
-        text
+        String::from_utf8(text).expect("ASCII")
     };
     let n = frf.frequency_hz.len();
     let block = 1024;

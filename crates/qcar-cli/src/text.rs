@@ -22,6 +22,94 @@ pub fn num(x: f64, sig: usize) -> String {
     trim_zeros(&format!("{x:.decimals$}")).to_string()
 }
 
+/// Appends `x` as `format!("{x:e}")` writes it (the shortest digits that read back as `x`,
+/// in scientific notation: `1.5e0`, `1e-7`, `-0e0`, `inf`, `NaN`), several times faster:
+/// the digits come from zmij (Schubfach). Where `x` lies exactly halfway between two
+/// shortest candidates the last digit may be the other one; both read back as `x`. A long
+/// sweep's CSV is mostly this.
+pub fn push_exp(out: &mut Vec<u8>, x: f64, buf: &mut zmij::Buffer) {
+    if !x.is_finite() {
+        out.extend_from_slice(format!("{x:e}").as_bytes());
+        return;
+    }
+    // zmij writes `1.5`, `100.0`, `0.001`, `1e-7`, `-1.2345e+20`: one pass collects the
+    // significant digits and where the decimal point falls after the first of them.
+    let s = buf.format_finite(x).as_bytes();
+    let mut digits = [0u8; 24];
+    let mut len = 0;
+    let mut point = 0i32;
+    let mut in_fraction = false;
+    let mut k = 0;
+    if s.first() == Some(&b'-') {
+        out.push(b'-');
+        k = 1;
+    }
+    while k < s.len() {
+        match s[k] {
+            b'.' => in_fraction = true,
+            b'e' => break,
+            d => {
+                if len == 0 && d == b'0' {
+                    // A leading zero: before the point it is nothing, after it a place.
+                    if in_fraction {
+                        point -= 1;
+                    }
+                } else {
+                    if len < digits.len() {
+                        digits[len] = d;
+                        len += 1;
+                    }
+                    if !in_fraction {
+                        point += 1;
+                    }
+                }
+            }
+        }
+        k += 1;
+    }
+    if k < s.len() {
+        // The exponent: `e`, an optional sign, digits.
+        let (negative, start) = match s.get(k + 1) {
+            Some(b'-') => (true, k + 2),
+            Some(b'+') => (false, k + 2),
+            _ => (false, k + 1),
+        };
+        let e = s[start..]
+            .iter()
+            .fold(0i32, |e, &d| 10 * e + i32::from(d - b'0'));
+        point += if negative { -e } else { e };
+    }
+    while len > 0 && digits[len - 1] == b'0' {
+        len -= 1;
+    }
+    if len == 0 {
+        out.extend_from_slice(b"0e0");
+        return;
+    }
+    out.push(digits[0]);
+    if len > 1 {
+        out.push(b'.');
+        out.extend_from_slice(&digits[1..len]);
+    }
+    out.push(b'e');
+    let e = point - 1;
+    if e < 0 {
+        out.push(b'-');
+    }
+    let mut scratch = [0u8; 4];
+    let mut n = e.unsigned_abs();
+    let mut at = scratch.len();
+    loop {
+        at -= 1;
+        scratch[at] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    out.extend_from_slice(&scratch[at..]);
+}
+
 fn trim_zeros(s: &str) -> &str {
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.')
@@ -97,6 +185,75 @@ pub fn table(header: &[&str], rows: &[Vec<String>], indent: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn push_exp_writes_what_the_standard_library_writes() {
+        let mut buf = zmij::Buffer::new();
+        // The same notation and the same (shortest) number of digits as the standard
+        // library, reading back as exactly `x`. The last digit may differ where the value
+        // lies exactly halfway between two shortest candidates (1658206780088562.25
+        // prints as `1.6582067800885622e15` here, `...623e15` there): both read back as
+        // `x`.
+        let mut same = 0usize;
+        let mut check = |x: f64| {
+            let mut bytes = Vec::new();
+            push_exp(&mut bytes, x, &mut buf);
+            let ours = String::from_utf8(bytes).unwrap();
+            let std = format!("{x:e}");
+            if ours == std {
+                same += 1;
+                return;
+            }
+            let back: f64 = ours.parse().unwrap();
+            assert_eq!(
+                back.to_bits(),
+                x.to_bits(),
+                "{ours} does not read back as {std}"
+            );
+            assert_eq!(ours.len(), std.len(), "{ours} vs {std}");
+            assert_eq!(
+                ours.split_once('e').unwrap().1,
+                std.split_once('e').unwrap().1
+            );
+        };
+        for x in [
+            0.0,
+            -0.0,
+            0.1,
+            1.5,
+            100.0,
+            1e-7,
+            1e15,
+            1e16,
+            1e21,
+            1e22,
+            5e-324,
+            -5e-324,
+            2.2250738585072014e-308,
+            1.7976931348623157e308,
+            -1.7976931348623157e308,
+            123.456,
+            1e23_f64.next_down(),
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1.0 / 3.0,
+            -20.0 * 1e-17f64.log10(),
+        ] {
+            check(x);
+        }
+        // Random bit patterns (every exponent), and values of a sweep's magnitudes.
+        let mut state = 0x9e3779b97f4a7c15u64;
+        for _ in 0..200_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            check(f64::from_bits(state));
+            check((state >> 11) as f64 / (1u64 << 53) as f64 * 1e3);
+        }
+        // Ties are rare.
+        assert!(same > 399_000, "{same} of 400,022 identical");
+    }
 
     #[test]
     fn numbers_read_like_an_engineer_writes_them() {
