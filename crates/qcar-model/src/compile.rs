@@ -1326,7 +1326,6 @@ impl<'a> Compiler<'a> {
                 });
             }
         }
-        drop(element_of);
 
         self.check_unselected_cases(options);
         self.warn_unused_params();
