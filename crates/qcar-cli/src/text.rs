@@ -32,52 +32,47 @@ pub fn push_exp(out: &mut Vec<u8>, x: f64, buf: &mut zmij::Buffer) {
         out.extend_from_slice(format!("{x:e}").as_bytes());
         return;
     }
-    // zmij writes `1.5`, `100.0`, `0.001`, `1e-7`, `-1.2345e+20`: one pass collects the
-    // significant digits and where the decimal point falls after the first of them.
-    let s = buf.format_finite(x).as_bytes();
-    let mut digits = [0u8; 24];
-    let mut len = 0;
-    let mut point = 0i32;
-    let mut in_fraction = false;
-    let mut k = 0;
-    if s.first() == Some(&b'-') {
+    // zmij writes `1.5`, `100.0`, `0.001`, `1e-7`, `-1.2345e+20`: split it into the
+    // integer and fraction digits and the exponent, then find the significant digits and
+    // where the decimal point falls after the first of them.
+    let mut s = buf.format_finite(x).as_bytes();
+    if let [b'-', rest @ ..] = s {
         out.push(b'-');
-        k = 1;
+        s = rest;
     }
-    while k < s.len() {
-        match s[k] {
-            b'.' => in_fraction = true,
-            b'e' => break,
-            d => {
-                if len == 0 && d == b'0' {
-                    // A leading zero: before the point it is nothing, after it a place.
-                    if in_fraction {
-                        point -= 1;
-                    }
-                } else {
-                    if len < digits.len() {
-                        digits[len] = d;
-                        len += 1;
-                    }
-                    if !in_fraction {
-                        point += 1;
-                    }
-                }
-            }
+    let (mantissa, exponent) = match s.iter().position(|&c| c == b'e') {
+        Some(p) => {
+            let (negative, e) = match &s[p + 1..] {
+                [b'-', e @ ..] => (true, e),
+                [b'+', e @ ..] => (false, e),
+                e => (false, e),
+            };
+            let e = e.iter().fold(0i32, |e, &d| 10 * e + i32::from(d - b'0'));
+            (&s[..p], if negative { -e } else { e })
         }
-        k += 1;
-    }
-    if k < s.len() {
-        // The exponent: `e`, an optional sign, digits.
-        let (negative, start) = match s.get(k + 1) {
-            Some(b'-') => (true, k + 2),
-            Some(b'+') => (false, k + 2),
-            _ => (false, k + 1),
-        };
-        let e = s[start..]
-            .iter()
-            .fold(0i32, |e, &d| 10 * e + i32::from(d - b'0'));
-        point += if negative { -e } else { e };
+        None => (s, 0),
+    };
+    let (int_part, frac_part) = match mantissa.iter().position(|&c| c == b'.') {
+        Some(p) => (&mantissa[..p], &mantissa[p + 1..]),
+        None => (mantissa, &[][..]),
+    };
+    let mut digits = [0u8; 24];
+    let (mut len, mut point) = (0, 0i32);
+    if int_part.iter().all(|&d| d == b'0') {
+        // `0.000123`: the zeros after the point only place the digits.
+        let zeros = frac_part.iter().take_while(|&&d| d == b'0').count();
+        let rest = &frac_part[zeros..];
+        let n = rest.len().min(digits.len());
+        digits[..n].copy_from_slice(&rest[..n]);
+        len = n;
+        point = -(zeros as i32) + exponent;
+    } else {
+        for part in [int_part, frac_part] {
+            let n = part.len().min(digits.len() - len);
+            digits[len..len + n].copy_from_slice(&part[..n]);
+            len += n;
+        }
+        point += int_part.len() as i32 + exponent;
     }
     while len > 0 && digits[len - 1] == b'0' {
         len -= 1;
