@@ -27,6 +27,11 @@ impl BandShape {
         2 * self.kl + self.ku + 1
     }
 
+    /// One sub- and one superdiagonal: the tridiagonal solver's case.
+    pub fn is_tridiagonal(self) -> bool {
+        self.kl == 1 && self.ku == 1
+    }
+
     /// Entries of the factor storage.
     pub fn len(self) -> usize {
         self.n * self.ldab()

@@ -306,9 +306,7 @@ impl<'m> SweepSystem<'m> {
             Engine::Empty => (0, StackReq::EMPTY),
             // The tridiagonal solver keeps `U` in three vectors and needs no pivot list; it
             // solves two frequencies at a time.
-            Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => {
-                (3 * nf * PAIR, StackReq::EMPTY)
-            }
+            Engine::Band(b) if b.shape.is_tridiagonal() => (3 * nf * PAIR, StackReq::EMPTY),
             Engine::Band(b) => (b.shape.len(), StackReq::EMPTY),
             Engine::Sparse(s) => (
                 s.pattern.row_idx().len(),
@@ -321,7 +319,7 @@ impl<'m> SweepSystem<'m> {
         };
         values.resize(len, zero);
         let pivots = match &self.engine {
-            Engine::Band(b) if !(b.shape.kl == 1 && b.shape.ku == 1) => nf,
+            Engine::Band(b) if !b.shape.is_tridiagonal() => nf,
             _ => 0,
         };
         SweepWorkspace {
@@ -340,7 +338,7 @@ impl<'m> SweepSystem<'m> {
     }
 
     fn is_tridiagonal(&self) -> bool {
-        matches!(&self.engine, Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1)
+        matches!(&self.engine, Engine::Band(b) if b.shape.is_tridiagonal())
     }
 
     /// Solves `Z_ff(w) X = B` for every input into `ws.x`; `false` if `Z_ff` is singular
@@ -351,7 +349,7 @@ impl<'m> SweepSystem<'m> {
         let load_rhs = |x: &mut [c64]| self.load_rhs(omega, x);
         match &self.engine {
             Engine::Empty => true,
-            Engine::Band(b) if b.shape.kl == 1 && b.shape.ku == 1 => {
+            Engine::Band(b) if b.shape.is_tridiagonal() => {
                 // A chain: the tridiagonal solver, in one pass with the right-hand sides,
                 // forming Z(w)'s entries as it goes.
                 let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);

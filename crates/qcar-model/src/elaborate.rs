@@ -701,13 +701,14 @@ impl<'a> Elaborator<'a> {
                     self.push(stmt, env, range);
                 }
             }
-            StmtKind::Input { name }
-            | StmtKind::Node { name }
-            | StmtKind::Force { name, .. }
-            | StmtKind::Mass { name, .. }
-            | StmtKind::Point { name, .. }
-            | StmtKind::Element { name, .. }
-            | StmtKind::Output { name, .. } => {
+            StmtKind::Input { .. }
+            | StmtKind::Node { .. }
+            | StmtKind::Force { .. }
+            | StmtKind::Mass { .. }
+            | StmtKind::Point { .. }
+            | StmtKind::Element { .. }
+            | StmtKind::Output { .. } => {
+                let name = decl_name(stmt).expect("these statements declare a name");
                 if let Some(range) = self.declare(&name.ident, name.index.as_deref(), env) {
                     self.push(stmt, env, range);
                 }
