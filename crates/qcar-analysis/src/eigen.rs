@@ -1,43 +1,32 @@
-//! Poles, zeros and modes, computed in second-order form.
+//! Poles, zeros and modes.
 //!
-//! - Poles: the finite roots of `det(l^2 M_ff + l C_ff + K_ff) = 0`. Massless directions
-//!   (the null space of `M_ff`, found by its eigendecomposition, so a lever mass's
-//!   combinations are handled too) are split off exactly first: those that a damper
-//!   touches become first-order states, the rest are condensed statically. The remaining
-//!   linearisation has a nonsingular right-hand matrix, so faer's QZ returns only finite
-//!   eigenvalues.
-//! - Zeros of a channel: the finite roots of the bordered pencil
-//!   `[[Z_ff(s), Z_fp(s) e_in], [o_f(s)^T, o_p(s)]]`. Exact powers of `s` come out of its
-//!   border first, the multiplicity of the root at the origin is counted from ranks, and
-//!   the other roots come from QZ on the linearisation (eigenvalues with
-//!   `|beta| <= 1e-13 |alpha|` or beyond `1e8` times the root scale are infinite),
-//!   polished by Newton on `det P`. Each is kept only if `T` itself vanishes there: at a
-//!   true zero `|T|` is tiny against its value a little way off, while a spurious root
-//!   (a perturbed infinite one, or a pole that cancels) does not make it vanish.
-//! - Modes: undamped natural frequencies and shapes of `(Re K_ff, M_ff)`, massless
-//!   directions condensed statically (exact for the undamped problem).
+//! Every analysis starts from the same reduction of the free pencil
+//! `P(s) = s^2 M_ff + s C_ff + K_ff` (see [`crate::pencil`]): an exact power-of-two
+//! scaling, the massless directions found from the element forms (not from the
+//! eigenvalues of `M`), static condensation of the directions with neither mass nor
+//! damper, and a standard eigenproblem whose size is the degree of `det P`.
 //!
-//! Convention: of each pair of roots only the one with `Im(l) >= 0` is reported (real
-//! roots all). With hysteretic springs the roots do not come in conjugate pairs; the
-//! physical ones are followed from the lossless problem, where they are exactly the
-//! `Im >= 0` half, as the loss factors grow to their values: the positive-frequency
-//! branch of each oscillatory root, and every first-order root, also one that the loss
-//! pushes below the real axis.
+//! - Poles: the eigenvalues of that standard matrix; the root at the origin (a floating
+//!   network) counted exactly by deflating null spaces. Of each conjugate pair the root
+//!   with `Im >= 0` is reported; with hysteretic loss the roots are not paired, and a
+//!   root below the real axis is kept only when it is physical (see [`poles`]).
+//! - Zeros of a channel: the invariant zeros of the channel's state-space realisation on
+//!   the same reduced system, the relative degree deflated one Householder step at a time
+//!   (no linearisation with infinite eigenvalues, no rank test on a huge pencil). A root
+//!   of the numerator where `T` does not vanish is a pole that cancels (a mode the input
+//!   does not excite or the output does not see); it is reported apart, not as a zero.
+//! - Modes: undamped natural frequencies and shapes of `(Re K_ff, M_ff)`, the massless
+//!   directions condensed statically (exact for the undamped problem), by the symmetric
+//!   eigen-solver on the Cholesky-normalised stiffness.
 
-use crate::frf::output_row;
-use faer::linalg::solvers::{GeneralizedEigen, Solve};
+use crate::pencil::{self, Reduced, SparsePencil, cx};
 use faer::{Mat, Side, c64};
+use faer::linalg::solvers::Solve;
 use qcar_model::{InputKind, Model};
 use std::f64::consts::TAU;
 
-/// A quadratic matrix pencil `(M, C, K)` of `s^2 M + s C + K`.
-type Pencil = (Mat<c64>, Mat<c64>, Mat<c64>);
-/// A pencil with the number of roots at `s = 0` taken out of it.
-type DeflatedPencil = (Mat<c64>, Mat<c64>, Mat<c64>, usize);
-/// An orthonormal split of a symmetric matrix: range basis, its eigenvalues, null basis.
-type Split = (Mat<f64>, Vec<f64>, Mat<f64>);
-
-/// Dense eigen-analysis is refused above this many free coordinates.
+/// Dense eigen-analysis is refused above this many free coordinates (the lowest roots
+/// and modes of larger models come from the sparse iterations).
 pub const DENSE_EIGEN_LIMIT: usize = 1000;
 
 /// A root `l` of the characteristic equation, in rad/s.
@@ -102,6 +91,15 @@ pub enum EigenError {
     NoConvergence(String),
     /// Massless coordinates that no spring holds: the static condensation is singular.
     FloatingMassless,
+    /// `det(s^2 M + s C + K)` vanishes for every `s`: these free coordinates (indices into
+    /// `Model::coords`, the most involved first) can move with no mass, damper or spring
+    /// resisting.
+    SingularPencil {
+        coords: Vec<usize>,
+    },
+    /// The mass matrix (or the damping of the massless directions) is not positive
+    /// definite where the network has inertia: a negative mass or inertance.
+    NotPassive,
     UnknownChannel(String),
     /// The output does not respond to the input at all.
     IdenticallyZero,
@@ -112,12 +110,20 @@ impl std::fmt::Display for EigenError {
         match self {
             EigenError::TooLarge { n_free } => write!(
                 f,
-                "{n_free} free coordinates is too many for a dense eigen-analysis (limit {DENSE_EIGEN_LIMIT})"
+                "{n_free} free coordinates is too many for a dense eigen-analysis (limit {DENSE_EIGEN_LIMIT}); use --lowest K for the lowest roots"
             ),
             EigenError::NoConvergence(m) => write!(f, "the eigen-solver did not converge: {m}"),
             EigenError::FloatingMassless => write!(
                 f,
                 "a massless coordinate is held by no spring, so it cannot be condensed"
+            ),
+            EigenError::SingularPencil { coords } => write!(
+                f,
+                "the network is singular: {} coordinate(s) can move with nothing resisting (no mass, damper or spring), so every s is a root",
+                coords.len().max(1)
+            ),
+            EigenError::NotPassive => f.write_str(
+                "the mass matrix is not positive definite on the coordinates that carry inertia (a negative mass or inertance?)",
             ),
             EigenError::UnknownChannel(m) => f.write_str(m),
             EigenError::IdenticallyZero => {
@@ -129,20 +135,346 @@ impl std::fmt::Display for EigenError {
 
 impl std::error::Error for EigenError {}
 
-/// The free-free blocks of M, C (real) and K (complex) as dense matrices.
+/// Poles with what the computation has to say about them.
+#[derive(Debug, Clone, Default)]
+pub struct PoleReport {
+    pub poles: Vec<Pole>,
+    /// Warnings for the user: a passivity check that failed, roots that could not be
+    /// classified.
+    pub notes: Vec<String>,
+}
+
+/// Zeros of one channel with the roots of the numerator that cancel a pole.
+#[derive(Debug, Clone, Default)]
+pub struct ZeroReport {
+    pub zeros: Vec<Zero>,
+    /// Roots of the numerator where `T` does not vanish: a pole that the input does not
+    /// excite or the output does not see cancels there (to within round-off).
+    pub cancelled: Vec<c64>,
+}
+
+fn check_size(model: &Model) -> Result<(), EigenError> {
+    if model.n_free > DENSE_EIGEN_LIMIT {
+        return Err(EigenError::TooLarge {
+            n_free: model.n_free,
+        });
+    }
+    Ok(())
+}
+
+fn max_loss(model: &Model) -> f64 {
+    model
+        .elements
+        .iter()
+        .map(|e| e.loss.abs())
+        .fold(0.0, f64::max)
+}
+
+/// All coefficients and loss factors non-negative: every root has `Re s <= 0`.
+pub fn is_passive(model: &Model) -> bool {
+    model
+        .elements
+        .iter()
+        .all(|e| e.coefficient >= 0.0 && e.loss >= 0.0)
+}
+
+/// Roots by magnitude, then imaginary and real part.
+fn sort_roots(mut roots: Vec<c64>) -> Vec<c64> {
+    roots.sort_by(|a, b| {
+        a.norm()
+            .total_cmp(&b.norm())
+            .then(a.im.total_cmp(&b.im))
+            .then(a.re.total_cmp(&b.re))
+    });
+    roots
+}
+
+/// Every finite root of `det P(s)` (rad/s, both halves of the plane) and how many are at
+/// the origin (included in the list as exact zeros).
+fn all_roots(red: &Reduced) -> Result<Vec<c64>, EigenError> {
+    let (mus, at_origin) = pencil::eigenvalues_with_origin(&red.a, !red.sc.lossy)?;
+    let g = red.sc.gamma;
+    let mut roots: Vec<c64> = mus.into_iter().map(|m| m * g).collect();
+    roots.extend(std::iter::repeat_n(cx(0.0), at_origin));
+    Ok(roots)
+}
+
+/// The poles of the model, sorted by natural frequency.
+///
+/// Of each conjugate pair, the root with `Im >= 0`; real roots, all. With hysteretic
+/// loss (`k (1 + i loss)`, the response to `e^{+i w t}`) the roots are not paired: a
+/// root with `Im >= 0` is physical; one below the real axis is physical when it is the
+/// decaying first-order kind that the loss pushed there, decided on its own mode `x`:
+/// the single-degree-of-freedom quadratic `m s^2 + c s + k` with `m = x^H M x`,
+/// `c = x^H C x`, `k = x^H Re(K) x` (of which `s` is a root exactly) is overdamped,
+/// `c^2 >= 4 m k`. A root far below the axis (`|Im s| > 4 max_loss |s|`) is the
+/// negative-frequency partner of an oscillatory one and is dropped without that test.
+pub fn poles(model: &Model) -> Result<Vec<Pole>, EigenError> {
+    pole_report(model).map(|r| r.poles)
+}
+
+/// [`poles`] with notes.
+pub fn pole_report(model: &Model) -> Result<PoleReport, EigenError> {
+    check_size(model)?;
+    if model.n_free == 0 {
+        return Ok(PoleReport::default());
+    }
+    let red = Reduced::new(model)?;
+    let roots = all_roots(&red)?;
+    let mut notes = Vec::new();
+    let kept = physical_half(model, &red, roots, &mut notes);
+    let passive = is_passive(model);
+    let mut out = Vec::with_capacity(kept.len());
+    let mut unstable = Vec::new();
+    for l in kept {
+        let mut l = l;
+        if passive && l.re > 0.0 {
+            // Round-off can put an undamped root of a passive network a hair to the
+            // right of the axis; beyond that margin it is reported, not hidden.
+            if l.re <= PASSIVITY_TOL * l.norm() {
+                l.re = 0.0;
+            } else {
+                unstable.push(l);
+            }
+        }
+        out.push(Pole { lambda: l });
+    }
+    if !unstable.is_empty() {
+        notes.push(format!(
+            "the network is passive, so no root can have Re s > 0, but {} computed root(s) do (the first at {:.6} Hz with Re/|s| = {:.2e}): the eigen-solution is not trustworthy for this model",
+            unstable.len(),
+            unstable[0].norm() / TAU,
+            unstable[0].re / unstable[0].norm()
+        ));
+    }
+    Ok(PoleReport { poles: out, notes })
+}
+
+/// How far right of the imaginary axis (relative to `|s|`) a root of a passive network
+/// may fall by round-off before it is reported as a failed passivity check.
+pub const PASSIVITY_TOL: f64 = 1e-8;
+
+/// The physical half of a list of roots (see [`poles`]), sorted.
+fn physical_half(model: &Model, red: &Reduced, roots: Vec<c64>, notes: &mut Vec<String>) -> Vec<c64> {
+    if !red.sc.lossy {
+        return sort_roots(roots.into_iter().filter(|l| l.im >= 0.0).collect());
+    }
+    let band = (4.0 * max_loss(model)).min(1.0);
+    let mut sparse: Option<Option<SparsePencil>> = None;
+    let mut kept = Vec::new();
+    let mut unclassified = 0;
+    for l in roots {
+        if l.im >= 0.0 {
+            kept.push(l);
+            continue;
+        }
+        if -l.im > band * l.norm() {
+            continue;
+        }
+        let sp = sparse.get_or_insert_with(|| SparsePencil::new(model, &red.sc.d));
+        let verdict = sp.as_ref().and_then(|sp| sp.null_vector(l)).map(|x| {
+            let (m, c, k) = sp.as_ref().expect("built").rayleigh(&x);
+            c * c >= 4.0 * m * k
+        });
+        match verdict {
+            Some(true) => kept.push(l),
+            Some(false) => {}
+            None => {
+                unclassified += 1;
+                kept.push(l);
+            }
+        }
+    }
+    if unclassified > 0 {
+        notes.push(format!(
+            "{unclassified} root(s) below the real axis could not be classified and are listed"
+        ));
+    }
+    sort_roots(kept)
+}
+
+/// The zeros of the response of `output` to `input` (indices into the model's lists),
+/// sorted by frequency.
+pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, EigenError> {
+    zero_report(model, output, input).map(|r| r.zeros)
+}
+
+/// [`zeros`] with the pole-zero pairs that cancel.
+pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroReport, EigenError> {
+    check_size(model)?;
+    let red = Reduced::new(model)?;
+    let real_out = {
+        let (_, _, factor) = crate::frf::output_row(model, &model.outputs[output]);
+        factor.im == 0.0
+    };
+    let real = !red.sc.lossy && real_out;
+    let r = red.realise(model, output, input);
+    let Some((mus, z_origin)) = pencil::siso_zeros(&red.a, &r.b, &r.c, r.d, real)? else {
+        return Err(EigenError::IdenticallyZero);
+    };
+    let p_origin = if z_origin + r.power as usize > 0 {
+        if real {
+            let ar = Mat::from_fn(red.a.nrows(), red.a.ncols(), |i, j| red.a[(i, j)].re);
+            pencil::deflate_origin_real(&ar)?.1
+        } else {
+            pencil::deflate_origin(&red.a)?.1
+        }
+    } else {
+        0
+    };
+    let at_origin = (z_origin + r.power as usize).saturating_sub(p_origin);
+    let g = red.sc.gamma;
+    let candidates: Vec<c64> = mus
+        .into_iter()
+        .map(|m| m * g)
+        .filter(|s| s.norm() > 0.0)
+        .collect();
+    let eval = Transfer::new(model, output, input, &red.sc.d);
+    let mut found = Vec::new();
+    let mut cancelled = Vec::new();
+    for s in candidates {
+        match eval.as_ref().map(|t| t.vanishes(s, g)) {
+            Some(false) => cancelled.push(s),
+            _ => found.push(s),
+        }
+    }
+    let mut notes = Vec::new();
+    let mut kept = physical_half_zeros(model, &red, found, &mut notes);
+    kept.extend(std::iter::repeat_n(cx(0.0), at_origin));
+    let cancelled = physical_half_zeros(model, &red, cancelled, &mut notes);
+    Ok(ZeroReport {
+        zeros: sort_roots(kept).into_iter().map(|s| Zero { s }).collect(),
+        cancelled: sort_roots(cancelled),
+    })
+}
+
+/// Zeros have no mode of their own to classify: of a lossy channel, a zero below the
+/// real axis is kept when it lies within `max_loss |s|` of it (a first-order zero that
+/// the loss moved), as the loss moves a real zero by at most that much.
+fn physical_half_zeros(model: &Model, red: &Reduced, roots: Vec<c64>, _notes: &mut Vec<String>) -> Vec<c64> {
+    if !red.sc.lossy {
+        return roots.into_iter().filter(|l| l.im >= 0.0).collect();
+    }
+    let tol = max_loss(model);
+    roots
+        .into_iter()
+        .filter(|l| l.im >= -tol * l.norm())
+        .collect()
+}
+
+/// `T(s)` of one channel at complex `s`, on the sparse pencil (scaled coordinates).
+struct Transfer<'m> {
+    model: &'m Model,
+    pencil: SparsePencil,
+    d: Vec<f64>,
+    output: usize,
+    input: usize,
+}
+
+impl<'m> Transfer<'m> {
+    fn new(model: &'m Model, output: usize, input: usize, d: &[f64]) -> Option<Self> {
+        Some(Transfer {
+            model,
+            pencil: SparsePencil::new(model, d)?,
+            d: d.to_vec(),
+            output,
+            input,
+        })
+    }
+
+    fn value(&self, s: c64) -> Option<c64> {
+        let model = self.model;
+        let n = model.n_free;
+        let d = &self.d;
+        let mats = &model.matrices;
+        let mut rhs = Mat::<c64>::zeros(n, 1);
+        let inp = &model.inputs[self.input];
+        let input_coord = match &inp.kind {
+            InputKind::Displacement { coord } => {
+                for t in mats.mass.triplet_iter() {
+                    if t.col == *coord && t.row < n {
+                        rhs[(t.row, 0)] -= s * s * (*t.val * d[t.row]);
+                    }
+                }
+                for t in mats.damping.triplet_iter() {
+                    if t.col == *coord && t.row < n {
+                        rhs[(t.row, 0)] -= s * (*t.val * d[t.row]);
+                    }
+                }
+                for t in mats.stiffness.triplet_iter() {
+                    if t.col == *coord && t.row < n {
+                        rhs[(t.row, 0)] -= *t.val * d[t.row];
+                    }
+                }
+                Some(*coord)
+            }
+            InputKind::Force { form } => {
+                for &(i, v) in &form.terms {
+                    if i < n {
+                        rhs[(i, 0)] += cx(v * d[i]);
+                    }
+                }
+                None
+            }
+        };
+        let y = self.pencil.solve(s, &rhs)?;
+        let (row, power, factor) = crate::frf::output_row(model, &model.outputs[self.output]);
+        let mut t = cx(0.0);
+        for &(i, v) in &row.terms {
+            if i < n {
+                t += y[(i, 0)] * (v * d[i]);
+            } else if Some(i) == input_coord {
+                t += cx(v);
+            }
+        }
+        let mut sp = cx(1.0);
+        for _ in 0..power {
+            sp *= s;
+        }
+        let t = t * factor * sp;
+        (t.re.is_finite() && t.im.is_finite()).then_some(t)
+    }
+
+    /// Whether `T` really vanishes at a root `s` of the numerator: `|T(s)|` tiny against
+    /// `|T|` a relative step `1e-4` away. At a root where a pole cancels, `T` is finite
+    /// and about as large as nearby. A pole that is not a computable point (singular
+    /// `P(s)`) counts as cancelled.
+    fn vanishes(&self, s: c64, scale: f64) -> bool {
+        let step = 1e-4 * s.norm().max(1e-6 * scale);
+        let Some(at) = self.value(s) else {
+            return false;
+        };
+        let near = [
+            c64::new(step, 0.0),
+            c64::new(0.0, step),
+            c64::new(-step, 0.0),
+            c64::new(0.0, -step),
+        ]
+        .iter()
+        .filter_map(|d| self.value(s + d))
+        .map(|t| t.norm())
+        .fold(0.0, f64::max);
+        at.norm() <= 1e-3 * near
+    }
+}
+
+/// `T(s)` at a complex `s`; `None` where `Z_ff(s)` is singular.
+pub fn transfer_at(model: &Model, output: usize, input: usize, s: c64) -> Option<c64> {
+    let g = pencil::root_scale(model);
+    let d = vec![1.0; model.n_free];
+    let _ = g;
+    Transfer::new(model, output, input, &d)?.value(s)
+}
+
+/// The free-free blocks of M and K (real part) as dense matrices, for the modes' shapes.
 struct DenseSystem {
     m: Mat<f64>,
-    c: Mat<f64>,
     k: Mat<c64>,
 }
 
-fn dense_free(model: &Model) -> Result<DenseSystem, EigenError> {
+fn dense_free(model: &Model) -> DenseSystem {
     let nf = model.n_free;
-    if nf > DENSE_EIGEN_LIMIT {
-        return Err(EigenError::TooLarge { n_free: nf });
-    }
     let mut m = Mat::<f64>::zeros(nf, nf);
-    let mut c = Mat::<f64>::zeros(nf, nf);
     let mut k = Mat::<c64>::zeros(nf, nf);
     let mats = &model.matrices;
     for t in mats.mass.triplet_iter() {
@@ -150,17 +482,12 @@ fn dense_free(model: &Model) -> Result<DenseSystem, EigenError> {
             m[(t.row, t.col)] += *t.val;
         }
     }
-    for t in mats.damping.triplet_iter() {
-        if t.row < nf && t.col < nf {
-            c[(t.row, t.col)] += *t.val;
-        }
-    }
     for t in mats.stiffness.triplet_iter() {
         if t.row < nf && t.col < nf {
             k[(t.row, t.col)] += *t.val;
         }
     }
-    Ok(DenseSystem { m, c, k })
+    DenseSystem { m, k }
 }
 
 fn frobenius<T: Copy>(a: &Mat<T>, abs: impl Fn(T) -> f64) -> f64 {
@@ -173,736 +500,81 @@ fn frobenius<T: Copy>(a: &Mat<T>, abs: impl Fn(T) -> f64) -> f64 {
     s.sqrt()
 }
 
-fn cx(x: f64) -> c64 {
-    c64::new(x, 0.0)
-}
-
-/// Eigenvalues `l = alpha / beta` of the pencil `A - l B` (faer's complex QZ), with the
-/// infinite ones (`beta = 0`) dropped only when `|beta| <= tol |alpha|`.
-fn pencil_eigenvalues(a: &Mat<c64>, b: &Mat<c64>, tol: f64) -> Result<Vec<c64>, EigenError> {
-    if a.nrows() == 0 {
-        return Ok(Vec::new());
-    }
-    let gevd = GeneralizedEigen::new(a.as_ref(), b.as_ref())
-        .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
-    let alpha = gevd.S_a().column_vector();
-    let beta = gevd.S_b().column_vector();
-    let mut out = Vec::new();
-    for i in 0..a.nrows() {
-        let (al, be) = (alpha[i], beta[i]);
-        if be.norm() > tol * al.norm() && be.norm() > 0.0 {
-            out.push(al / be);
-        } else if al.norm() == 0.0 && be.norm() == 0.0 {
-            return Err(EigenError::IdenticallyZero);
-        }
-    }
-    Ok(out)
-}
-
-/// The scale `gamma` of the roots of `l^2 M + l C + K` (Fan, Lin & Van Dooren): the
-/// linearisation is solved in `mu = l / gamma`, where its blocks have comparable norms.
-fn root_scale(m: f64, c: f64, k: f64) -> f64 {
-    let g = if m > 0.0 && k > 0.0 {
-        (k / m).sqrt()
-    } else if c > 0.0 && k > 0.0 {
-        k / c
-    } else if m > 0.0 && c > 0.0 {
-        c / m
-    } else {
-        1.0
-    };
-    if g.is_finite() && g > 0.0 { g } else { 1.0 }
-}
-
-/// Keeps the physical half of the roots: `Im >= 0` (real roots included); with a loss
-/// factor `max_loss`, roots just below the real axis (|Im| <= max_loss |l|) too.
-fn upper_half(roots: Vec<c64>, max_loss: f64) -> Vec<c64> {
-    let tol = 1e-9 + max_loss;
-    sort_roots(
-        roots
-            .into_iter()
-            .filter(|l| l.im >= -tol * l.norm())
-            .collect(),
-    )
-}
-
-fn max_loss(model: &Model) -> f64 {
-    model
-        .elements
-        .iter()
-        .map(|e| e.loss.abs())
-        .fold(0.0, f64::max)
-}
-
-/// An orthonormal basis split of a real symmetric matrix: eigenvectors whose eigenvalue
-/// is significant (`|e| > rel * max|e|`) and those that are numerically zero.
-fn split_symmetric(a: &Mat<f64>, rel: f64) -> Result<Split, EigenError> {
-    let n = a.nrows();
-    if n == 0 {
-        return Ok((Mat::zeros(0, 0), Vec::new(), Mat::zeros(0, 0)));
-    }
-    let evd = a
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
-    let s = evd.S().column_vector();
-    let u = evd.U();
-    let max = (0..n).map(|i| s[i].abs()).fold(0.0, f64::max);
-    let range: Vec<usize> = (0..n)
-        .filter(|&i| s[i].abs() > rel * max && max > 0.0)
-        .collect();
-    let null: Vec<usize> = (0..n).filter(|i| !range.contains(i)).collect();
-    let pick = |cols: &[usize]| Mat::<f64>::from_fn(n, cols.len(), |i, j| u[(i, cols[j])]);
-    Ok((
-        pick(&range),
-        range.iter().map(|&i| s[i]).collect(),
-        pick(&null),
-    ))
-}
-
-fn to_complex(a: &Mat<f64>) -> Mat<c64> {
-    Mat::from_fn(a.nrows(), a.ncols(), |i, j| cx(a[(i, j)]))
-}
-
-/// `X^T A Y` for real `X`, `Y`.
-fn congruence(x: &Mat<f64>, a: &Mat<c64>, y: &Mat<f64>) -> Mat<c64> {
-    to_complex(&x.transpose().to_owned()) * a * to_complex(y)
-}
-
-/// The poles of the model, sorted by natural frequency.
-pub fn poles(model: &Model) -> Result<Vec<Pole>, EigenError> {
-    let sys = dense_free(model)?;
-    let nf = model.n_free;
-    // Rigid-body roots at the origin, counted exactly (QZ returns a k-fold root only to
-    // ~eps^(1/k)); the candidates nearest the origin stand for them.
-    let (nm, nc, nk) = (
-        frobenius(&sys.m, f64::abs),
-        frobenius(&sys.c, f64::abs),
-        frobenius(&sys.k, |z: c64| z.norm()),
-    );
-    let gamma = root_scale(nm, nc, nk);
-    let delta = 1.0 / (nk + gamma * nc + gamma * gamma * nm).max(f64::MIN_POSITIVE);
-    let at_origin = origin_multiplicity(
-        &Mat::from_fn(nf, nf, |i, j| cx(sys.m[(i, j)] * gamma * gamma * delta)),
-        &Mat::from_fn(nf, nf, |i, j| cx(sys.c[(i, j)] * gamma * delta)),
-        &Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)] * delta),
-    )?;
-    let roots_at = |t: f64| -> Result<Vec<c64>, EigenError> {
-        let scaled = DenseSystem {
-            m: sys.m.clone(),
-            c: sys.c.clone(),
-            k: Mat::from_fn(nf, nf, |i, j| {
-                c64::new(sys.k[(i, j)].re, t * sys.k[(i, j)].im)
-            }),
-        };
-        let mut roots = quadratic_roots_symmetric(&scaled)?;
-        roots.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
-        Ok(roots.split_off(at_origin.min(roots.len())))
-    };
-    let mut roots = track_physical(roots_at, max_loss(model), nf <= TRACKING_LIMIT)?;
-    roots.extend(std::iter::repeat_n(c64::new(0.0, 0.0), at_origin));
-    Ok(sort_roots(roots)
-        .into_iter()
-        .map(|lambda| Pole { lambda })
-        .collect())
-}
-
-/// Above this many free coordinates roots are not tracked from the lossless problem
-/// (see `track_physical`); the `Im >= -max_loss |l|` rule decides instead.
-const TRACKING_LIMIT: usize = 400;
-
-/// The physical roots of a pencil whose stiffness has a loss part scaled by `t`: at
-/// `t = 0` (no loss) the pencil is real, its roots come in conjugate pairs and the
-/// physical ones are exactly the `Im >= 0` half (real roots all); they are followed in
-/// 16 steps to `t = 1` by nearest match. This keeps an overdamped root that the loss
-/// pushes below the real axis, and drops the negative-frequency partner of a lightly
-/// damped one. Without loss only `t = 1` is solved; without `track` (large models) the
-/// `Im >= -max_loss |l|` rule decides.
-fn track_physical(
-    roots_at: impl Fn(f64) -> Result<Vec<c64>, EigenError>,
-    max_loss: f64,
-    track: bool,
-) -> Result<Vec<c64>, EigenError> {
-    if max_loss == 0.0 || !track {
-        return Ok(upper_half(roots_at(1.0)?, max_loss));
-    }
-    let mut tracked = upper_half(roots_at(0.0)?, 0.0);
-    const STEPS: usize = 16;
-    for step in 1..=STEPS {
-        let pool = roots_at(step as f64 / STEPS as f64)?;
-        // Greedy matching, closest pairs first, each pool root used once.
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(tracked.len() * pool.len());
-        for (i, a) in tracked.iter().enumerate() {
-            for (j, b) in pool.iter().enumerate() {
-                pairs.push(((a - b).norm() / a.norm().max(b.norm()).max(1e-300), i, j));
-            }
-        }
-        pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let mut next: Vec<Option<c64>> = vec![None; tracked.len()];
-        let mut used = vec![false; pool.len()];
-        for (distance, i, j) in pairs {
-            // A root moves a little per step; one with no root nearby was spurious.
-            if distance > 0.2 {
-                break;
-            }
-            if next[i].is_none() && !used[j] {
-                next[i] = Some(pool[j]);
-                used[j] = true;
-            }
-        }
-        tracked = next.into_iter().flatten().collect();
-    }
-    Ok(tracked)
-}
-
-/// Roots by magnitude, then imaginary and real part; near-real ones made real.
-fn sort_roots(roots: Vec<c64>) -> Vec<c64> {
-    let mut roots: Vec<c64> = roots
-        .into_iter()
-        .map(|l| {
-            if l.im.abs() <= 1e-12 * l.norm() {
-                c64::new(l.re, 0.0)
-            } else {
-                l
-            }
-        })
-        .map(|l| {
-            if l.re.abs() <= 1e-12 * l.norm() {
-                c64::new(0.0, l.im)
-            } else {
-                l
-            }
-        })
-        .collect();
-    roots.sort_by(|a, b| {
-        a.norm()
-            .total_cmp(&b.norm())
-            .then(a.im.total_cmp(&b.im))
-            .then(a.re.total_cmp(&b.re))
-    });
-    roots
-}
-
-/// All finite roots of `det(l^2 M + l C + K)` for symmetric `M`, `C` (real) and `K`,
-/// with massless directions split off exactly (see the module docs).
-fn quadratic_roots_symmetric(sys: &DenseSystem) -> Result<Vec<c64>, EigenError> {
-    let n = sys.m.nrows();
-    if n == 0 {
-        return Ok(Vec::new());
-    }
-    let nm = frobenius(&sys.m, f64::abs);
-    let nc = frobenius(&sys.c, f64::abs);
-    let nk = frobenius(&sys.k, |z: c64| z.norm());
-    let gamma = root_scale(nm, nc, nk);
-    // Scaled: l = gamma mu; M' = gamma^2 M, C' = gamma C, K' = K, all divided by a common
-    // norm so the pencil is well balanced.
-    let delta = 1.0 / (nk + gamma * nc + gamma * gamma * nm).max(f64::MIN_POSITIVE);
-    let m = Mat::from_fn(n, n, |i, j| sys.m[(i, j)] * gamma * gamma * delta);
-    let c = Mat::from_fn(n, n, |i, j| sys.c[(i, j)] * gamma * delta);
-    let k = Mat::from_fn(n, n, |i, j| sys.k[(i, j)] * delta);
-
-    // 1. Split M's range (q) from its null space.
-    let (vq, mq, vn) = split_symmetric(&m, 1e-12)?;
-    // 2. Within M's null space, split the directions a damper touches (d) from the
-    //    static ones (s).
-    let c_nn = vn.transpose() * &c * &vn;
-    let (wd, _, ws) = split_symmetric(&c_nn, 1e-12)?;
-    let vd = &vn * &wd;
-    let vs = &vn * &ws;
-    let (nq, nd, ns) = (vq.ncols(), vd.ncols(), vs.ncols());
-    // Static directions must carry no damping at all (true for dampers with c >= 0).
-    let c_s_all = vs.transpose() * &c;
-    if ns > 0 && frobenius(&c_s_all, f64::abs) > 1e-9 * frobenius(&c, f64::abs).max(1e-300) {
-        return general_quadratic_roots(&m, &c, &k)
-            .map(|r| r.into_iter().map(|mu| mu * gamma).collect());
-    }
-    let kc = |x: &Mat<f64>, y: &Mat<f64>| congruence(x, &k, y);
-    let rc = |x: &Mat<f64>, y: &Mat<f64>| to_complex(&(x.transpose() * &c * y));
-    // 3. Condense the static directions: x_s = -K_ss^{-1} (K_sq x_q + K_sd x_d).
-    let k_ss = kc(&vs, &vs);
-    let dyn_basis: Mat<f64> = {
-        let mut b = Mat::<f64>::zeros(n, nq + nd);
-        for j in 0..nq {
-            for i in 0..n {
-                b[(i, j)] = vq[(i, j)];
-            }
-        }
-        for j in 0..nd {
-            for i in 0..n {
-                b[(i, nq + j)] = vd[(i, j)];
-            }
-        }
-        b
-    };
-    let mut k_r = kc(&dyn_basis, &dyn_basis);
-    if ns > 0 {
-        let k_sx = kc(&vs, &dyn_basis);
-        let lu = k_ss.partial_piv_lu();
-        let sol = lu.solve(&k_sx);
-        if (0..sol.nrows()).any(|i| {
-            (0..sol.ncols()).any(|j| !sol[(i, j)].re.is_finite() || !sol[(i, j)].im.is_finite())
-        }) {
-            return Err(EigenError::FloatingMassless);
-        }
-        let k_xs = kc(&dyn_basis, &vs);
-        k_r = &k_r - &k_xs * &sol;
-    }
-    // 4. Linearise in z = [x_q, v_q, x_d]:
-    //    B = [[I, 0, 0], [0, M_qq, C_qd], [0, 0, C_dd]],
-    //    A = [[0, I, 0], [-K_qq, -C_qq, -K_qd], [-K_dq, -C_dq, -K_dd]].
-    let size = 2 * nq + nd;
-    let mut a = Mat::<c64>::zeros(size, size);
-    let mut b = Mat::<c64>::zeros(size, size);
-    let c_qq = rc(&vq, &vq);
-    let c_qd = rc(&vq, &vd);
-    let c_dq = rc(&vd, &vq);
-    let c_dd = rc(&vd, &vd);
-    for i in 0..nq {
-        b[(i, i)] = cx(1.0);
-        a[(i, nq + i)] = cx(1.0);
-        b[(nq + i, nq + i)] = cx(mq[i]);
-    }
-    for i in 0..nq {
-        for j in 0..nq {
-            a[(nq + i, j)] = -k_r[(i, j)];
-            a[(nq + i, nq + j)] = -c_qq[(i, j)];
-        }
-        for j in 0..nd {
-            b[(nq + i, 2 * nq + j)] = c_qd[(i, j)];
-            a[(nq + i, 2 * nq + j)] = -k_r[(i, nq + j)];
-        }
-    }
-    for i in 0..nd {
-        for j in 0..nq {
-            a[(2 * nq + i, j)] = -k_r[(nq + i, j)];
-            a[(2 * nq + i, nq + j)] = -c_dq[(i, j)];
-        }
-        for j in 0..nd {
-            b[(2 * nq + i, 2 * nq + j)] = c_dd[(i, j)];
-            a[(2 * nq + i, 2 * nq + j)] = -k_r[(nq + i, nq + j)];
-        }
-    }
-    // B is nonsingular here (identity, the diagonal of M's range, C on the damped
-    // massless directions), so the roots are the eigenvalues of B^-1 A. faer's complex QZ
-    // can fail to converge on these pencils (seen on a 50-segment tire chain); its
-    // standard eigen-solver on B^-1 A does not.
-    let a = b.partial_piv_lu().solve(&a);
-    let mu = if a.nrows() == 0 {
-        Vec::new()
-    } else {
-        a.eigenvalues()
-            .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?
-    };
-    Ok(mu.into_iter().map(|mu| mu * gamma).collect())
-}
-
-/// Finite roots of a general (possibly nonsymmetric) quadratic pencil in already scaled
-/// form, by QZ on the first companion linearisation; infinite roots are those with
-/// `|beta| <= 1e-10 |alpha|`.
-fn general_quadratic_roots(
-    m: &Mat<f64>,
-    c: &Mat<f64>,
-    k: &Mat<c64>,
-) -> Result<Vec<c64>, EigenError> {
-    let (a, b) = companion(&to_complex(m), &to_complex(c), k);
-    pencil_eigenvalues(&a, &b, 1e-10)
-}
-
-/// First companion linearisation of `l^2 M + l C + K`: `A z = l B z`, `z = [x, l x]`.
-fn companion(m: &Mat<c64>, c: &Mat<c64>, k: &Mat<c64>) -> (Mat<c64>, Mat<c64>) {
-    let n = m.nrows();
-    let mut a = Mat::<c64>::zeros(2 * n, 2 * n);
-    let mut b = Mat::<c64>::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        a[(i, n + i)] = cx(1.0);
-        b[(i, i)] = cx(1.0);
-        for j in 0..n {
-            a[(n + i, j)] = -k[(i, j)];
-            a[(n + i, n + j)] = -c[(i, j)];
-            b[(n + i, n + j)] = m[(i, j)];
-        }
-    }
-    (a, b)
-}
-
-/// The bordered quadratic pencil of a channel: unknowns `[x_f; u]` (u the input's
-/// amplitude), rows `Z_ff x_f + z_in u = 0` and the output row.
-fn bordered_pencil(model: &Model, output: usize, input: usize) -> Result<Pencil, EigenError> {
-    let sys = dense_free(model)?;
-    let nf = model.n_free;
-    let n = nf + 1;
-    let mut m = Mat::<c64>::zeros(n, n);
-    let mut c = Mat::<c64>::zeros(n, n);
-    let mut k = Mat::<c64>::zeros(n, n);
-    for i in 0..nf {
-        for j in 0..nf {
-            m[(i, j)] = cx(sys.m[(i, j)]);
-            c[(i, j)] = cx(sys.c[(i, j)]);
-            k[(i, j)] = sys.k[(i, j)];
-        }
-    }
-    let inp = &model.inputs[input];
-    let input_coord = match &inp.kind {
-        InputKind::Displacement { coord } => {
-            let mats = &model.matrices;
-            for t in mats.mass.triplet_iter() {
-                if t.col == *coord && t.row < nf {
-                    m[(t.row, nf)] += cx(*t.val);
-                }
-            }
-            for t in mats.damping.triplet_iter() {
-                if t.col == *coord && t.row < nf {
-                    c[(t.row, nf)] += cx(*t.val);
-                }
-            }
-            for t in mats.stiffness.triplet_iter() {
-                if t.col == *coord && t.row < nf {
-                    k[(t.row, nf)] += *t.val;
-                }
-            }
-            Some(*coord)
-        }
-        InputKind::Force { form } => {
-            for &(i, v) in &form.terms {
-                k[(i, nf)] -= cx(v);
-            }
-            None
-        }
-    };
-    // The output row: a form over [x_f; u] times 1, s or s^2.
-    let (row, power, factor) = output_row(model, &model.outputs[output]);
-    let target = match power {
-        0 => &mut k,
-        1 => &mut c,
-        _ => &mut m,
-    };
-    for &(i, v) in &row.terms {
-        if i < nf {
-            target[(nf, i)] += factor * v;
-        } else if Some(i) == input_coord {
-            target[(nf, nf)] += factor * v;
-        }
-    }
-    Ok((m, c, k))
-}
-
-/// The zeros of the response of `output` to `input` (indices into the model's lists),
-/// sorted by frequency.
-pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, EigenError> {
-    let (m, c, k) = bordered_pencil(model, output, input)?;
-    let (m, c, k, at_origin) = deflate_origin(m, c, k)?;
-    let nm = frobenius(&m, |z: c64| z.norm());
-    let nc = frobenius(&c, |z: c64| z.norm());
-    let nk = frobenius(&k, |z: c64| z.norm());
-    let gamma = root_scale(nm, nc, nk);
-    let delta = 1.0 / (nk + gamma * nc + gamma * gamma * nm).max(f64::MIN_POSITIVE);
-    let n = m.nrows();
-    let ms = Mat::from_fn(n, n, |i, j| m[(i, j)] * (gamma * gamma * delta));
-    let cs = Mat::from_fn(n, n, |i, j| c[(i, j)] * (gamma * delta));
-    let ks = Mat::from_fn(n, n, |i, j| k[(i, j)] * delta);
-    // A channel whose response is round-off everywhere (an output that this input cannot
-    // move) has det P = 0 for every s: no zeros to find.
-    let probes = [0.3_f64, 1.1, 2.0].map(|t| c64::new(gamma * t.cos(), gamma * t.sin()));
-    if probes.iter().all(|&s| {
-        transfer_with_size(model, output, input, s)
-            .is_some_and(|(t, size)| t.norm() <= 1e-10 * size)
-    }) {
-        return Err(EigenError::IdenticallyZero);
-    }
-    // Rank decisions need the border on the block's scale: the input's column and the
-    // output's row come in their own units (a unit force against kN/m stiffnesses).
-    // Scaling a row or a column leaves the roots where they are.
-    let (mut mb, mut cb, mut kb) = (ms.clone(), cs.clone(), ks.clone());
-    balance_border(&mut mb, &mut cb, &mut kb, 1.0);
-    // Roots at the origin: QZ returns a k-fold root there only to ~eps^(1/k), so its
-    // multiplicity is counted exactly instead, from the ranks of block Toeplitz
-    // matrices, and the k candidates nearest the origin stand for it. Poles at the
-    // origin (a floating network) cancel as many.
-    let in_pencil = origin_multiplicity(&mb, &cb, &kb)?;
-    let sys = dense_free(model)?;
-    let nf = model.n_free;
-    let poles_at_origin = origin_multiplicity(
-        &Mat::from_fn(nf, nf, |i, j| cx(sys.m[(i, j)] * gamma * gamma * delta)),
-        &Mat::from_fn(nf, nf, |i, j| cx(sys.c[(i, j)] * gamma * delta)),
-        &Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)] * delta),
-    )?;
-    let at_origin = (in_pencil + at_origin).saturating_sub(poles_at_origin);
-    // The candidates with the loss scaled by t (see `track_physical`).
-    let roots_at = |t: f64| -> Result<Vec<c64>, EigenError> {
-        let kt = Mat::from_fn(n, n, |i, j| c64::new(ks[(i, j)].re, t * ks[(i, j)].im));
-        let (a, b) = companion(&ms, &cs, &kt);
-        let mut mu = pencil_eigenvalues(&a, &b, 1e-13)?;
-        mu.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
-        Ok(mu
-            .into_iter()
-            .skip(in_pencil)
-            .filter(|mu| mu.re.is_finite() && mu.im.is_finite() && mu.norm() <= 1e8)
-            .map(|mu| mu * gamma)
-            .collect())
-    };
-    let candidates = track_physical(roots_at, max_loss(model), n <= TRACKING_LIMIT)?;
-    let mut found = Vec::new();
-    for s in candidates {
-        let s = polish(&m, &c, &k, s);
-        if is_true_zero(model, output, input, s, gamma) {
-            found.push(s);
-        }
-    }
-    found.extend(std::iter::repeat_n(c64::new(0.0, 0.0), at_origin));
-    Ok(sort_roots(found).into_iter().map(|s| Zero { s }).collect())
-}
-
-/// A few Newton steps on `det P(s)` (`d/ds log det P = tr(P^-1 P')`), kept only if they
-/// converge: QZ's roots of a pencil with widely spread scales can be off by more than
-/// the zero test tolerates.
-fn polish(m: &Mat<c64>, c: &Mat<c64>, k: &Mat<c64>, s0: c64) -> c64 {
-    let n = m.nrows();
-    let mut s = s0;
-    for _ in 0..4 {
-        let p = Mat::from_fn(n, n, |i, j| m[(i, j)] * s * s + c[(i, j)] * s + k[(i, j)]);
-        let dp = Mat::from_fn(n, n, |i, j| m[(i, j)] * (s * 2.0) + c[(i, j)]);
-        let x = p.partial_piv_lu().solve(&dp);
-        let trace = (0..n).fold(cx(0.0), |acc, i| acc + x[(i, i)]);
-        if !(trace.re.is_finite() && trace.im.is_finite()) || trace.norm() == 0.0 {
-            return s;
-        }
-        let step = cx(1.0) / trace;
-        if step.norm() > 1e-3 * s.norm().max(1e-300) {
-            return s0; // not converging to this root: keep QZ's value
-        }
-        s -= step;
-        if step.norm() <= 1e-14 * s.norm() {
-            break;
-        }
-    }
-    s
-}
-
-/// Scales the last row and the last column of a bordered pencil so that their weight
-/// (`|k| + gamma |c| + gamma^2 |m|`) matches an average column of the block.
-fn balance_border(m: &mut Mat<c64>, c: &mut Mat<c64>, k: &mut Mat<c64>, gamma: f64) {
-    let n = m.nrows();
-    let last = n - 1;
-    if last == 0 {
-        return;
-    }
-    let w = |m: &Mat<c64>, c: &Mat<c64>, k: &Mat<c64>, i: usize, j: usize| {
-        k[(i, j)].norm() + gamma * c[(i, j)].norm() + gamma * gamma * m[(i, j)].norm()
-    };
-    let mut blk = 0.0;
-    for i in 0..last {
-        for j in 0..last {
-            blk += w(m, c, k, i, j);
-        }
-    }
-    let target = blk / last as f64;
-    let col: f64 = (0..last).map(|i| w(m, c, k, i, last)).sum();
-    if col > 0.0 && target > 0.0 {
-        let f = target / col;
-        for i in 0..n {
-            m[(i, last)] *= f;
-            c[(i, last)] *= f;
-            k[(i, last)] *= f;
-        }
-    }
-    let row: f64 = (0..last).map(|j| w(m, c, k, last, j)).sum();
-    if row > 0.0 && target > 0.0 {
-        let f = target / row;
-        for j in 0..n {
-            m[(last, j)] *= f;
-            c[(last, j)] *= f;
-            k[(last, j)] *= f;
-        }
-    }
-}
-
-/// The algebraic multiplicity of the root `s = 0` of `det(s^2 M + s C + K)`: with `T_j`
-/// the block lower-triangular Toeplitz matrix of `K, C, M` with `j` block rows,
-/// `dim ker T_j` grows by the number of Jordan chains longer than `j - 1` and settles at
-/// the multiplicity (Gohberg, Lancaster & Rodman). Ranks are decided on the scaled pencil.
-fn origin_multiplicity(m: &Mat<c64>, c: &Mat<c64>, k: &Mat<c64>) -> Result<usize, EigenError> {
-    let n = m.nrows();
-    if n == 0 {
-        return Ok(0);
-    }
-    let scale = frobenius(k, |z: c64| z.norm())
-        + frobenius(c, |z: c64| z.norm())
-        + frobenius(m, |z: c64| z.norm());
-    let mut previous = 0;
-    for j in 1..=2 * n + 1 {
-        let t = Mat::<c64>::from_fn(j * n, j * n, |r, col| {
-            let (br, bc) = (r / n, col / n);
-            if br < bc {
-                return cx(0.0);
-            }
-            let (i, jj) = (r % n, col % n);
-            match br - bc {
-                0 => k[(i, jj)],
-                1 => c[(i, jj)],
-                2 => m[(i, jj)],
-                _ => cx(0.0),
-            }
-        });
-        let sv = t
-            .singular_values()
-            .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
-        let kernel = sv.iter().filter(|&&x| x <= 1e-11 * scale).count();
-        if kernel == previous {
-            return Ok(kernel);
-        }
-        previous = kernel;
-    }
-    Ok(previous)
-}
-
-/// Takes the exact powers of `s` out of the bordered pencil's last row and column, and
-/// returns how many zeros that puts at `s = 0`. An output of velocity, acceleration or
-/// damper/inertia force has its row in `C` or `M`; an input that acts only through a
-/// damper or a lever mass has its column there. QZ would return such a multiple root
-/// at the origin only to about `eps^(1/k)`; taken out, it is exact.
-fn deflate_origin(
-    mut m: Mat<c64>,
-    mut c: Mat<c64>,
-    mut k: Mat<c64>,
-) -> Result<DeflatedPencil, EigenError> {
-    let n = m.nrows();
-    let last = n - 1;
-    let zero = c64::new(0.0, 0.0);
-    let in_row = |a: &Mat<c64>| (0..n).any(|j| a[(last, j)] != zero);
-    let in_col = |a: &Mat<c64>| (0..last).any(|i| a[(i, last)] != zero);
-    let mut at_origin = 0;
-    // The row: entries all in one of K, C, M.
-    if !in_row(&k) {
-        let from_c = in_row(&c);
-        for j in 0..n {
-            let v = if from_c { c[(last, j)] } else { m[(last, j)] };
-            k[(last, j)] = v;
-            c[(last, j)] = if from_c { m[(last, j)] } else { zero };
-            m[(last, j)] = zero;
-        }
-        at_origin += if from_c { 1 } else { 2 };
-        if !in_row(&k) {
-            return Err(EigenError::IdenticallyZero);
-        }
-    }
-    // The column, when the corner (the output's share of the input itself) is zero.
-    if k[(last, last)] == zero && c[(last, last)] == zero && m[(last, last)] == zero {
-        while !in_col(&k) {
-            if !in_col(&c) && !in_col(&m) {
-                return Err(EigenError::IdenticallyZero);
-            }
-            for i in 0..last {
-                k[(i, last)] = c[(i, last)];
-                c[(i, last)] = m[(i, last)];
-                m[(i, last)] = zero;
-            }
-            at_origin += 1;
-        }
-    }
-    Ok((m, c, k, at_origin))
-}
-
-/// Whether `T` really vanishes at `s`: `|T(s)|` must be tiny against `|T|` a relative
-/// step `1e-4` away (near the origin, a step of `1e-7 scale`). A root of the bordered pencil where `T` does not vanish is a pole
-/// of a part of the network that the input does not excite or the output does not see
-/// (a cancelled pole-zero pair); it is not a zero of `T` and is dropped.
-fn is_true_zero(model: &Model, output: usize, input: usize, s: c64, scale: f64) -> bool {
-    let at = transfer_at(model, output, input, s);
-    let step = 1e-4 * s.norm().max(1e-3 * scale);
-    let near: f64 = [
-        c64::new(step, 0.0),
-        c64::new(0.0, step),
-        c64::new(-step, 0.0),
-        c64::new(0.0, -step),
-    ]
-    .iter()
-    .filter_map(|d| transfer_at(model, output, input, s + d))
-    .map(|t| t.norm())
-    .fold(0.0, f64::max);
-    at.is_some_and(|t| t.norm() <= 1e-2 * near)
-}
-
-/// `T(s)` at a complex `s`, by a dense solve; `None` where `Z_ff(s)` is singular.
-pub fn transfer_at(model: &Model, output: usize, input: usize, s: c64) -> Option<c64> {
-    transfer_with_size(model, output, input, s).map(|(t, _)| t)
-}
-
-/// `T(s)` and the size of the terms it sums (`sum |o_i x_i|`), which tells round-off
-/// from a real value when they cancel.
-fn transfer_with_size(model: &Model, output: usize, input: usize, s: c64) -> Option<(c64, f64)> {
-    let (m, c, k) = bordered_pencil(model, output, input).ok()?;
-    schur_value(&m, &c, &k, s)
-}
-
-/// The Schur complement of a bordered pencil at `s`: `P_pp - row Z_ff^{-1} col`, and the
-/// size of the terms it sums.
-fn schur_value(m: &Mat<c64>, c: &Mat<c64>, k: &Mat<c64>, s: c64) -> Option<(c64, f64)> {
-    let n = m.nrows();
-    let nf = n - 1;
-    let p = Mat::from_fn(n, n, |i, j| m[(i, j)] * s * s + c[(i, j)] * s + k[(i, j)]);
-    if nf == 0 {
-        return Some((p[(0, 0)], p[(0, 0)].norm()));
-    }
-    let zff = Mat::from_fn(nf, nf, |i, j| p[(i, j)]);
-    let rhs = Mat::from_fn(nf, 1, |i, _| -p[(i, nf)]);
-    let x = zff.partial_piv_lu().solve(&rhs);
-    let mut t = p[(nf, nf)];
-    let mut size = t.norm();
-    for i in 0..nf {
-        let term = p[(nf, i)] * x[(i, 0)];
-        t += term;
-        size += term.norm();
-    }
-    (t.re.is_finite() && t.im.is_finite()).then_some((t, size))
-}
-
 /// Undamped modes of `(Re K_ff, M_ff)`, sorted by frequency.
 pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
-    let sys = dense_free(model)?;
+    check_size(model)?;
     let nf = model.n_free;
     if nf == 0 {
         return Ok(Vec::new());
     }
-    let kr = Mat::from_fn(nf, nf, |i, j| sys.k[(i, j)].re);
-    let (vq, mq, vn) = split_symmetric(&sys.m, 1e-12)?;
-    let nq = vq.ncols();
+    let sc = pencil::scaled(model)?;
+    let split = pencil::split(model, &sc)?;
+    let nq = split.q.ncols();
     if nq == 0 {
         return Ok(Vec::new()); // nothing carries mass: no modes
     }
-    // Condense M's null space statically: x = V_q q + V_n r, r = -K_nn^{-1} K_nq q.
-    let k_qq = vq.transpose() * &kr * &vq;
-    let (k_hat, r_of_q) = if vn.ncols() > 0 {
-        let k_nn = vn.transpose() * &kr * &vn;
-        let k_nq = vn.transpose() * &kr * &vq;
+    let kr = Mat::from_fn(nf, nf, |i, j| cx(sc.k[(i, j)].re));
+    let null = pencil::Basis::concat_pub(nf, &[&split.d, &split.s]);
+    let k_qq = pencil::project(&split.q, &kr, &split.q);
+    // Condense M's null space statically: y = V_q w + V_n r, r = -K_nn^{-1} K_nq w.
+    let (k_hat, r_of_q) = if null.ncols() > 0 {
+        let k_nn = pencil::project(&null, &kr, &null);
+        let k_nq = pencil::project(&null, &kr, &split.q);
         let sol = k_nn.partial_piv_lu().solve(&k_nq);
-        if (0..sol.nrows()).any(|i| (0..sol.ncols()).any(|j| !sol[(i, j)].is_finite())) {
+        if (0..sol.nrows()).any(|i| (0..sol.ncols()).any(|j| !sol[(i, j)].re.is_finite())) {
             return Err(EigenError::FloatingMassless);
         }
-        let k_qn = vq.transpose() * &kr * &vn;
+        let k_qn = pencil::project(&split.q, &kr, &null);
         (&k_qq - &k_qn * &sol, -sol)
     } else {
-        (k_qq, Mat::<f64>::zeros(0, nq))
+        (k_qq, Mat::<c64>::zeros(0, nq))
     };
-    // Symmetric standard form: D^{-1/2} K_hat D^{-1/2} psi = w^2 psi, M_qq = D (diagonal).
-    let inv_sqrt: Vec<f64> = mq.iter().map(|d| 1.0 / d.sqrt()).collect();
-    let s = Mat::from_fn(nq, nq, |i, j| {
-        let v = 0.5 * (k_hat[(i, j)] + k_hat[(j, i)]);
-        v * inv_sqrt[i] * inv_sqrt[j]
-    });
+    let m_qq = pencil::project(&split.q, &sc.m, &split.q);
+    let mr = Mat::from_fn(nq, nq, |i, j| 0.5 * (m_qq[(i, j)].re + m_qq[(j, i)].re));
+    let l = mr
+        .llt(Side::Lower)
+        .map_err(|_| EigenError::NotPassive)?
+        .L()
+        .to_owned();
+    let khr = Mat::from_fn(nq, nq, |i, j| 0.5 * (k_hat[(i, j)].re + k_hat[(j, i)].re));
+    // S = L^-1 K_hat L^-T (symmetric).
+    let mut t = khr.clone();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), t.as_mut(), faer::Par::Seq);
+    let mut st = t.transpose().to_owned();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), st.as_mut(), faer::Par::Seq);
+    let s = Mat::from_fn(nq, nq, |i, j| 0.5 * (st[(i, j)] + st[(j, i)]));
     let evd = s
         .self_adjoint_eigen(Side::Lower)
         .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
     let w2 = evd.S().column_vector();
     let psi = evd.U();
+    let w2max = (0..nq).map(|j| w2[j].abs()).fold(0.0, f64::max);
+    let g2 = sc.gamma * sc.gamma;
 
+    let sys = dense_free(model);
     let influence = input_influences(model, &sys)?;
     let mut modes = Vec::with_capacity(nq);
     for j in 0..nq {
-        let q = Mat::from_fn(nq, 1, |i, _| psi[(i, j)] * inv_sqrt[i]);
-        let mut phi = &vq * &q;
-        if vn.ncols() > 0 {
-            phi = &phi + &vn * (&r_of_q * &q);
+        // w = L^-T psi
+        let mut w = Mat::from_fn(nq, 1, |i, _| psi[(i, j)]);
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), w.as_mut(), faer::Par::Seq);
+        let wc = Mat::from_fn(nq, 1, |i, _| cx(w[(i, 0)]));
+        let mut y = &split.q.mat * &wc;
+        if null.ncols() > 0 {
+            y = &y + &null.mat * (&r_of_q * &wc);
         }
-        let mut shape: Vec<f64> = (0..nf).map(|i| phi[(i, 0)]).collect();
+        let mut shape: Vec<f64> = (0..nf).map(|i| y[(i, 0)].re * sc.d[i]).collect();
+        // Unit modal mass in the model's units.
+        let mut mm = 0.0;
+        for t in model.matrices.mass.triplet_iter() {
+            if t.row < nf && t.col < nf {
+                mm += shape[t.row] * *t.val * shape[t.col];
+            }
+        }
+        if mm > 0.0 {
+            let f = 1.0 / mm.sqrt();
+            shape.iter_mut().for_each(|v| *v *= f);
+        }
         // A deterministic sign: the largest component positive.
         let (imax, _) = shape.iter().enumerate().fold((0, 0.0), |best, (i, v)| {
             if v.abs() > best.1 { (i, v.abs()) } else { best }
@@ -921,8 +593,9 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
         if total > 0.0 {
             energies.iter_mut().for_each(|(_, e)| *e /= total);
         }
+        let lam = if w2[j].abs() <= 1e-13 * w2max { 0.0 } else { w2[j].max(0.0) };
         modes.push(Mode {
-            frequency_hz: w2[j].max(0.0).sqrt() / TAU,
+            frequency_hz: (lam * g2).sqrt() / TAU,
             shape,
             modal_mass,
             participation,
@@ -1013,26 +686,33 @@ pub fn channel(
     Ok((o, i))
 }
 
-/// The shape of a pole's mode, by one step of inverse iteration on `Z(l)`: a vector over
+
+/// The shape of a pole's mode, by inverse iteration on the sparse `Z(l)`: a vector over
 /// the free coordinates, scaled to unit largest component.
 pub fn pole_shape(model: &Model, pole: &Pole) -> Result<Vec<c64>, EigenError> {
-    let sys = dense_free(model)?;
+    Ok(pole_shapes(model, std::slice::from_ref(pole))?.remove(0))
+}
+
+/// [`pole_shape`] for many poles on one symbolic factorisation.
+pub fn pole_shapes(model: &Model, poles: &[Pole]) -> Result<Vec<Vec<c64>>, EigenError> {
     let nf = model.n_free;
-    let s = pole.lambda * c64::new(1.0 + 1e-9, 1e-9) + c64::new(1e-9, 1e-9);
-    let z = Mat::from_fn(nf, nf, |i, j| {
-        cx(sys.m[(i, j)]) * s * s + cx(sys.c[(i, j)]) * s + sys.k[(i, j)]
-    });
-    let lu = z.partial_piv_lu();
-    let mut x = Mat::from_fn(nf, 1, |i, _| c64::new(1.0 + 0.1 * i as f64, 0.0));
-    for _ in 0..2 {
-        x = lu.solve(&x);
-        let peak = (0..nf).map(|i| x[(i, 0)].norm()).fold(0.0, f64::max);
-        if !(peak.is_finite() && peak > 0.0) {
-            break;
-        }
-        x = Mat::from_fn(nf, 1, |i, _| x[(i, 0)] / cx(peak));
-    }
-    Ok((0..nf).map(|i| x[(i, 0)]).collect())
+    let gamma = pencil::root_scale(model);
+    let d = pencil::scaled(model)?.d;
+    let _ = gamma;
+    let sp = SparsePencil::new(model, &d)
+        .ok_or_else(|| EigenError::NoConvergence("sparse factorisation".into()))?;
+    Ok(poles
+        .iter()
+        .map(|p| {
+            let y = sp.null_vector(p.lambda).unwrap_or_else(|| vec![cx(0.0); nf]);
+            let mut x: Vec<c64> = (0..nf).map(|i| y[i] * d[i]).collect();
+            let peak = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            if peak > 0.0 && peak.is_finite() {
+                x.iter_mut().for_each(|z| *z /= cx(peak));
+            }
+            x
+        })
+        .collect())
 }
 
 /// The inertial element (mass, lever, inerter) that carries most kinetic energy in a
