@@ -20,8 +20,8 @@
 //!   eigen-solver on the Cholesky-normalised stiffness.
 
 use crate::pencil::{self, Reduced, SparsePencil, cx};
-use faer::{Mat, Side, c64};
 use faer::linalg::solvers::Solve;
+use faer::{Mat, Side, c64};
 use qcar_model::{InputKind, Model};
 use std::f64::consts::TAU;
 
@@ -148,10 +148,30 @@ pub struct PoleReport {
 #[derive(Debug, Clone, Default)]
 pub struct ZeroReport {
     pub zeros: Vec<Zero>,
-    /// Roots of the numerator where `T` does not vanish: a pole that the input does not
-    /// excite or the output does not see cancels there (to within round-off).
+    /// Roots of the numerator that coincide with a pole to round-off
+    /// (`|z - p| <= CANCEL_TOL |p|`): a mode the input does not excite or the output does
+    /// not see cancels there; neither is a zero or a pole of `T`.
     pub cancelled: Vec<c64>,
+    /// Zeros within `NEAR_POLE |p|` of a pole `p` (but not cancelled): a nearly cancelled
+    /// pair, whose zero is as sensitive as the separation is small.
+    pub near_pole: Vec<NearPair>,
 }
+
+/// A zero close to a pole.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NearPair {
+    pub zero: c64,
+    pub pole: c64,
+    /// `|zero - pole| / |pole|`.
+    pub separation: f64,
+}
+
+/// Below this relative distance a root of the numerator and a root of `det P` are one
+/// cancelled pair (eigenvalues are computed to about `1e-14` relative when well
+/// conditioned; a genuine pair this close cannot be told from a cancelled one).
+pub const CANCEL_TOL: f64 = 1e-11;
+/// A zero this close (relative) to a pole is flagged as a nearly cancelled pair.
+pub const NEAR_POLE: f64 = 1e-4;
 
 fn check_size(model: &Model) -> Result<(), EigenError> {
     if model.n_free > DENSE_EIGEN_LIMIT {
@@ -178,8 +198,18 @@ pub fn is_passive(model: &Model) -> bool {
         .all(|e| e.coefficient >= 0.0 && e.loss >= 0.0)
 }
 
-/// Roots by magnitude, then imaginary and real part.
-fn sort_roots(mut roots: Vec<c64>) -> Vec<c64> {
+/// Roots by magnitude, then imaginary and real part; a part below `1e-12 |l|` (round-off
+/// of an eigen-solver) is set to zero.
+fn sort_roots(roots: Vec<c64>) -> Vec<c64> {
+    let mut roots: Vec<c64> = roots
+        .into_iter()
+        .map(|l| {
+            let n = l.norm();
+            let im = if l.im.abs() <= 1e-12 * n { 0.0 } else { l.im };
+            let re = if l.re.abs() <= 1e-12 * n { 0.0 } else { l.re };
+            c64::new(re, im)
+        })
+        .collect();
     roots.sort_by(|a, b| {
         a.norm()
             .total_cmp(&b.norm())
@@ -255,7 +285,12 @@ pub fn pole_report(model: &Model) -> Result<PoleReport, EigenError> {
 pub const PASSIVITY_TOL: f64 = 1e-8;
 
 /// The physical half of a list of roots (see [`poles`]), sorted.
-fn physical_half(model: &Model, red: &Reduced, roots: Vec<c64>, notes: &mut Vec<String>) -> Vec<c64> {
+fn physical_half(
+    model: &Model,
+    red: &Reduced,
+    roots: Vec<c64>,
+    notes: &mut Vec<String>,
+) -> Vec<c64> {
     if !red.sc.lossy {
         return sort_roots(roots.into_iter().filter(|l| l.im >= 0.0).collect());
     }
@@ -329,12 +364,31 @@ pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroRep
         .map(|m| m * g)
         .filter(|s| s.norm() > 0.0)
         .collect();
-    let eval = Transfer::new(model, output, input, &red.sc.d);
+    // Cancellation: the numerator's roots that are poles too (each pole used once).
+    let mut pool = all_roots(&red)?;
+    pool.retain(|p| p.norm() > 0.0);
     let mut found = Vec::new();
     let mut cancelled = Vec::new();
+    let mut near = Vec::new();
     for s in candidates {
-        match eval.as_ref().map(|t| t.vanishes(s, g)) {
-            Some(false) => cancelled.push(s),
+        let nearest = pool
+            .iter()
+            .enumerate()
+            .map(|(j, p)| (j, (s - p).norm() / p.norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match nearest {
+            Some((j, d)) if d <= CANCEL_TOL => {
+                pool.swap_remove(j);
+                cancelled.push(s);
+            }
+            Some((j, d)) if d <= NEAR_POLE => {
+                near.push(NearPair {
+                    zero: s,
+                    pole: pool[j],
+                    separation: d,
+                });
+                found.push(s);
+            }
             _ => found.push(s),
         }
     }
@@ -342,16 +396,31 @@ pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroRep
     let mut kept = physical_half_zeros(model, &red, found, &mut notes);
     kept.extend(std::iter::repeat_n(cx(0.0), at_origin));
     let cancelled = physical_half_zeros(model, &red, cancelled, &mut notes);
+    let kept_set = sort_roots(kept);
+    let near_pole = near
+        .into_iter()
+        .filter(|n| {
+            kept_set
+                .iter()
+                .any(|z| (*z - n.zero).norm() <= 1e-12 * n.zero.norm())
+        })
+        .collect();
     Ok(ZeroReport {
-        zeros: sort_roots(kept).into_iter().map(|s| Zero { s }).collect(),
+        zeros: kept_set.into_iter().map(|s| Zero { s }).collect(),
         cancelled: sort_roots(cancelled),
+        near_pole,
     })
 }
 
 /// Zeros have no mode of their own to classify: of a lossy channel, a zero below the
 /// real axis is kept when it lies within `max_loss |s|` of it (a first-order zero that
 /// the loss moved), as the loss moves a real zero by at most that much.
-fn physical_half_zeros(model: &Model, red: &Reduced, roots: Vec<c64>, _notes: &mut Vec<String>) -> Vec<c64> {
+fn physical_half_zeros(
+    model: &Model,
+    red: &Reduced,
+    roots: Vec<c64>,
+    _notes: &mut Vec<String>,
+) -> Vec<c64> {
     if !red.sc.lossy {
         return roots.into_iter().filter(|l| l.im >= 0.0).collect();
     }
@@ -433,28 +502,6 @@ impl<'m> Transfer<'m> {
         }
         let t = t * factor * sp;
         (t.re.is_finite() && t.im.is_finite()).then_some(t)
-    }
-
-    /// Whether `T` really vanishes at a root `s` of the numerator: `|T(s)|` tiny against
-    /// `|T|` a relative step `1e-4` away. At a root where a pole cancels, `T` is finite
-    /// and about as large as nearby. A pole that is not a computable point (singular
-    /// `P(s)`) counts as cancelled.
-    fn vanishes(&self, s: c64, scale: f64) -> bool {
-        let step = 1e-4 * s.norm().max(1e-6 * scale);
-        let Some(at) = self.value(s) else {
-            return false;
-        };
-        let near = [
-            c64::new(step, 0.0),
-            c64::new(0.0, step),
-            c64::new(-step, 0.0),
-            c64::new(0.0, -step),
-        ]
-        .iter()
-        .filter_map(|d| self.value(s + d))
-        .map(|t| t.norm())
-        .fold(0.0, f64::max);
-        at.norm() <= 1e-3 * near
     }
 }
 
@@ -539,9 +586,17 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
     let khr = Mat::from_fn(nq, nq, |i, j| 0.5 * (k_hat[(i, j)].re + k_hat[(j, i)].re));
     // S = L^-1 K_hat L^-T (symmetric).
     let mut t = khr.clone();
-    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), t.as_mut(), faer::Par::Seq);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        l.as_ref(),
+        t.as_mut(),
+        faer::Par::Seq,
+    );
     let mut st = t.transpose().to_owned();
-    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), st.as_mut(), faer::Par::Seq);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        l.as_ref(),
+        st.as_mut(),
+        faer::Par::Seq,
+    );
     let s = Mat::from_fn(nq, nq, |i, j| 0.5 * (st[(i, j)] + st[(j, i)]));
     let evd = s
         .self_adjoint_eigen(Side::Lower)
@@ -557,7 +612,11 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
     for j in 0..nq {
         // w = L^-T psi
         let mut w = Mat::from_fn(nq, 1, |i, _| psi[(i, j)]);
-        faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), w.as_mut(), faer::Par::Seq);
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            l.transpose(),
+            w.as_mut(),
+            faer::Par::Seq,
+        );
         let wc = Mat::from_fn(nq, 1, |i, _| cx(w[(i, 0)]));
         let mut y = &split.q.mat * &wc;
         if null.ncols() > 0 {
@@ -593,7 +652,11 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
         if total > 0.0 {
             energies.iter_mut().for_each(|(_, e)| *e /= total);
         }
-        let lam = if w2[j].abs() <= 1e-13 * w2max { 0.0 } else { w2[j].max(0.0) };
+        let lam = if w2[j].abs() <= 1e-13 * w2max {
+            0.0
+        } else {
+            w2[j].max(0.0)
+        };
         modes.push(Mode {
             frequency_hz: (lam * g2).sqrt() / TAU,
             shape,
@@ -686,7 +749,6 @@ pub fn channel(
     Ok((o, i))
 }
 
-
 /// The shape of a pole's mode, by inverse iteration on the sparse `Z(l)`: a vector over
 /// the free coordinates, scaled to unit largest component.
 pub fn pole_shape(model: &Model, pole: &Pole) -> Result<Vec<c64>, EigenError> {
@@ -704,7 +766,9 @@ pub fn pole_shapes(model: &Model, poles: &[Pole]) -> Result<Vec<Vec<c64>>, Eigen
     Ok(poles
         .iter()
         .map(|p| {
-            let y = sp.null_vector(p.lambda).unwrap_or_else(|| vec![cx(0.0); nf]);
+            let y = sp
+                .null_vector(p.lambda)
+                .unwrap_or_else(|| vec![cx(0.0); nf]);
             let mut x: Vec<c64> = (0..nf).map(|i| y[i] * d[i]).collect();
             let peak = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
             if peak > 0.0 && peak.is_finite() {

@@ -11,16 +11,16 @@ mod compare;
 mod eigen;
 mod frf;
 mod ordering;
-mod pencil;
 mod peaks;
+mod pencil;
 mod solve1d;
 mod tune;
 
 pub use compare::{Band, Comparison, RatioPoint, compare};
 pub use eigen::{
-    DENSE_EIGEN_LIMIT, EigenError, Mode, PASSIVITY_TOL, Pole, PoleReport, Zero, ZeroReport, channel,
-    dominant_mass, is_passive, modes, pole_report, pole_shape, pole_shapes, poles, transfer_at,
-    zero_report, zeros,
+    CANCEL_TOL, DENSE_EIGEN_LIMIT, EigenError, Mode, NEAR_POLE, NearPair, PASSIVITY_TOL, Pole,
+    PoleReport, Zero, ZeroReport, channel, dominant_mass, is_passive, modes, pole_report,
+    pole_shape, pole_shapes, poles, transfer_at, zero_report, zeros,
 };
 pub use frf::{
     BAND_FILL_LIMIT, FrequencyResponse, FrfError, Response, SMALL_MODEL, Solver, SolverKind,

@@ -25,9 +25,7 @@
 
 use crate::eigen::EigenError;
 use faer::linalg::solvers::Solve;
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-};
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::sparse::linalg::solvers::{Lu as SparseLu, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Par, Side, c64};
@@ -174,7 +172,9 @@ pub(crate) struct Basis {
 
 impl Basis {
     fn units(n: usize, cols: Vec<usize>) -> Self {
-        let mat = Mat::from_fn(n, cols.len(), |i, j| cx(if cols[j] == i { 1.0 } else { 0.0 }));
+        let mat = Mat::from_fn(n, cols.len(), |i, j| {
+            cx(if cols[j] == i { 1.0 } else { 0.0 })
+        });
         Basis {
             mat,
             unit: Some(cols),
@@ -259,10 +259,16 @@ fn scaled_forms(model: &Model, sc: &Scaled, which: MatrixKind) -> Vec<Vec<(usize
 fn row_space_split(rows: &Mat<c64>, within: &Basis) -> Result<(Basis, Basis), EigenError> {
     let k = rows.ncols();
     if k == 0 {
-        return Ok((Basis::dense(Mat::zeros(within.mat.nrows(), 0)), within.clone()));
+        return Ok((
+            Basis::dense(Mat::zeros(within.mat.nrows(), 0)),
+            within.clone(),
+        ));
     }
     if rows.nrows() == 0 {
-        return Ok((Basis::dense(Mat::zeros(within.mat.nrows(), 0)), within.clone()));
+        return Ok((
+            Basis::dense(Mat::zeros(within.mat.nrows(), 0)),
+            within.clone(),
+        ));
     }
     let svd = rows
         .svd()
@@ -382,10 +388,7 @@ fn structural_split(drows: &Mat<c64>) -> Result<(Basis, Basis), EigenError> {
         })
         .collect();
     if touched.iter().all(|&j| single[j]) {
-        return Ok((
-            Basis::units(n0, touched),
-            Basis::units(n0, untouched),
-        ));
+        return Ok((Basis::units(n0, touched), Basis::units(n0, untouched)));
     }
     let sub = Basis::units(n0, touched.clone());
     let rows = Mat::from_fn(drows.nrows(), touched.len(), |r, j| drows[(r, touched[j])]);
@@ -427,7 +430,8 @@ pub(crate) struct Reduced {
 }
 
 fn check_finite(a: &Mat<c64>) -> bool {
-    (0..a.nrows()).all(|i| (0..a.ncols()).all(|j| a[(i, j)].re.is_finite() && a[(i, j)].im.is_finite()))
+    (0..a.nrows())
+        .all(|i| (0..a.ncols()).all(|j| a[(i, j)].re.is_finite() && a[(i, j)].im.is_finite()))
 }
 
 fn cholesky(a: &Mat<c64>) -> Result<Mat<c64>, EigenError> {
@@ -519,28 +523,19 @@ impl Reduced {
             a,
         })
     }
-
-    /// The scaled coordinates `y` of a state `z = [z_q, v, z_d]` (`x = D y`).
-    pub fn coords_of_state(&self, z: &[c64]) -> Vec<c64> {
-        let (nq, nd) = (self.nq, self.nd);
-        let mut wq = Mat::from_fn(nq, 1, |i, _| z[i]);
-        solve_upper_triangular_in_place(self.lq.adjoint(), wq.as_mut(), Par::Seq);
-        let mut wd = Mat::from_fn(nd, 1, |i, _| z[2 * nq + i]);
-        solve_upper_triangular_in_place(self.ld.adjoint(), wd.as_mut(), Par::Seq);
-        let wx = Mat::from_fn(nq + nd, 1, |i, _| if i < nq { wq[(i, 0)] } else { wd[(i - nq, 0)] });
-        let mut y = &self.split.q.mat * &wq + &self.split.d.mat * &wd;
-        if self.split.s.ncols() > 0 {
-            let ws = -(&self.ksx_sol * &wx);
-            y = &y + &self.split.s.mat * &ws;
-        }
-        (0..self.sc.n).map(|i| y[(i, 0)]).collect()
-    }
 }
 
 /// The coordinates (indices into `Model::coords`) with the largest components in a basis.
 fn largest_coords(b: &Basis, n: usize) -> Vec<usize> {
     let mut w: Vec<(usize, f64)> = (0..n)
-        .map(|i| (i, (0..b.ncols()).map(|j| b.mat[(i, j)].norm()).fold(0.0, f64::max)))
+        .map(|i| {
+            (
+                i,
+                (0..b.ncols())
+                    .map(|j| b.mat[(i, j)].norm())
+                    .fold(0.0, f64::max),
+            )
+        })
         .filter(|(_, v)| *v > 1e-3)
         .collect();
     w.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
@@ -628,7 +623,10 @@ pub(crate) fn eigenvalues_with_origin(
     let (a, at_origin) = if real {
         let ar = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)].re);
         let (ar, k) = deflate_origin_real(&ar)?;
-        (Mat::from_fn(ar.nrows(), ar.ncols(), |i, j| cx(ar[(i, j)])), k)
+        (
+            Mat::from_fn(ar.nrows(), ar.ncols(), |i, j| cx(ar[(i, j)])),
+            k,
+        )
     } else {
         deflate_origin(a)?
     };
@@ -669,7 +667,9 @@ pub(crate) fn deflate_origin(a: &Mat<c64>) -> Result<(Mat<c64>, usize), EigenErr
             .fold(0.0, f64::max);
         let lu = a.full_piv_lu();
         let u = lu.U();
-        let min_pivot = (0..n).map(|i| u[(i, i)].norm()).fold(f64::INFINITY, f64::min);
+        let min_pivot = (0..n)
+            .map(|i| u[(i, i)].norm())
+            .fold(f64::INFINITY, f64::min);
         if min_pivot > 1e-11 * norm * (n as f64).sqrt() {
             break;
         }
@@ -678,7 +678,9 @@ pub(crate) fn deflate_origin(a: &Mat<c64>) -> Result<(Mat<c64>, usize), EigenErr
             .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
         let s = svd.S().column_vector();
         let smax = s[0].re;
-        let k = (0..n).filter(|&i| s[i].re <= 1e-12 * smax * (n as f64).sqrt()).count();
+        let k = (0..n)
+            .filter(|&i| s[i].re <= 1e-12 * smax * (n as f64).sqrt())
+            .count();
         if k == 0 {
             break;
         }
@@ -706,7 +708,9 @@ pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), Eig
             .fold(0.0, f64::max);
         let lu = a.full_piv_lu();
         let u = lu.U();
-        let min_pivot = (0..n).map(|i| u[(i, i)].abs()).fold(f64::INFINITY, f64::min);
+        let min_pivot = (0..n)
+            .map(|i| u[(i, i)].abs())
+            .fold(f64::INFINITY, f64::min);
         if min_pivot > 1e-11 * norm * (n as f64).sqrt() {
             break;
         }
@@ -715,7 +719,9 @@ pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), Eig
             .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
         let s = svd.S().column_vector();
         let smax = s[0];
-        let k = (0..n).filter(|&i| s[i] <= 1e-12 * smax * (n as f64).sqrt()).count();
+        let k = (0..n)
+            .filter(|&i| s[i] <= 1e-12 * smax * (n as f64).sqrt())
+            .count();
         if k == 0 {
             break;
         }
@@ -778,7 +784,9 @@ impl Reduced {
             }
         };
         // The input's own scale: its column's weight near 1.
-        let weight: f64 = (0..n).map(|i| mp[i].norm() + cp[i].norm() + kp[i].norm()).sum();
+        let weight: f64 = (0..n)
+            .map(|i| mp[i].norm() + cp[i].norm() + kp[i].norm())
+            .sum();
         let beta = pow2(1.0 / weight.max(f64::MIN_POSITIVE));
         for v in mp.iter_mut().chain(cp.iter_mut()).chain(kp.iter_mut()) {
             *v *= beta;
@@ -855,7 +863,8 @@ impl Reduced {
                 })
                 .collect()
         };
-        let sub = |a: &[c64], b: &[c64]| -> Vec<c64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+        let sub =
+            |a: &[c64], b: &[c64]| -> Vec<c64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
         // g_d = c_d - Cdq m ; h_d = k_d - Kdq m - Kdd g_d
         let gd = sub(&cd, &mv(ct, nq, 0, nd, &mt));
         let hd = sub(&sub(&kd, &mv(kt, nq, 0, nd, &mt)), &mv(kt, nq, nq, nd, &gd));
@@ -953,7 +962,11 @@ pub(crate) fn siso_zeros(
         // Householder reflector H = I - tau v v^H with H b = alpha e_1 (v_1 = 1 implicit
         // form avoided: v = b - alpha e_1, tau = 2 / |v|^2).
         let b0 = b[0];
-        let phase = if b0.norm() > 0.0 { b0 / b0.norm() } else { cx(1.0) };
+        let phase = if b0.norm() > 0.0 {
+            b0 / b0.norm()
+        } else {
+            cx(1.0)
+        };
         let alpha = -phase * bn;
         let mut v = b.clone();
         v[0] -= alpha;
@@ -1042,21 +1055,35 @@ impl SparsePencil {
             .collect();
         for t in mats.mass.triplet_iter() {
             if t.row < n && t.col < n {
-                trip.push(Triplet::new(t.row, t.col, (*t.val * d[t.row] * d[t.col], 0.0, cx(0.0))));
+                trip.push(Triplet::new(
+                    t.row,
+                    t.col,
+                    (*t.val * d[t.row] * d[t.col], 0.0, cx(0.0)),
+                ));
             }
         }
         for t in mats.damping.triplet_iter() {
             if t.row < n && t.col < n {
-                trip.push(Triplet::new(t.row, t.col, (0.0, *t.val * d[t.row] * d[t.col], cx(0.0))));
+                trip.push(Triplet::new(
+                    t.row,
+                    t.col,
+                    (0.0, *t.val * d[t.row] * d[t.col], cx(0.0)),
+                ));
             }
         }
         for t in mats.stiffness.triplet_iter() {
             if t.row < n && t.col < n {
-                trip.push(Triplet::new(t.row, t.col, (0.0, 0.0, *t.val * (d[t.row] * d[t.col]))));
+                trip.push(Triplet::new(
+                    t.row,
+                    t.col,
+                    (0.0, 0.0, *t.val * (d[t.row] * d[t.col])),
+                ));
             }
         }
-        let pat: Vec<Triplet<usize, usize, f64>> =
-            trip.iter().map(|t| Triplet::new(t.row, t.col, 0.0)).collect();
+        let pat: Vec<Triplet<usize, usize, f64>> = trip
+            .iter()
+            .map(|t| Triplet::new(t.row, t.col, 0.0))
+            .collect();
         let pm = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &pat).ok()?;
         let pattern = pm.symbolic().to_owned().ok()?;
         // Values aligned to the pattern.
@@ -1093,20 +1120,6 @@ impl SparsePencil {
         check_finite(&x).then_some(x)
     }
 
-    /// `P(s) x`.
-    pub fn apply(&self, s: c64, x: &[c64]) -> Vec<c64> {
-        let mut out = vec![cx(0.0); self.n];
-        let col_ptr = self.pattern.col_ptr();
-        let row_idx = self.pattern.row_idx();
-        for j in 0..self.n {
-            for p in col_ptr[j]..col_ptr[j + 1] {
-                let v = s * s * self.m[p] + s * self.c[p] + self.k[p];
-                out[row_idx[p]] += v * x[j];
-            }
-        }
-        out
-    }
-
     /// `x^H M x`, `x^H C x`, `x^H Re(K) x`.
     pub fn rayleigh(&self, x: &[c64]) -> (f64, f64, f64) {
         let col_ptr = self.pattern.col_ptr();
@@ -1126,8 +1139,11 @@ impl SparsePencil {
     /// A null vector of `P(s)` for `s` near a root, by two steps of inverse iteration.
     pub fn null_vector(&self, s: c64) -> Option<Vec<c64>> {
         let n = self.n;
-        let shift = s * c64::new(1.0 + 1e-10, 1e-10) + c64::new(1e-12, 1e-12) * s.norm().max(1e-300);
-        let mut x = Mat::from_fn(n, 1, |i, _| c64::new(1.0 + 0.37 * ((i * 7919) % 13) as f64, 0.1 * i as f64));
+        let shift =
+            s * c64::new(1.0 + 1e-10, 1e-10) + c64::new(1e-12, 1e-12) * s.norm().max(1e-300);
+        let mut x = Mat::from_fn(n, 1, |i, _| {
+            c64::new(1.0 + 0.37 * ((i * 7919) % 13) as f64, 0.1 * i as f64)
+        });
         for _ in 0..3 {
             x = self.solve(shift, &x)?;
             let peak = (0..n).map(|i| x[(i, 0)].norm()).fold(0.0, f64::max);
