@@ -173,6 +173,16 @@ pub const CANCEL_TOL: f64 = 1e-11;
 /// A zero this close (relative) to a pole is flagged as a nearly cancelled pair.
 pub const NEAR_POLE: f64 = 1e-4;
 
+/// Whether the model's pencil is regular (`det P(s)` not identically zero): a
+/// [`EigenError::SingularPencil`] names the coordinates that move with nothing resisting.
+/// Costs the scaling and the split, not an eigen-solution; any size.
+pub fn check_regular(model: &Model) -> Result<(), EigenError> {
+    if model.n_free > DENSE_EIGEN_LIMIT {
+        return Ok(());
+    }
+    Reduced::new(model).map(|_| ())
+}
+
 fn check_size(model: &Model) -> Result<(), EigenError> {
     if model.n_free > DENSE_EIGEN_LIMIT {
         return Err(EigenError::TooLarge {

@@ -1109,14 +1109,18 @@ impl SparsePencil {
         })
     }
 
-    /// `P(s)^-1 rhs` (columns), `None` where `P(s)` is singular or the result not finite.
-    pub fn solve(&self, s: c64, rhs: &Mat<c64>) -> Option<Mat<c64>> {
+    /// The sparse LU of `P(s)`.
+    fn factor(&self, s: c64) -> Option<SparseLu<usize, c64>> {
         let vals: Vec<c64> = (0..self.m.len())
             .map(|i| s * s * self.m[i] + s * self.c[i] + self.k[i])
             .collect();
         let a = faer::sparse::SparseColMatRef::new(self.pattern.as_ref(), &vals);
-        let lu = SparseLu::try_new_with_symbolic(self.symbolic.clone(), a).ok()?;
-        let x = lu.solve(rhs);
+        SparseLu::try_new_with_symbolic(self.symbolic.clone(), a).ok()
+    }
+
+    /// `P(s)^-1 rhs` (columns), `None` where `P(s)` is singular or the result not finite.
+    pub fn solve(&self, s: c64, rhs: &Mat<c64>) -> Option<Mat<c64>> {
+        let x = self.factor(s)?.solve(rhs);
         check_finite(&x).then_some(x)
     }
 
@@ -1144,8 +1148,12 @@ impl SparsePencil {
         let mut x = Mat::from_fn(n, 1, |i, _| {
             c64::new(1.0 + 0.37 * ((i * 7919) % 13) as f64, 0.1 * i as f64)
         });
+        let lu = self.factor(shift)?;
         for _ in 0..3 {
-            x = self.solve(shift, &x)?;
+            x = lu.solve(&x);
+            if !check_finite(&x) {
+                return None;
+            }
             let peak = (0..n).map(|i| x[(i, 0)].norm()).fold(0.0, f64::max);
             if !(peak.is_finite() && peak > 0.0) {
                 return None;

@@ -11,6 +11,15 @@ use std::f64::consts::TAU;
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
+    if let Err(e @ qcar::analysis::EigenError::SingularPencil { .. }) =
+        qcar::analysis::check_regular(model)
+    {
+        return Err(crate::eigen::eigen_failure(
+            &loaded,
+            args.model.diagnostic_format,
+            e,
+        ));
+    }
     crate::emit(&report(model)?)?;
     if let Some(path) = &args.plot {
         // Every channel of the model, one curve each.
@@ -93,7 +102,13 @@ pub fn report(model: &Model) -> Result<String, Failure> {
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
     out.push_str("\npoles (one of each pair, Im >= 0)\n");
-    let poles = qcar::analysis::poles(model);
+    let report = qcar::analysis::pole_report(model);
+    let poles = report.map(|r| {
+        for n in &r.notes {
+            out.push_str(&format!("  note: {n}\n"));
+        }
+        r.poles
+    });
     match &poles {
         Ok(poles) => out.push_str(
             &crate::eigen::poles_table(model, poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
@@ -114,7 +129,12 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             .map_err(|e| Failure::Numerical(e.to_string()))?;
         // The poles and zeros seed the peak search, as in `channel_extrema`.
         let mut seeds = Vec::new();
-        let zeros = qcar::analysis::zeros(model, o, i);
+        let zero_report = qcar::analysis::zero_report(model, o, i);
+        let notes = zero_report
+            .as_ref()
+            .map(|r| crate::eigen::zero_notes(r, "  "))
+            .unwrap_or_default();
+        let zeros = zero_report.map(|r| r.zeros);
         if model.n_free <= SEED_LIMIT {
             if let Ok(p) = &poles {
                 seeds.extend(p.iter().map(|p| p.lambda));
@@ -147,6 +167,7 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             }
             Err(e) => out.push_str(&format!("  zeros: not computed: {e}\n")),
         }
+        out.push_str(&notes);
         let extrema = channel_extrema_seeded(model, o, i, &frf.frequency_hz, &seeds)
             .map_err(|e| Failure::Numerical(e.to_string()))?;
         let digits = Digits {

@@ -1,11 +1,13 @@
 //! `qcar poles`, `qcar zeros`, `qcar modes`: tables for people (Hz, damping ratio, the
 //! dominant mass) and JSON for other tools (rad/s for `re`, `im`; Hz where the key says so).
 
-use crate::load::load;
+use crate::diagnostics::print_diagnostics;
+use crate::load::{Loaded, load};
 use crate::text::{num, table};
-use crate::{EigenArgs, Failure, TableFormat, ZerosArgs};
-use qcar::analysis::{self, Mode, Pole, Zero};
+use crate::{DiagnosticFormat, EigenArgs, Failure, TableFormat, ZerosArgs};
+use qcar::analysis::{self, Mode, Pole, Zero, ZeroReport};
 use qcar::model::Model;
+use qcar::syntax::Diagnostic;
 use std::f64::consts::TAU;
 
 fn numerical(e: analysis::EigenError) -> Failure {
@@ -15,10 +17,63 @@ fn numerical(e: analysis::EigenError) -> Failure {
     }
 }
 
+/// The diagnostic of a singular network, at the line that declared the first coordinate
+/// that moves freely.
+pub fn singular_diagnostic(model: &Model, coords: &[usize]) -> Option<Diagnostic> {
+    let first = *coords.first()?;
+    let names: Vec<String> = coords
+        .iter()
+        .take(5)
+        .map(|&i| format!("`{}`", model.coords[i].name))
+        .collect();
+    let more = if coords.len() > 5 {
+        format!(" and {} more", coords.len() - 5)
+    } else {
+        String::new()
+    };
+    Some(
+        Diagnostic::error(
+            model.coords[first].span,
+            format!(
+                "the network is singular: {}{more} can move with nothing resisting (no mass, damper or spring acts along that motion), so det(s^2 M + s C + K) vanishes for every s and no pole, zero or response exists",
+                names.join(", ")
+            ),
+        )
+        .with_hint(
+            "tie the coordinate to the network with a spring (to ground or to another coordinate), give it a mass, or remove it",
+        ),
+    )
+}
+
+/// An eigen-analysis failure: a singular network is the model's fault (exit 2, at the
+/// declaring line); the rest are numerical (exit 1).
+pub fn eigen_failure(
+    loaded: &Loaded,
+    format: DiagnosticFormat,
+    e: analysis::EigenError,
+) -> Failure {
+    if let analysis::EigenError::SingularPencil { coords } = &e {
+        if let Some(d) = singular_diagnostic(&loaded.model, coords) {
+            print_diagnostics(&loaded.sources, &[d], format);
+            return Failure::Invalid;
+        }
+    }
+    numerical(e)
+}
+
+fn warn(notes: &[String]) {
+    for n in notes {
+        eprintln!("warning: {n}");
+    }
+}
+
 pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
-    let poles = analysis::poles(model).map_err(numerical)?;
+    let report = analysis::pole_report(model)
+        .map_err(|e| eigen_failure(&loaded, args.model.diagnostic_format, e))?;
+    warn(&report.notes);
+    let poles = report.poles;
     match args.format {
         TableFormat::Json => crate::emit(&pretty(&poles_json(&poles)))?,
         TableFormat::Table => crate::emit(&poles_table(model, &poles)?)?,
@@ -33,31 +88,79 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
         analysis::channel(model, &args.output, args.input.as_deref()).map_err(numerical)?;
     let (output, input) = (&model.outputs[o].name, &model.inputs[i].name);
     // An output that this input cannot move is an answer, not a failure.
-    let (zeros, identically_zero) = match analysis::zeros(model, o, i) {
-        Ok(zeros) => (zeros, false),
-        Err(analysis::EigenError::IdenticallyZero) => (Vec::new(), true),
-        Err(e) => return Err(numerical(e)),
+    let (report, identically_zero) = match analysis::zero_report(model, o, i) {
+        Ok(report) => (report, false),
+        Err(analysis::EigenError::IdenticallyZero) => (ZeroReport::default(), true),
+        Err(e) => return Err(eigen_failure(&loaded, args.model.diagnostic_format, e)),
     };
+    let zeros = &report.zeros;
     match args.format {
         TableFormat::Json => {
-            let mut doc = zeros_json(output, input, &zeros);
+            let mut doc = zeros_json(output, input, zeros);
             doc["identically_zero"] = identically_zero.into();
+            doc["cancelled"] = report
+                .cancelled
+                .iter()
+                .map(|s| serde_json::json!({ "re": s.re, "im": s.im, "frequency_hz": s.norm() / TAU }))
+                .collect::<Vec<_>>()
+                .into();
+            doc["near_pole"] = report
+                .near_pole
+                .iter()
+                .map(|n| {
+                    serde_json::json!({
+                        "zero": { "re": n.zero.re, "im": n.zero.im, "frequency_hz": n.zero.norm() / TAU },
+                        "pole": { "re": n.pole.re, "im": n.pole.im, "frequency_hz": n.pole.norm() / TAU },
+                        "separation": n.separation,
+                    })
+                })
+                .collect::<Vec<_>>()
+                .into();
             crate::emit(&pretty(&doc))
         }
         TableFormat::Table if identically_zero => crate::emit(&format!(
             "{output} does not respond to {input}: the transfer function is identically zero\n"
         )),
         TableFormat::Table => crate::emit(&format!(
-            "zeros of {output} / {input}\n{}",
-            zeros_table(&zeros)
+            "zeros of {output} / {input}\n{}{}",
+            zeros_table(zeros),
+            zero_notes(&report, "  ")
         )),
     }
+}
+
+/// Lines on the cancelled and nearly cancelled pole-zero pairs of a channel.
+pub fn zero_notes(report: &ZeroReport, indent: &str) -> String {
+    let mut out = String::new();
+    for n in &report.near_pole {
+        out.push_str(&format!(
+            "{indent}note: the zero at {} Hz lies within {:.1e} (relative) of the pole at {} Hz: a nearly cancelled pair, whose zero moves about 1/{:.1e} times as much as the model's numbers do\n",
+            num(n.zero.norm() / TAU, 6),
+            n.separation,
+            num(n.pole.norm() / TAU, 6),
+            n.separation,
+        ));
+    }
+    if !report.cancelled.is_empty() {
+        let list: Vec<String> = report
+            .cancelled
+            .iter()
+            .map(|s| format!("{} Hz", num(s.norm() / TAU, 5)))
+            .collect();
+        out.push_str(&format!(
+            "{indent}cancelled pole-zero pairs (a mode this input does not excite or this output does not see, to within {:.0e}): {}\n",
+            analysis::CANCEL_TOL,
+            list.join(", ")
+        ));
+    }
+    out
 }
 
 pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
-    let modes = analysis::modes(model).map_err(numerical)?;
+    let modes = analysis::modes(model)
+        .map_err(|e| eigen_failure(&loaded, args.model.diagnostic_format, e))?;
     match args.format {
         TableFormat::Json => crate::emit(&pretty(&modes_json(model, &modes)))?,
         TableFormat::Table => crate::emit(&modes_table(model, &modes))?,
@@ -131,8 +234,8 @@ pub fn modes_json(model: &Model, modes: &[Mode]) -> serde_json::Value {
 /// `f [Hz]`, damping ratio, `Re/2pi`, `Im/2pi` and the dominant mass of each pole.
 pub fn poles_table(model: &Model, poles: &[Pole]) -> Result<String, Failure> {
     let mut rows = Vec::new();
-    for p in poles {
-        let shape = analysis::pole_shape(model, p).map_err(numerical)?;
+    let shapes = analysis::pole_shapes(model, poles).map_err(numerical)?;
+    for (p, shape) in poles.iter().zip(shapes) {
         let dominant = analysis::dominant_mass(model, &shape)
             .map_or("-".to_string(), |e| model.elements[e].name.clone());
         rows.push(vec![
