@@ -261,8 +261,12 @@ pub fn pole_report(model: &Model) -> Result<PoleReport, EigenError> {
     }
     let red = Reduced::new(model)?;
     let roots = all_roots(&red)?;
+    Ok(poles_from_roots(model, &red, roots))
+}
+
+fn poles_from_roots(model: &Model, red: &Reduced, roots: Vec<c64>) -> PoleReport {
     let mut notes = Vec::new();
-    let kept = physical_half(model, &red, roots, &mut notes);
+    let kept = physical_half(model, red, roots, &mut notes);
     let passive = is_passive(model);
     let mut out = Vec::with_capacity(kept.len());
     let mut unstable = Vec::new();
@@ -287,7 +291,7 @@ pub fn pole_report(model: &Model) -> Result<PoleReport, EigenError> {
             unstable[0].re / unstable[0].norm()
         ));
     }
-    Ok(PoleReport { poles: out, notes })
+    PoleReport { poles: out, notes }
 }
 
 /// How far right of the imaginary axis (relative to `|s|`) a root of a passive network
@@ -346,8 +350,60 @@ pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, Ei
 
 /// [`zeros`] with the pole-zero pairs that cancel.
 pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroReport, EigenError> {
-    check_size(model)?;
-    let red = Reduced::new(model)?;
+    EigenSystem::new(model)?.zero_report(output, input)
+}
+
+/// One model's reduced pencil and (once computed) all the roots of `det P`, shared by
+/// its poles and the zeros of every channel: `analyze` and the studies pay for one
+/// reduction and one eigen-solution per model, not one per channel.
+#[derive(Debug)]
+pub struct EigenSystem<'m> {
+    model: &'m Model,
+    red: Reduced,
+    roots: Option<Vec<c64>>,
+}
+
+impl<'m> EigenSystem<'m> {
+    pub fn new(model: &'m Model) -> Result<Self, EigenError> {
+        check_size(model)?;
+        Ok(EigenSystem {
+            model,
+            red: Reduced::new(model)?,
+            roots: None,
+        })
+    }
+
+    fn roots(&mut self) -> Result<Vec<c64>, EigenError> {
+        if self.roots.is_none() {
+            self.roots = Some(all_roots(&self.red)?);
+        }
+        Ok(self.roots.clone().unwrap_or_default())
+    }
+
+    /// [`pole_report`].
+    pub fn pole_report(&mut self) -> Result<PoleReport, EigenError> {
+        let roots = self.roots()?;
+        Ok(poles_from_roots(self.model, &self.red, roots))
+    }
+
+    /// [`zero_report`].
+    pub fn zero_report(&mut self, output: usize, input: usize) -> Result<ZeroReport, EigenError> {
+        let mut cache = self.roots.clone();
+        let r = zero_report_in(self.model, &self.red, output, input, &mut cache);
+        if self.roots.is_none() {
+            self.roots = cache;
+        }
+        r
+    }
+}
+
+fn zero_report_in(
+    model: &Model,
+    red: &Reduced,
+    output: usize,
+    input: usize,
+    roots_cache: &mut Option<Vec<c64>>,
+) -> Result<ZeroReport, EigenError> {
     let real_out = {
         let (_, _, factor) = crate::frf::output_row(model, &model.outputs[output]);
         factor.im == 0.0
@@ -375,7 +431,14 @@ pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroRep
         .filter(|s| s.norm() > 0.0)
         .collect();
     // Cancellation: the numerator's roots that are poles too (each pole used once).
-    let mut pool = all_roots(&red)?;
+    let mut pool = if candidates.is_empty() {
+        Vec::new()
+    } else {
+        if roots_cache.is_none() {
+            *roots_cache = Some(all_roots(red)?);
+        }
+        roots_cache.clone().unwrap_or_default()
+    };
     pool.retain(|p| p.norm() > 0.0);
     let mut found = Vec::new();
     let mut cancelled = Vec::new();
@@ -403,9 +466,9 @@ pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroRep
         }
     }
     let mut notes = Vec::new();
-    let mut kept = physical_half_zeros(model, &red, found, &mut notes);
+    let mut kept = physical_half_zeros(model, red, found, &mut notes);
     kept.extend(std::iter::repeat_n(cx(0.0), at_origin));
-    let cancelled = physical_half_zeros(model, &red, cancelled, &mut notes);
+    let cancelled = physical_half_zeros(model, red, cancelled, &mut notes);
     let kept_set = sort_roots(kept);
     let near_pole = near
         .into_iter()

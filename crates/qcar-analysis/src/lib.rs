@@ -18,9 +18,10 @@ mod tune;
 
 pub use compare::{Band, Comparison, RatioPoint, compare};
 pub use eigen::{
-    CANCEL_TOL, DENSE_EIGEN_LIMIT, EigenError, Mode, NEAR_POLE, NearPair, PASSIVITY_TOL, Pole,
-    PoleReport, Zero, ZeroReport, channel, check_regular, dominant_mass, is_passive, modes,
-    pole_report, pole_shape, pole_shapes, poles, transfer_at, zero_report, zeros,
+    CANCEL_TOL, DENSE_EIGEN_LIMIT, EigenError, EigenSystem, Mode, NEAR_POLE, NearPair,
+    PASSIVITY_TOL, Pole, PoleReport, Zero, ZeroReport, channel, check_regular, dominant_mass,
+    is_passive, modes, pole_report, pole_shape, pole_shapes, poles, transfer_at, zero_report,
+    zeros,
 };
 pub use frf::{
     BAND_FILL_LIMIT, FrequencyResponse, FrfError, Response, SMALL_MODEL, Solver, SolverKind,

@@ -429,6 +429,16 @@ pub(crate) struct Reduced {
     pub a: Mat<c64>,
 }
 
+impl std::fmt::Debug for Reduced {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reduced")
+            .field("n", &self.sc.n)
+            .field("nq", &self.nq)
+            .field("nd", &self.nd)
+            .finish()
+    }
+}
+
 fn check_finite(a: &Mat<c64>) -> bool {
     (0..a.nrows())
         .all(|i| (0..a.ncols()).all(|j| a[(i, j)].re.is_finite() && a[(i, j)].im.is_finite()))
@@ -904,6 +914,7 @@ pub(crate) fn siso_zeros(
     d: c64,
     real: bool,
 ) -> Result<Option<(Vec<c64>, usize)>, EigenError> {
+    let n0 = a.nrows();
     let mut a = a.clone();
     let mut b = b.to_vec();
     let mut c = c.to_vec();
@@ -915,91 +926,80 @@ pub(crate) fn siso_zeros(
     }
     // D != 0: zeros = eig(A - B C / D).
     if d.norm() > MARKOV_TOL * bn * cn {
-        let n = a.nrows();
-        let z = Mat::from_fn(n, n, |i, j| a[(i, j)] - b[i] * c[j] / d);
+        let z = Mat::from_fn(n0, n0, |i, j| a[(i, j)] - b[i] * c[j] / d);
         return eigenvalues_with_origin(&z, real).map(Some);
     }
-    let frob = |a: &Mat<c64>| {
-        let n = a.nrows();
-        (0..n)
-            .flat_map(|i| (0..n).map(move |j| (i, j)))
-            .map(|(i, j)| a[(i, j)].norm_sqr())
-            .sum::<f64>()
-            .sqrt()
-    };
+    let frob = (0..n0)
+        .flat_map(|i| (0..n0).map(move |j| (i, j)))
+        .map(|(i, j)| a[(i, j)].norm_sqr())
+        .sum::<f64>()
+        .sqrt();
     // Couplings below round-off of the whole system are no couplings: a part of the
     // network that the input does not reach gets only round-off, never a zero.
-    let floor = 1e-13 * frob(&a).max(bn);
+    let floor = 1e-13 * frob.max(bn);
     let c_floor = 1e-13 * cn;
-    loop {
-        let n = a.nrows();
-        if n == 0 {
-            return Ok(None);
-        }
-        let bn = norm(&b);
+    // The active system is `a[k.., k..]`, `b[k..]`, `c[k..]`: no copy per step.
+    for k in 0..n0 {
+        let bn = norm(&b[k..]);
         if bn <= floor {
             return Ok(None); // the output does not respond
         }
         // Bring b's largest entry to the front (a permutation similarity), so that the
         // reflection below touches only b's own support.
-        let piv = (0..n)
+        let piv = (k..n0)
             .max_by(|&i, &j| b[i].norm().total_cmp(&b[j].norm()))
-            .unwrap_or(0);
-        if piv != 0 {
-            b.swap(0, piv);
-            c.swap(0, piv);
-            for j in 0..n {
-                let t = a[(0, j)];
-                a[(0, j)] = a[(piv, j)];
+            .unwrap_or(k);
+        if piv != k {
+            b.swap(k, piv);
+            c.swap(k, piv);
+            for j in k..n0 {
+                let t = a[(k, j)];
+                a[(k, j)] = a[(piv, j)];
                 a[(piv, j)] = t;
             }
-            for i in 0..n {
-                let t = a[(i, 0)];
-                a[(i, 0)] = a[(i, piv)];
+            for i in k..n0 {
+                let t = a[(i, k)];
+                a[(i, k)] = a[(i, piv)];
                 a[(i, piv)] = t;
             }
         }
-        // Householder reflector H = I - tau v v^H with H b = alpha e_1 (v_1 = 1 implicit
-        // form avoided: v = b - alpha e_1, tau = 2 / |v|^2).
-        let b0 = b[0];
-        let phase = if b0.norm() > 0.0 {
-            b0 / b0.norm()
+        // Householder reflector H = I - tau v v^H with H b = alpha e_k.
+        let bk = b[k];
+        let phase = if bk.norm() > 0.0 {
+            bk / bk.norm()
         } else {
             cx(1.0)
         };
         let alpha = -phase * bn;
-        let mut v = b.clone();
-        v[0] -= alpha;
-        let vn2: f64 = v.iter().map(|z| z.norm_sqr()).sum();
-        let nz: Vec<usize> = (0..n).filter(|&i| v[i] != cx(0.0)).collect();
+        let mut v = vec![cx(0.0); n0];
+        v[k..].copy_from_slice(&b[k..]);
+        v[k] -= alpha;
+        let vn2: f64 = v[k..].iter().map(|z| z.norm_sqr()).sum();
+        let nz: Vec<usize> = (k..n0).filter(|&i| v[i] != cx(0.0)).collect();
         if vn2 > 0.0 {
             let tau = 2.0 / vn2;
-            // A <- H A H (H Hermitian, unitary). Rows: A[nz,:] -= tau v (v^H A)
-            let mut w = vec![cx(0.0); n]; // v^H A
+            // Rows: A[nz, k..] -= tau v (v^H A)
+            let mut w = vec![cx(0.0); n0];
             for &i in &nz {
                 let vi = v[i].conj();
-                for j in 0..n {
+                for j in k..n0 {
                     w[j] += vi * a[(i, j)];
                 }
             }
             for &i in &nz {
                 let f = v[i] * tau;
-                for j in 0..n {
+                for j in k..n0 {
                     let wj = w[j];
                     a[(i, j)] -= f * wj;
                 }
             }
-            // Cols: A[:,nz] -= tau (A v) v^H
-            let mut av = vec![cx(0.0); n];
-            for i in 0..n {
+            // Columns: A[k.., nz] -= tau (A v) v^H
+            for i in k..n0 {
                 let mut acc = cx(0.0);
                 for &j in &nz {
                     acc += a[(i, j)] * v[j];
                 }
-                av[i] = acc;
-            }
-            for i in 0..n {
-                let f = av[i] * tau;
+                let f = acc * tau;
                 for &j in &nz {
                     a[(i, j)] -= f * v[j].conj();
                 }
@@ -1010,22 +1010,24 @@ pub(crate) fn siso_zeros(
                 c[j] -= cv * tau * v[j].conj();
             }
         }
-        let c1 = c[0];
-        let cn = norm(&c);
+        let c1 = c[k];
+        let cn = norm(&c[k..]);
         if cn <= c_floor {
             return Ok(None);
         }
-        let a21: Vec<c64> = (1..n).map(|i| a[(i, 0)]).collect();
-        let c2: Vec<c64> = c[1..].to_vec();
-        let a22 = Mat::from_fn(n - 1, n - 1, |i, j| a[(i + 1, j + 1)]);
         if c1.norm() > MARKOV_TOL * cn {
-            let z = Mat::from_fn(n - 1, n - 1, |i, j| a22[(i, j)] - a21[i] * c2[j] / c1);
+            let m = n0 - k - 1;
+            let z = Mat::from_fn(m, m, |i, j| {
+                a[(k + 1 + i, k + 1 + j)] - a[(k + 1 + i, k)] * c[k + 1 + j] / c1
+            });
             return eigenvalues_with_origin(&z, real).map(Some);
         }
-        a = a22;
-        b = a21;
-        c = c2;
+        // The first state becomes the input of the rest: b <- a21, c <- c2.
+        for i in k + 1..n0 {
+            b[i] = a[(i, k)];
+        }
     }
+    Ok(None)
 }
 
 /// `P(s)` of the (scaled) free blocks as a sparse matrix, factored at any complex `s` on

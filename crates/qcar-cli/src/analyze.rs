@@ -102,7 +102,12 @@ pub fn report(model: &Model) -> Result<String, Failure> {
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
     out.push_str("\npoles (one of each pair, Im >= 0)\n");
-    let report = qcar::analysis::pole_report(model);
+    // One reduction and one eigen-solution serve the poles and every channel's zeros.
+    let mut system = qcar::analysis::EigenSystem::new(model);
+    let report = match &mut system {
+        Ok(sys) => sys.pole_report(),
+        Err(e) => Err(e.clone()),
+    };
     let poles = report.map(|r| {
         for n in &r.notes {
             out.push_str(&format!("  note: {n}\n"));
@@ -129,7 +134,10 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             .map_err(|e| Failure::Numerical(e.to_string()))?;
         // The poles and zeros seed the peak search, as in `channel_extrema`.
         let mut seeds = Vec::new();
-        let zero_report = qcar::analysis::zero_report(model, o, i);
+        let zero_report = match &mut system {
+            Ok(sys) => sys.zero_report(o, i),
+            Err(e) => Err(e.clone()),
+        };
         let notes = zero_report
             .as_ref()
             .map(|r| crate::eigen::zero_notes(r, "  "))

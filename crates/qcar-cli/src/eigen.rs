@@ -132,11 +132,12 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
 /// Lines on the cancelled and nearly cancelled pole-zero pairs of a channel.
 pub fn zero_notes(report: &ZeroReport, indent: &str) -> String {
     let mut out = String::new();
-    for n in &report.near_pole {
+    let mut near = report.near_pole.clone();
+    near.sort_by(|a, b| a.zero.norm().total_cmp(&b.zero.norm()));
+    for n in &near {
         out.push_str(&format!(
-            "{indent}note: the zero at {} Hz lies within {:.1e} (relative) of the pole at {} Hz: a nearly cancelled pair, whose zero moves about 1/{:.1e} times as much as the model's numbers do\n",
+            "{indent}note: the zero at {} Hz and the pole at {} Hz nearly cancel (relative separation {:.1e}): that mode barely shows in this channel, and the zero's place is that sensitive\n",
             num(n.zero.norm() / TAU, 6),
-            n.separation,
             num(n.pole.norm() / TAU, 6),
             n.separation,
         ));
