@@ -385,3 +385,302 @@ fn study_tables_read_like_a_report() {
         ])
     );
 }
+
+// ---------------------------------------------------------------------------------------
+// The exact roots inside the band (issue 12): an undamped pole makes |A|/|B| unbounded, a
+// notch on a grid sample is still a notch. Every expected value is a closed form.
+
+use std::f64::consts::TAU;
+
+/// Writes a model to a file of its own in the temp dir; the path as a string.
+fn model_file(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("qcar-studies-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.qcar"));
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+/// A 1 kg mass on a 60 N/m spring over a moving base, with an undamped absorber (`ma`
+/// on `ka = ma (2 pi fa)^2`) tuned to `fa` = 1 Hz; 2001 linear points on 0.5..1.5 Hz put
+/// a sample exactly on 1 Hz, where T = 0 exactly.
+const ABSORBER: &str = "model absorber \"undamped absorber tuned to 1 Hz\"
+param ma = 0.1 kg
+param fa = 1 Hz
+let ka = ma * (2*pi*fa)^2
+input base
+mass main = 1 kg
+mass abs = ma
+spring k (base, main) k = 60 N/m
+spring kabs (main, abs) k = ka
+output T = main
+sweep 0.5 Hz .. 1.5 Hz, 2001 points, lin
+";
+
+/// The absorber's two undamped natural frequencies (Hz): the roots in w^2 of
+/// (K + ka - w^2 M)(ka - w^2 ma) = ka^2.
+fn absorber_poles_hz(ma: f64, fa: f64) -> [f64; 2] {
+    let (m, k) = (1.0, 60.0);
+    let ka = ma * (TAU * fa).powi(2);
+    // m ma w^4 - (m ka + ma (k + ka)) w^2 + k ka = 0
+    let (a, b, c) = (m * ma, -(m * ka + ma * (k + ka)), k * ka);
+    let d = (b * b - 4.0 * a * c).sqrt();
+    [(-b - d) / (2.0 * a), (-b + d) / (2.0 * a)].map(|w2: f64| w2.sqrt() / TAU)
+}
+
+fn hz_of(list: &serde_json::Value) -> Vec<(f64, bool)> {
+    list.as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (f(&e["frequency_hz"]), e["singular"] == true))
+        .collect()
+}
+
+/// The lever isolator's undamped pole wp = w0 / sqrt(1 + mu alpha^2) and zero
+/// wz = w0 / sqrt(mu alpha (alpha - 1)), with w0 = 1 Hz; the plain SDOF's pole is w0.
+fn lever_pole_zero_hz() -> (f64, f64) {
+    let (mu, alpha) = (0.001, 11.1f64);
+    (
+        1.0 / (1.0 + mu * alpha * alpha).sqrt(),
+        1.0 / (mu * alpha * (alpha - 1.0)).sqrt(),
+    )
+}
+
+#[test]
+fn compare_is_unbounded_at_the_levers_undamped_pole() {
+    let (wp, wz) = lever_pole_zero_hz();
+    let doc = json(&["compare", LEVER, PLAIN, "--format", "json"]);
+    // Not a finite ratio at the sweep's end: |A| is unbounded at the lever's resonance.
+    let max = &doc["max_ratio"];
+    assert_eq!(max["unbounded"], true, "{max}");
+    assert!(max["ratio"].is_null(), "{max}");
+    assert!((f(&max["frequency_hz"]) / wp - 1.0).abs() < 1e-9, "{max}");
+    assert_eq!(max["cause"], "an undamped pole of A");
+    // The ratio is 0 at the plain SDOF's pole and at the lever's zero.
+    let singular: Vec<(f64, bool, String)> = doc["singular"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let cause = p["cause"].as_str().unwrap().to_string();
+            (f(&p["frequency_hz"]), p["unbounded"] == true, cause)
+        })
+        .collect();
+    let expected = [
+        (wp, true, "an undamped pole of A"),
+        (1.0, false, "an undamped pole of B"),
+        (wz, false, "a zero of A"),
+    ];
+    assert_eq!(singular.len(), expected.len(), "{singular:?}");
+    for ((f, unbounded, cause), (x, u, c)) in singular.iter().zip(expected) {
+        assert!(
+            (f / x - 1.0).abs() < 1e-9 && *unbounded == u && cause == c,
+            "{singular:?}"
+        );
+    }
+    let min = &doc["min_ratio"];
+    assert_eq!(f(&min["ratio"]), 0.0, "{min}");
+    assert!((f(&min["frequency_hz"]) - 1.0).abs() < 1e-9, "{min}");
+    let table = ok(&["compare", LEVER, PLAIN]);
+    assert!(
+        table
+            .contains("worst for A (max |A|/|B|): unbounded at 0.94356 Hz (an undamped pole of A)"),
+        "{table}"
+    );
+    assert!(
+        table.contains(
+            "best for A (min |A|/|B|): 0 at 1 Hz (an undamped pole of B) and at 2.986605 Hz (a zero of A)"
+        ),
+        "{table}"
+    );
+}
+
+#[test]
+fn compare_never_calls_a_pole_a_zero() {
+    // On 0.5..2 Hz the smallest ratio is at the plain SDOF's pole (1 Hz), not at a zero.
+    let (wp, _) = lever_pole_zero_hz();
+    let table = ok(&["compare", LEVER, PLAIN, "--from", "0.5", "--to", "2"]);
+    assert!(!table.contains("a zero of A"), "{table}");
+    assert!(
+        table.contains("best for A (min |A|/|B|): 0 at 1 Hz (an undamped pole of B)\n"),
+        "{table}"
+    );
+    assert!(
+        table.contains("unbounded at 0.94356 Hz (an undamped pole of A)"),
+        "{table}"
+    );
+    // The band edges around the plain pole are still where |T_lever| = c |T_plain|:
+    // 0.96899 (c = 1), 0.97859 and 1.09680 (c = 1/2), as on the full sweep.
+    let doc = json(&[
+        "compare", LEVER, PLAIN, "--from", "0.5", "--to", "2", "--format", "json",
+    ]);
+    assert!(
+        (f(&doc["better"][0][0]) - 0.968_990_6).abs() < 1e-6,
+        "{doc}"
+    );
+    assert!(
+        (f(&doc["factor_bands"][0][0]) - 0.978_589_7).abs() < 1e-6,
+        "{doc}"
+    );
+    assert!(
+        (f(&doc["factor_bands"][0][1]) - 1.096_796).abs() < 1e-6,
+        "{doc}"
+    );
+    assert!((f(&doc["max_ratio"]["frequency_hz"]) / wp - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_notch_on_a_grid_sample_is_still_a_notch() {
+    let path = model_file("absorber", ABSORBER);
+    let grid_has_1hz = (0..2001).any(|i| 0.5 + i as f64 / 2000.0 == 1.0);
+    assert!(grid_has_1hz);
+    let doc = json(&["peaks", &path, "--format", "json"]);
+    let notches = hz_of(&doc["notches"]);
+    // The absorber's zero sqrt(ka / ma) = 2 pi fa: T = 0 at 1 Hz.
+    assert_eq!(notches.len(), 1, "{notches:?}");
+    assert!(
+        (notches[0].0 - 1.0).abs() < 1e-9 && notches[0].1,
+        "{notches:?}"
+    );
+    assert_eq!(f(&doc["notches"][0]["magnitude"]), 0.0);
+    let peaks = hz_of(&doc["peaks"]);
+    let exact = absorber_poles_hz(0.1, 1.0);
+    assert_eq!(peaks.len(), 2, "{peaks:?}");
+    for ((f, singular), x) in peaks.iter().zip(exact) {
+        assert!(
+            (f / x - 1.0).abs() < 1e-9 && *singular,
+            "{peaks:?} vs {exact:?}"
+        );
+    }
+    let table = ok(&["peaks", &path]);
+    assert!(table.contains("    1       ~0 (a zero)  -inf\n"), "{table}");
+    // `analyze` finds it the same way.
+    let report = ok(&["analyze", &path]);
+    assert!(!report.contains("notches: none"), "{report}");
+    assert!(
+        report.contains("    1       ~0 (a zero)  -inf\n"),
+        "{report}"
+    );
+}
+
+#[test]
+fn an_undamped_pole_on_a_grid_sample_is_an_unbounded_peak() {
+    // The plain SDOF's pole sqrt(k/m) / 2pi = 1 Hz is a sample of 0.5..1.5 Hz, 2001
+    // linear points, where the dynamic stiffness is singular.
+    let args = [
+        "peaks", PLAIN, "--from", "0.5", "--to", "1.5", "--points", "2001", "--lin",
+    ];
+    let mut json_args = args.to_vec();
+    json_args.extend(["--format", "json"]);
+    let doc = json(&json_args);
+    let peaks = hz_of(&doc["peaks"]);
+    assert_eq!(peaks.len(), 1, "{doc}");
+    assert!((peaks[0].0 - 1.0).abs() < 1e-9 && peaks[0].1, "{doc}");
+    assert!(
+        doc["peaks"][0]["magnitude"].is_null(),
+        "unbounded, not a number"
+    );
+    assert!(ok(&args).contains("    1       ~inf (undamped)  inf\n"));
+}
+
+#[test]
+fn tune_sees_a_notch_on_a_grid_sample_and_an_unbounded_band_peak() {
+    let path = model_file("absorber_tune", ABSORBER);
+    // The zero sqrt(ka / ma) / 2pi = fa: put it on the 1.2 Hz sample.
+    let doc = json(&[
+        "tune",
+        &path,
+        "--param",
+        "fa",
+        "--zero-at",
+        "1.2",
+        "--format",
+        "json",
+    ]);
+    assert!((f(&doc["value"]) / 1.2 - 1.0).abs() < 1e-9, "{doc}");
+    for (key, fa) in [("before", 1.0), ("after", 1.2)] {
+        let notches = hz_of(&doc[key]["notches"]);
+        assert_eq!(notches.len(), 1, "{key}: {notches:?}");
+        assert!(
+            (notches[0].0 / fa - 1.0).abs() < 1e-9 && notches[0].1,
+            "{key}"
+        );
+        let peaks = hz_of(&doc[key]["peaks"]);
+        for ((f, singular), x) in peaks.iter().zip(absorber_poles_hz(0.1, fa)) {
+            assert!((f / x - 1.0).abs() < 1e-9 && *singular, "{key}: {peaks:?}");
+        }
+    }
+    // The plain SDOF's pole f0 stays inside 0.5..1.5 Hz for f0 in 0.8..1.2: the band's
+    // peak is unbounded at every value, never a finite level such as 20 dB.
+    let out = qcar(&[
+        "tune",
+        PLAIN,
+        "--param",
+        "f0",
+        "--peak-at",
+        "20dB",
+        "--band",
+        "0.5..1.5Hz",
+        "--range",
+        "0.8..1.2",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("unbounded at every value tried"), "{err}");
+    // From f0 = 1 Hz the band's peak is unbounded until the pole leaves the band; above
+    // it, the largest |T| is at 1.5 Hz: 1 / |1 - (1.5 / f0)^2| = 10 at f0 = 1.5 / sqrt(0.9).
+    let doc = json(&[
+        "tune",
+        PLAIN,
+        "--param",
+        "f0",
+        "--peak-at",
+        "20dB",
+        "--band",
+        "0.5..1.5Hz",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        (f(&doc["value"]) / (1.5 / 0.9f64.sqrt()) - 1.0).abs() < 1e-9,
+        "{doc}"
+    );
+    assert_eq!(f(&doc["peak_hz"]), 1.5);
+    // Before, the pole at 1 Hz is an unbounded peak.
+    let before = hz_of(&doc["before"]["peaks"]);
+    assert_eq!(before.len(), 1);
+    assert!(
+        (before[0].0 - 1.0).abs() < 1e-9 && before[0].1,
+        "{before:?}"
+    );
+}
+
+#[test]
+fn sweep_band_max_is_unbounded_with_an_undamped_pole_inside() {
+    // f0 = 1 Hz is inside 0.5..1.5 Hz, f0 = 2 Hz is not: there the largest |T| is at
+    // 1.5 Hz, 1 / (1 - 0.5625).
+    let doc = json(&[
+        "sweep",
+        PLAIN,
+        "--param",
+        "f0=1,2",
+        "--metric",
+        "max",
+        "--band",
+        "0.5..1.5Hz",
+        "--format",
+        "json",
+    ]);
+    let rows = doc["rows"].as_array().unwrap();
+    assert_eq!(rows[0]["max"]["singular"], true, "{doc}");
+    assert!(
+        (f(&rows[0]["max"]["frequency_hz"]) - 1.0).abs() < 1e-9,
+        "{doc}"
+    );
+    assert!(rows[0]["max"]["magnitude"].is_null(), "{doc}");
+    assert_eq!(rows[1]["max"]["singular"], false, "{doc}");
+    assert!(
+        (f(&rows[1]["max"]["magnitude"]) * 0.4375 - 1.0).abs() < 1e-12,
+        "{doc}"
+    );
+}

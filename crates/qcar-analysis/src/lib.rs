@@ -15,7 +15,9 @@ mod peaks;
 mod solve1d;
 mod tune;
 
-pub use compare::{Band, Comparison, RatioPoint, compare};
+pub use compare::{
+    Band, Comparison, RatioPoint, SingularPoint, compare, compare_channels, compare_with,
+};
 pub use eigen::{
     DENSE_EIGEN_LIMIT, EigenError, Mode, Pole, Zero, channel, dominant_mass, modes, pole_shape,
     poles, transfer_at, zeros,
@@ -26,10 +28,11 @@ pub use frf::{
     output_row,
 };
 pub use peaks::{
-    ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, SEED_LIMIT, channel_extrema,
-    channel_extrema_seeded, find_extrema, refined_extrema, seed_roots,
+    AXIS_TOL, AxisRoot, COINCIDENT, ChannelResponse, ChannelRoots, Extremum, ExtremumKind,
+    REFINE_TOL, SEED_LIMIT, channel_extrema, channel_extrema_seeded, extrema_with_roots,
+    find_extrema, refined_extrema, seed_roots,
 };
-pub use solve1d::{brent_min, brent_root};
+pub use solve1d::{bisect_sign, brent_min, brent_root};
 pub use tune::{
     TUNE_TOL, TuneError, TuneTarget, Tuned, oscillatory_hz, root_frequencies, tune, tune_measure,
 };

@@ -84,6 +84,26 @@ pub fn brent_root(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, xtol: f64) -> O
     Some(b)
 }
 
+/// Bisection on the sign of `f` over `[a, b]` (`a < b`): `a_below` says whether `f < 0`
+/// at `a`, so neither end is evaluated (one may be a singular point). Returns the middle
+/// of the final bracket, within `xtol` of where `f < 0` changes; NaN counts as not below.
+/// For a change of sign where `f` is infinite or NaN, which [`brent_root`] refuses.
+pub fn bisect_sign(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, a_below: bool, xtol: f64) -> f64 {
+    let (mut lo, mut hi) = (a, b);
+    for _ in 0..400 {
+        let mid = 0.5 * (lo + hi);
+        if hi - lo <= xtol || mid <= lo || mid >= hi {
+            break;
+        }
+        if (f(mid) < 0.0) == a_below {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// The minimiser of `f` on `[a, b]` (a local one, if `f` has several), to within `xtol`,
 /// and the value there. A NaN value counts as larger than any number.
 pub fn brent_min(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, xtol: f64) -> (f64, f64) {

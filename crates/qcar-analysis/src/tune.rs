@@ -3,7 +3,7 @@
 //! one root crosses in it, then Brent's root finder on that root's frequency.
 
 use crate::eigen::{EigenError, poles, zeros};
-use crate::solve1d::brent_root;
+use crate::solve1d::{bisect_sign, brent_root};
 use qcar_model::Model;
 
 /// Which roots are placed.
@@ -47,8 +47,11 @@ pub enum TuneError {
     MeasureNotReached {
         lo: f64,
         hi: f64,
-        /// The lowest and highest values of the measure seen.
+        /// The lowest and highest finite values of the measure seen.
         seen: Option<(f64, f64)>,
+        /// Whether the measure was infinite at some values (an undamped resonance in
+        /// the band).
+        unbounded: bool,
     },
     /// The root finder ended farther from the target than asked.
     NotConverged {
@@ -74,15 +77,28 @@ impl std::fmt::Display for TuneError {
                 }
                 Ok(())
             }
-            TuneError::MeasureNotReached { lo, hi, seen } => {
+            TuneError::MeasureNotReached {
+                lo,
+                hi,
+                seen,
+                unbounded,
+            } => {
                 write!(
                     f,
                     "no value from {lo:.4e} to {hi:.4e} takes the measure to the target"
                 )?;
-                if let Some((a, b)) = seen {
-                    write!(f, " (it stays between {a:.6} and {b:.6})")?;
+                match (seen, unbounded) {
+                    (Some((a, b)), false) => write!(f, " (it stays between {a:.6} and {b:.6})"),
+                    (Some((a, b)), true) => write!(
+                        f,
+                        " (it stays between {a:.6} and {b:.6} where it is finite, and is \
+                         unbounded elsewhere: an undamped resonance in the band)"
+                    ),
+                    (None, true) => f.write_str(
+                        " (it is unbounded at every value tried: an undamped resonance in the band)",
+                    ),
+                    (None, false) => Ok(()),
                 }
-                Ok(())
             }
             TuneError::NotConverged { value, achieved_hz } => write!(
                 f,
@@ -215,18 +231,25 @@ pub fn tune_measure(
 ) -> Result<(f64, f64, usize), TuneError> {
     let mut evaluations = 0usize;
     let mut seen: Option<(f64, f64)> = None;
+    let mut unbounded = false;
     let mut eval = |v: f64| -> Result<f64, TuneError> {
         evaluations += 1;
         let m = measure(v)?;
         if m.is_finite() {
             seen = Some(seen.map_or((m, m), |(a, b)| (a.min(m), b.max(m))));
         }
+        unbounded |= m == f64::INFINITY;
         Ok(m - target)
     };
     let bracket = find_bracket(|v| Ok(eval(v)? <= 0.0), start, range)?;
     let Some(((a, _), (b, _))) = bracket else {
         let (lo, hi) = searched(start, range);
-        return Err(TuneError::MeasureNotReached { lo, hi, seen });
+        return Err(TuneError::MeasureNotReached {
+            lo,
+            hi,
+            seen,
+            unbounded,
+        });
     };
     let value = fallible_root(&mut eval, a, b, 1e-13 * a.abs().max(b.abs()))?;
     let achieved = eval(value)? + target;
@@ -303,20 +326,46 @@ fn fallible_root(
     xtol: f64,
 ) -> Result<f64, TuneError> {
     let mut failure = None;
-    let root = brent_root(
-        |v| match f(v) {
+    // Each value is one model solved: the ends are evaluated once, for both searches.
+    let mut known: Vec<(f64, f64)> = Vec::new();
+    let mut g = |v: f64| {
+        if let Some(&(_, d)) = known.iter().find(|k| k.0 == v) {
+            return d;
+        }
+        let d = match f(v) {
             Ok(d) => d,
             Err(e) => {
                 failure.get_or_insert(e);
                 f64::NAN
             }
-        },
-        a,
-        b,
-        xtol,
-    );
+        };
+        if v == a || v == b {
+            known.push((v, d));
+        }
+        d
+    };
+    let root = brent_root(&mut g, a, b, xtol);
+    let (ga, gb) = (g(a), g(b));
+    // An infinite value (a measure unbounded at an undamped resonance) at an end or
+    // inside: bisection on the sign, which needs no finite values.
+    let root = match root {
+        Some(r) => r,
+        None if (ga <= 0.0) != (gb <= 0.0) => {
+            let (lo, hi) = (a.min(b), a.max(b));
+            let lo_below = if lo == a { ga <= 0.0 } else { gb <= 0.0 };
+            // `bisect_sign` tests `< 0`; the classes here are `<= 0`.
+            bisect_sign(
+                |v| if g(v) <= 0.0 { -1.0 } else { 1.0 },
+                lo,
+                hi,
+                lo_below,
+                xtol,
+            )
+        }
+        None => 0.5 * (a + b),
+    };
     match failure {
         Some(e) => Err(e),
-        None => Ok(root.unwrap_or(0.5 * (a + b))),
+        None => Ok(root),
     }
 }

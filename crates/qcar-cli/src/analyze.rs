@@ -4,7 +4,7 @@ use crate::load::load;
 use crate::peaks::{Digits, extrema_table_with};
 use crate::text::num;
 use crate::{AnalyzeArgs, Failure, PlotKind, Scale, SweepArgs};
-use qcar::analysis::{SEED_LIMIT, channel_extrema_seeded};
+use qcar::analysis::{ChannelRoots, EigenError, SEED_LIMIT, channel_extrema_seeded};
 use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
@@ -113,15 +113,18 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         let (o, i) = qcar::analysis::channel(model, &r.output, Some(&r.input))
             .map_err(|e| Failure::Numerical(e.to_string()))?;
         // The poles and zeros seed the peak search, as in `channel_extrema`.
-        let mut seeds = Vec::new();
         let zeros = qcar::analysis::zeros(model, o, i);
+        let mut seeds = ChannelRoots::default();
         if model.n_free <= SEED_LIMIT {
-            if let Ok(p) = &poles {
-                seeds.extend(p.iter().map(|p| p.lambda));
-            }
-            if let Ok(z) = &zeros {
-                seeds.extend(z.iter().map(|z| z.s));
-            }
+            seeds.poles = poles
+                .as_ref()
+                .ok()
+                .map(|p| p.iter().map(|p| p.lambda).collect());
+            seeds.zeros = match &zeros {
+                Ok(z) => Some(z.iter().map(|z| z.s).collect()),
+                Err(EigenError::IdenticallyZero) => Some(Vec::new()),
+                Err(_) => None,
+            };
         }
         match zeros {
             Ok(zeros) if zeros.is_empty() => out.push_str("  zeros: none\n"),

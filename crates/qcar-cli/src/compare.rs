@@ -5,7 +5,7 @@ use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::Project;
 use crate::text::num;
 use crate::{CompareArgs, Failure, TableFormat};
-use qcar::analysis::{Band, ChannelResponse, Comparison, RatioPoint, compare};
+use qcar::analysis::{Band, Comparison, RatioPoint, SingularPoint, compare_channels};
 
 pub fn run(args: &CompareArgs) -> Result<(), Failure> {
     if !(args.factor.is_finite() && args.factor > 1.0) {
@@ -25,10 +25,8 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
     let (ob, ib) = pick_channel(mb, &args.channel)?;
     let sweep = sweep_from_args(ma.sweep, &args.sweep)?;
     let grid = sweep.frequencies_hz();
-    let num_err = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
-    let mut ca = ChannelResponse::new(ma, oa, ia).map_err(num_err)?;
-    let mut cb = ChannelResponse::new(mb, ob, ib).map_err(num_err)?;
-    let result = compare(&grid, |f| ca.magnitude(f) / cb.magnitude(f), args.factor);
+    let result = compare_channels((ma, oa, ia), (mb, ob, ib), &grid, args.factor)
+        .map_err(|e| Failure::Numerical(e.to_string()))?;
     let (name_a, name_b) = (pa.label(ma), pb.label(mb));
     let channel = format!("{} / {}", ma.outputs[oa].name, ma.inputs[ia].name);
     let text = match args.format {
@@ -45,15 +43,39 @@ fn bands_json(bands: &[Band]) -> serde_json::Value {
         .collect()
 }
 
+/// A number, or `null` where it is infinite (JSON has no infinity).
+fn finite(v: f64) -> serde_json::Value {
+    if v.is_finite() {
+        v.into()
+    } else {
+        serde_json::Value::Null
+    }
+}
+
 fn point_json(p: &Option<RatioPoint>) -> serde_json::Value {
     match p {
         Some(p) => serde_json::json!({
             "frequency_hz": p.frequency_hz,
-            "ratio": p.ratio,
-            "db": p.db(),
+            "ratio": finite(p.ratio),
+            "db": finite(p.db()),
+            "unbounded": p.ratio == f64::INFINITY,
+            "cause": p.singular.map(|s| s.cause()),
         }),
         None => serde_json::Value::Null,
     }
+}
+
+fn singular_json(points: &[SingularPoint]) -> serde_json::Value {
+    points
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "frequency_hz": p.frequency_hz,
+                "unbounded": p.unbounded(),
+                "cause": p.cause(),
+            })
+        })
+        .collect()
 }
 
 fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> String {
@@ -66,6 +88,8 @@ fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> String {
         "factor_bands": bands_json(&c.factor_bands),
         "max_ratio": point_json(&c.max_ratio),
         "min_ratio": point_json(&c.min_ratio),
+        "singular": singular_json(&c.singular),
+        "classified": c.classified,
     });
     serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
 }
@@ -103,26 +127,45 @@ fn table(a: &str, b: &str, channel: &str, sweep: &str, c: &Comparison) -> String
         &c.factor_bands,
         &mut out,
     );
-    for (title, p) in [
-        ("best for A (min |A|/|B|)", &c.min_ratio),
-        ("worst for A (max |A|/|B|)", &c.max_ratio),
+    for (title, p, unbounded) in [
+        ("best for A (min |A|/|B|)", &c.min_ratio, false),
+        ("worst for A (max |A|/|B|)", &c.max_ratio, true),
     ] {
-        if let Some(p) = p {
-            // At a zero of A the ratio refines to rounding noise.
-            if p.ratio < 1e-9 {
-                out.push_str(&format!(
-                    "{title}: ~0 (a zero of A) at {} Hz\n",
-                    num(p.frequency_hz, 7)
-                ));
-                continue;
-            }
+        let Some(p) = p else { continue };
+        if p.singular.is_some() {
+            // Every singular point of this kind, from the exact roots.
+            let (value, points): (&str, Vec<String>) = (
+                if unbounded { "unbounded" } else { "0" },
+                c.singular
+                    .iter()
+                    .filter(|s| s.unbounded() == unbounded)
+                    .map(|s| format!("{} Hz ({})", num(s.frequency_hz, 7), s.cause()))
+                    .collect(),
+            );
             out.push_str(&format!(
-                "{title}: {} ({:.2} dB) at {} Hz\n",
+                "{title}: {value} at {}\n",
+                points.join(" and at ")
+            ));
+            continue;
+        }
+        if !c.classified && !(1e-9..=1e9).contains(&p.ratio) {
+            // Without the roots, an extreme this far out is likely a root of the frequency
+            // axis, whose value is rounding; whose root it is, is not known.
+            out.push_str(&format!(
+                "{title}: {} ({:.2} dB) at {} Hz (perhaps a root on the frequency axis: the \
+                 poles and zeros were not computed)\n",
                 num(p.ratio, 5),
                 p.db(),
                 num(p.frequency_hz, 7)
             ));
+            continue;
         }
+        out.push_str(&format!(
+            "{title}: {} ({:.2} dB) at {} Hz\n",
+            num(p.ratio, 5),
+            p.db(),
+            num(p.frequency_hz, 7)
+        ));
     }
     out
 }

@@ -9,8 +9,8 @@ use crate::load::Project;
 use crate::text::{num, table};
 use crate::{Failure, FrfFormat, Metric, StudyArgs};
 use qcar::analysis::{
-    ChannelResponse, EigenError, Extremum, ExtremumKind, SEED_LIMIT, channel_extrema_seeded,
-    oscillatory_hz, poles, zeros,
+    ChannelResponse, ChannelRoots, EigenError, Extremum, ExtremumKind, SEED_LIMIT,
+    channel_extrema_seeded, oscillatory_hz, poles, zeros,
 };
 use qcar::model::Model;
 use rayon::prelude::*;
@@ -142,13 +142,13 @@ fn row(
         Err(EigenError::IdenticallyZero) => Ok(Vec::new()),
         other => other,
     });
-    let mut seeds = Vec::new();
+    let mut seeds = ChannelRoots::default();
     if seeding {
         if let Some(Ok(p)) = &pole_list {
-            seeds.extend(p.iter().map(|p| p.lambda));
+            seeds.poles = Some(p.iter().map(|p| p.lambda).collect());
         }
         if let Some(Ok(z)) = &zero_list {
-            seeds.extend(z.iter().map(|z| z.s));
+            seeds.zeros = Some(z.iter().map(|z| z.s).collect());
         }
     }
     let numerical = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
@@ -197,7 +197,8 @@ fn row(
 }
 
 /// The largest |T| in a band (clipped to the grid): its largest refined peak, or an end
-/// of the band when |T| is larger there.
+/// of the band when |T| is larger there. A singular peak (an undamped pole inside the
+/// band) is the largest, with an infinite magnitude where the poles are known.
 pub fn band_max(
     extrema: &[Extremum],
     channel: &mut ChannelResponse<'_>,
@@ -219,9 +220,10 @@ pub fn band_max(
         .iter()
         .filter(|e| e.kind == ExtremumKind::Peak && (lo..=hi).contains(&e.frequency_hz))
         .copied()
-        .chain(ends)
-        .filter(|e| e.magnitude.is_finite())
-        .max_by(|a, b| a.magnitude.total_cmp(&b.magnitude))
+        .chain(ends.into_iter().filter(|e| e.magnitude.is_finite()))
+        .filter(|e| !e.magnitude.is_nan())
+        // A singular peak first: without the poles its magnitude is what rounding left.
+        .max_by(|a, b| (a.singular.cmp(&b.singular)).then(a.magnitude.total_cmp(&b.magnitude)))
 }
 
 /// `NAME=V1,V2,...` or `NAME=LO..HI:N[:log]` -> the name and each value's expression text.

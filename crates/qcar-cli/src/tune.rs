@@ -125,7 +125,13 @@ fn run_peak(
     let measure = |value: f64| -> Result<f64, TuneError> {
         let model = build(value).map_err(|message| TuneError::Model { value, message })?;
         let (_, top) = peak(&model).map_err(|message| TuneError::Model { value, message })?;
-        Ok(top.map_or(f64::NAN, |e| e.db()))
+        // An undamped pole inside the band: the level is unbounded, not what rounding left.
+        Ok(top.map_or(
+            f64::NAN,
+            |e| {
+                if e.singular { f64::INFINITY } else { e.db() }
+            },
+        ))
     };
     let (value, achieved_db, evaluations) = tune_measure(measure, start, range, target_db)
         .map_err(|e| {
