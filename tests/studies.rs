@@ -684,3 +684,53 @@ fn sweep_band_max_is_unbounded_with_an_undamped_pole_inside() {
         "{doc}"
     );
 }
+
+/// Where |T_lever(r)| = c |T_plain(r)|, with T_lever = (1 - r^2/wz^2) / (1 - r^2/wp^2) and
+/// T_plain = 1 / (1 - r^2): the roots x = r^2 > 0 of (1 - x/xz)(1 - x) = +-c (1 - x/xp).
+fn lever_crossings(c: f64) -> Vec<f64> {
+    let (wp, wz) = lever_pole_zero_hz();
+    let (xp, xz) = (wp * wp, wz * wz);
+    let mut out = Vec::new();
+    for sign in [1.0, -1.0] {
+        // x^2/xz - x (1 + 1/xz) + 1 = sign c (1 - x/xp)
+        let (a, b, c0) = (1.0 / xz, -(1.0 + 1.0 / xz) + sign * c / xp, 1.0 - sign * c);
+        let d = b * b - 4.0 * a * c0;
+        if d >= 0.0 {
+            for x in [(-b - d.sqrt()) / (2.0 * a), (-b + d.sqrt()) / (2.0 * a)] {
+                if x > 0.0 {
+                    out.push(x.sqrt());
+                }
+            }
+        }
+    }
+    out.sort_by(f64::total_cmp);
+    out
+}
+
+#[test]
+fn compare_splits_the_band_at_the_exact_roots() {
+    // On 20 samples no sample sees |A| <= |B| / 2 around the plain pole (r = 1): the band
+    // 0.979 .. 1.097 is found from the pole itself, where the ratio is 0.
+    for points in ["20", "2000"] {
+        let doc = json(&[
+            "compare", LEVER, PLAIN, "--points", points, "--format", "json",
+        ]);
+        for (key, c) in [("better", 1.0), ("factor_bands", 0.5)] {
+            let edges: Vec<f64> = doc[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|b| [f(&b[0]), f(&b[1])])
+                .collect();
+            let exact = lever_crossings(c);
+            assert_eq!(
+                edges.len(),
+                exact.len(),
+                "{points}, {key}: {edges:?} vs {exact:?}"
+            );
+            for (e, x) in edges.iter().zip(&exact) {
+                assert!((e / x - 1.0).abs() < 1e-9, "{points}, {key}: {e} vs {x}");
+            }
+        }
+    }
+}

@@ -579,7 +579,10 @@ mod refine_tests {
         let peaks = refined_extrema(&f, &m, sdof);
         assert_eq!(peaks.len(), 1);
         let exact = (1.0f64 - 0.005).sqrt();
-        assert!((peaks[0].frequency_hz / exact - 1.0).abs() < 1e-7, "{peaks:?}");
+        assert!(
+            (peaks[0].frequency_hz / exact - 1.0).abs() < 1e-7,
+            "{peaks:?}"
+        );
     }
 
     #[test]
