@@ -323,12 +323,22 @@ fn compare_finds_the_papers_bands_and_their_exact_edges() {
     assert_eq!(twice.len(), 2, "{twice:?}");
     assert!(twice[0].lo_hz > 0.97 && twice[0].hi_hz < 1.1, "{twice:?}");
     assert!((twice[1].lo_hz - 1.9).abs() < 0.03 && (twice[1].hi_hz - 3.7).abs() < 0.04);
-    // The best ratio is at the lever's zero, the worst at the top of the sweep.
+    // On the grid alone, the best ratio is at the lever's zero.
     let wz_hz = (1.0f64 / (0.001 * 11.1 * 10.1)).sqrt();
     let best = result.min_ratio.unwrap();
     assert!((best.frequency_hz / wz_hz - 1.0).abs() < 1e-8, "{best:?}");
     assert!(best.ratio < 1e-6);
-    assert_eq!(result.max_ratio.unwrap().frequency_hz, 100.0);
+    // With the exact poles and zeros, both models being undamped: the ratio is unbounded
+    // at the lever's resonance 1 / sqrt(1 + mu alpha^2) Hz and 0 at the plain SDOF's 1 Hz.
+    let exact =
+        qcar::analysis::compare_channels((&lever, 0, 0), (&plain, 0, 0), &grid, 2.0).unwrap();
+    let worst = exact.max_ratio.unwrap();
+    let wp_hz = 1.0 / (1.0f64 + 0.001 * 11.1 * 11.1).sqrt();
+    assert!(worst.ratio.is_infinite(), "{worst:?}");
+    assert!((worst.frequency_hz / wp_hz - 1.0).abs() < 1e-9, "{worst:?}");
+    let best = exact.min_ratio.unwrap();
+    assert_eq!(best.ratio, 0.0, "{best:?}");
+    assert!((best.frequency_hz - 1.0).abs() < 1e-9, "{best:?}");
 }
 
 /// `qcar peaks`' engine on the 5-DOF model in every case, against golden-section search on

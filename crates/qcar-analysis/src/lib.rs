@@ -16,7 +16,9 @@ mod pencil;
 mod solve1d;
 mod tune;
 
-pub use compare::{Band, Comparison, RatioPoint, compare};
+pub use compare::{
+    Band, Comparison, RatioPoint, SingularPoint, compare, compare_channels, compare_with,
+};
 pub use eigen::{
     CANCEL_TOL, DENSE_EIGEN_LIMIT, EigenError, EigenSystem, Mode, NEAR_POLE, NearPair,
     PASSIVITY_TOL, Pole, PoleReport, Zero, ZeroReport, channel, check_regular, dominant_mass,
@@ -29,10 +31,11 @@ pub use frf::{
     output_row,
 };
 pub use peaks::{
-    ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, SEED_LIMIT, channel_extrema,
-    channel_extrema_seeded, find_extrema, refined_extrema, seed_roots,
+    AXIS_TOL, AxisRoot, COINCIDENT, ChannelResponse, ChannelRoots, Extremum, ExtremumKind,
+    REFINE_TOL, SEED_LIMIT, channel_extrema, channel_extrema_seeded, extrema_with_roots,
+    find_extrema, refined_extrema, seed_roots,
 };
-pub use solve1d::{brent_min, brent_root};
+pub use solve1d::{bisect_sign, brent_min, brent_root};
 pub use tune::{
     TUNE_TOL, TuneError, TuneTarget, Tuned, oscillatory_hz, root_frequencies, tune, tune_measure,
 };
