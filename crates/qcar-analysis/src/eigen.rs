@@ -151,7 +151,7 @@ pub struct ZeroReport {
     /// Roots of the numerator that coincide with a pole to round-off
     /// (`|z - p| <= CANCEL_TOL |p|`): a mode the input does not excite or the output does
     /// not see cancels there; neither is a zero or a pole of `T`.
-    pub cancelled: Vec<c64>,
+    pub cancelled: Vec<NearPair>,
     /// Zeros within `NEAR_POLE |p|` of a pole `p` (but not cancelled): a nearly cancelled
     /// pair, whose zero is as sensitive as the separation is small.
     pub near_pole: Vec<NearPair>,
@@ -451,8 +451,11 @@ fn zero_report_in(
             .min_by(|a, b| a.1.total_cmp(&b.1));
         match nearest {
             Some((j, d)) if d <= CANCEL_TOL => {
-                pool.swap_remove(j);
-                cancelled.push(s);
+                cancelled.push(NearPair {
+                    zero: s,
+                    pole: pool.swap_remove(j),
+                    separation: d,
+                });
             }
             Some((j, d)) if d <= NEAR_POLE => {
                 near.push(NearPair {
@@ -468,7 +471,17 @@ fn zero_report_in(
     let mut notes = Vec::new();
     let mut kept = physical_half_zeros(model, red, found, &mut notes);
     kept.extend(std::iter::repeat_n(cx(0.0), at_origin));
-    let cancelled = physical_half_zeros(model, red, cancelled, &mut notes);
+    let upper: Vec<c64> = physical_half_zeros(
+        model,
+        red,
+        cancelled.iter().map(|c| c.zero).collect(),
+        &mut notes,
+    );
+    let mut cancelled: Vec<NearPair> = cancelled
+        .into_iter()
+        .filter(|c| upper.contains(&c.zero))
+        .collect();
+    cancelled.sort_by(|a, b| a.zero.norm().total_cmp(&b.zero.norm()));
     let kept_set = sort_roots(kept);
     let near_pole = near
         .into_iter()
@@ -480,7 +493,7 @@ fn zero_report_in(
         .collect();
     Ok(ZeroReport {
         zeros: kept_set.into_iter().map(|s| Zero { s }).collect(),
-        cancelled: sort_roots(cancelled),
+        cancelled,
         near_pole,
     })
 }

@@ -23,6 +23,9 @@
 //! channel; its invariant zeros come from a deflation of the relative degree one step at
 //! a time (each step a Householder reflection restricted to the nonzeros it touches).
 
+// Index loops here spell out the block formulas of the module docs, row by row.
+#![allow(clippy::needless_range_loop)]
+
 use crate::eigen::EigenError;
 use faer::linalg::solvers::Solve;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;

@@ -52,11 +52,11 @@ pub fn eigen_failure(
     format: DiagnosticFormat,
     e: analysis::EigenError,
 ) -> Failure {
-    if let analysis::EigenError::SingularPencil { coords } = &e {
-        if let Some(d) = singular_diagnostic(&loaded.model, coords) {
-            print_diagnostics(&loaded.sources, &[d], format);
-            return Failure::Invalid;
-        }
+    if let analysis::EigenError::SingularPencil { coords } = &e
+        && let Some(d) = singular_diagnostic(&loaded.model, coords)
+    {
+        print_diagnostics(&loaded.sources, &[d], format);
+        return Failure::Invalid;
     }
     numerical(e)
 }
@@ -98,24 +98,15 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
         TableFormat::Json => {
             let mut doc = zeros_json(output, input, zeros);
             doc["identically_zero"] = identically_zero.into();
-            doc["cancelled"] = report
-                .cancelled
-                .iter()
-                .map(|s| serde_json::json!({ "re": s.re, "im": s.im, "frequency_hz": s.norm() / TAU }))
-                .collect::<Vec<_>>()
-                .into();
-            doc["near_pole"] = report
-                .near_pole
-                .iter()
-                .map(|n| {
-                    serde_json::json!({
-                        "zero": { "re": n.zero.re, "im": n.zero.im, "frequency_hz": n.zero.norm() / TAU },
-                        "pole": { "re": n.pole.re, "im": n.pole.im, "frequency_hz": n.pole.norm() / TAU },
-                        "separation": n.separation,
-                    })
+            let pair = |n: &analysis::NearPair| {
+                serde_json::json!({
+                    "zero": { "re": n.zero.re, "im": n.zero.im, "frequency_hz": n.zero.norm() / TAU },
+                    "pole": { "re": n.pole.re, "im": n.pole.im, "frequency_hz": n.pole.norm() / TAU },
+                    "separation": n.separation,
                 })
-                .collect::<Vec<_>>()
-                .into();
+            };
+            doc["cancelled"] = report.cancelled.iter().map(pair).collect::<Vec<_>>().into();
+            doc["near_pole"] = report.near_pole.iter().map(pair).collect::<Vec<_>>().into();
             crate::emit(&pretty(&doc))
         }
         TableFormat::Table if identically_zero => crate::emit(&format!(
@@ -146,10 +137,16 @@ pub fn zero_notes(report: &ZeroReport, indent: &str) -> String {
         let list: Vec<String> = report
             .cancelled
             .iter()
-            .map(|s| format!("{} Hz", num(s.norm() / TAU, 5)))
+            .map(|n| {
+                format!(
+                    "{} Hz (separation {:.1e})",
+                    num(n.zero.norm() / TAU, 5),
+                    n.separation
+                )
+            })
             .collect();
         out.push_str(&format!(
-            "{indent}cancelled pole-zero pairs (a mode this input does not excite or this output does not see, to within {:.0e}): {}\n",
+            "{indent}cancelled pole-zero pairs (closer than {:.0e}, relative: a mode this input does not excite or this output does not see, or one coupled so weakly that double precision cannot tell): {}\n",
             analysis::CANCEL_TOL,
             list.join(", ")
         ));
