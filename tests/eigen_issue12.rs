@@ -87,7 +87,11 @@ fn massless_coordinates_with_inertia_and_dampers_have_the_true_poles() {
 
 // ---- "Wrong modes at 1,000 DOF" ----------------------------------------------------------
 
+// More than 60 s in the dev profile, with today's code and with the rewrite of 18:48
+// (the test binary is unoptimised): run it with `cargo test --test eigen_issue12 --
+// --ignored`, or in release.
 #[test]
+#[ignore = "slow: 1000 DOF"]
 fn chain_tire_at_1000_dof_has_the_true_lowest_modes() {
     // K - w^2 M of the chain is tridiagonal: a Sturm-count bisection at 40 digits
     // (issue12_refs.py) gives 1.0439122213891509 and 10.659812509920658 Hz. (scipy's dense
