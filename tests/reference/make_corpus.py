@@ -8,7 +8,15 @@ Run by hand (the output is committed; CI does not run this):
 
 It writes random small networks (1..7 free coordinates) as `.qcar` files in
 `tests/data/eigen/`, and next to each one a JSON of reference answers, read by
-`tests/eigen_reference.rs`. Seeded and deterministic.
+`tests/eigen_reference.rs`. Seeded and deterministic. Two families: net_000..149 (any
+element anywhere) and net_150..209 (mostly massless nodes that get their inertia only
+through inerters, levers and `mass ... at` on forms, and carry dampers: issue 12's first
+bullet); then copies of every fifth with all coefficients times 1e-150..1e150
+(`_x1e...`) and of every tenth scaled in time (`_tNN`: masses t^2, dampers t).
+
+    make_corpus.py                 # everything, from scratch (about 25 minutes)
+    make_corpus.py --keep          # only the models whose files are missing
+    make_corpus.py --recheck-frf   # only the cross-check against `qcar frf`
 
 The reference is computed independently of qcar: the script assembles M, C, K itself from
 its own element list with the language's one rule (each element adds
@@ -719,7 +727,7 @@ def match_err(a, b, scale):
 
 
 def check_conditioning(net, base):
-    rng = random.Random(hash(net.name) & 0xFFFF)
+    rng = random.Random(sum(map(ord, net.name)))  # str hash() is salted per process
 
     def perturb():
         return Fr(rng.randint(-1000, 1000), 1000) * Fr(1, 10**12)
