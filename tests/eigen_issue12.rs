@@ -259,13 +259,39 @@ fn zeros_next_to_poles_are_reported_for_every_coupling() {
             -c2 / (2.0 * m2),
             (4.0 * m2 * (k2 + eps) - c2 * c2).sqrt() / (2.0 * m2),
         );
-        let zeros = analysis::zeros(&model, 0, 0).expect("zeros");
-        assert_same_roots(
-            &format!("zeros with eps = {eps:e}"),
-            &[c64::new(-200.0, 0.0), zero],
-            &zs(&zeros),
-            1e-8,
-        );
+        let report = analysis::zero_report(&model, 0, 0).expect("zeros");
+        // The pair's separation is about 8e-6 eps^2 (relative). Down to 1e-13 a double
+        // computation resolves it and the zero must be reported (flagged as a nearly
+        // cancelled pair); below, qcar must say it found a pair that cancels to within
+        // round-off, at the right place, and not drop it silently.
+        let separation = 8.3e-6 * eps * eps;
+        if separation >= 1e-13 {
+            assert_same_roots(
+                &format!("zeros with eps = {eps:e}"),
+                &[c64::new(-200.0, 0.0), zero],
+                &zs(&report.zeros),
+                1e-8,
+            );
+            assert!(
+                report
+                    .near_pole
+                    .iter()
+                    .any(|n| (n.zero - zero).norm() <= 1e-8 * zero.norm()),
+                "eps = {eps:e}: the nearly cancelled pair is not flagged: {report:?}"
+            );
+        } else {
+            let listed = report
+                .zeros
+                .iter()
+                .map(|z| z.s)
+                .chain(report.cancelled.iter().map(|c| c.zero));
+            assert!(
+                listed
+                    .into_iter()
+                    .any(|z| (z - zero).norm() <= 1e-8 * zero.norm()),
+                "eps = {eps:e}: the pair at the zero {zero} is neither a zero nor a cancelled pair: {report:?}"
+            );
+        }
     }
 }
 

@@ -231,10 +231,48 @@ fn sort_roots(roots: Vec<c64>) -> Vec<c64> {
 
 /// Every finite root of `det P(s)` (rad/s, both halves of the plane) and how many are at
 /// the origin (included in the list as exact zeros).
-fn all_roots(red: &Reduced) -> Result<Vec<c64>, EigenError> {
+fn all_roots(model: &Model, red: &Reduced) -> Result<Vec<c64>, EigenError> {
     let (mus, at_origin) = pencil::eigenvalues_with_origin(&red.a, !red.sc.lossy)?;
     let g = red.sc.gamma;
     let mut roots: Vec<c64> = mus.into_iter().map(|m| m * g).collect();
+    // Refined on the sparse pencil itself (the eigen-solver's backward error is relative
+    // to the whole reduced matrix; the refinement's to the root's own neighbourhood).
+    if model.n_free <= REFINE_LIMIT
+        && let Some(sp) = SparsePencil::new(model, &red.sc.d)
+    {
+        let real = !red.sc.lossy;
+        let original = roots.clone();
+        for l in roots.iter_mut() {
+            if l.norm() == 0.0 || (real && l.im < 0.0) {
+                continue;
+            }
+            let r = sp.refine_root(*l);
+            // A real root of a real pencil stays real.
+            *l = if real && l.im == 0.0 {
+                c64::new(r.re, 0.0)
+            } else {
+                r
+            };
+        }
+        if real {
+            // Keep exact conjugate pairs: a lower root mirrors its refined partner.
+            for i in 0..roots.len() {
+                if original[i].im < 0.0 {
+                    let partner =
+                        (0..roots.len())
+                            .filter(|&j| original[j].im > 0.0)
+                            .min_by(|&a, &b| {
+                                (original[a] - original[i].conj())
+                                    .norm()
+                                    .total_cmp(&(original[b] - original[i].conj()).norm())
+                            });
+                    if let Some(j) = partner {
+                        roots[i] = roots[j].conj();
+                    }
+                }
+            }
+        }
+    }
     roots.extend(std::iter::repeat_n(cx(0.0), at_origin));
     Ok(roots)
 }
@@ -260,7 +298,7 @@ pub fn pole_report(model: &Model) -> Result<PoleReport, EigenError> {
         return Ok(PoleReport::default());
     }
     let red = Reduced::new(model)?;
-    let roots = all_roots(&red)?;
+    let roots = all_roots(model, &red)?;
     Ok(poles_from_roots(model, &red, roots))
 }
 
@@ -293,6 +331,9 @@ fn poles_from_roots(model: &Model, red: &Reduced, roots: Vec<c64>) -> PoleReport
     }
     PoleReport { poles: out, notes }
 }
+
+/// Roots are refined on the sparse pencil for models up to this many free coordinates.
+pub const REFINE_LIMIT: usize = 200;
 
 /// How far right of the imaginary axis (relative to `|s|`) a root of a passive network
 /// may fall by round-off before it is reported as a failed passivity check.
@@ -375,7 +416,7 @@ impl<'m> EigenSystem<'m> {
 
     fn roots(&mut self) -> Result<Vec<c64>, EigenError> {
         if self.roots.is_none() {
-            self.roots = Some(all_roots(&self.red)?);
+            self.roots = Some(all_roots(self.model, &self.red)?);
         }
         Ok(self.roots.clone().unwrap_or_default())
     }
@@ -430,27 +471,63 @@ fn zero_report_in(
         .map(|m| m * g)
         .filter(|s| s.norm() > 0.0)
         .collect();
-    // Cancellation: the numerator's roots that are poles too (each pole used once).
+    // The poles, for the cancellation test (each used once below).
     let mut pool = if candidates.is_empty() {
         Vec::new()
     } else {
         if roots_cache.is_none() {
-            *roots_cache = Some(all_roots(red)?);
+            *roots_cache = Some(all_roots(model, red)?);
         }
         roots_cache.clone().unwrap_or_default()
     };
     pool.retain(|p| p.norm() > 0.0);
+    let distance = |s: c64| {
+        pool.iter()
+            .map(|p| (s - p).norm() / p.norm())
+            .fold(f64::INFINITY, f64::min)
+    };
+    // Each candidate refined by Newton's method on T itself (the zero-dynamics matrix
+    // can be much worse conditioned than the zero). Whether Newton settles where T
+    // vanishes tells a zero of T from a cancelled pair: at a pole that cancels, T does
+    // not vanish.
+    let transfer = (model.n_free <= REFINE_LIMIT)
+        .then(|| Transfer::new(model, output, input, &red.sc.d))
+        .flatten();
+    let candidates: Vec<(c64, Option<bool>)> = candidates
+        .into_iter()
+        .map(|z| match &transfer {
+            Some(t) => match t.refine_zero(z, distance(z)) {
+                Some(r) => (
+                    if real && z.im == 0.0 {
+                        c64::new(r.re, 0.0)
+                    } else {
+                        r
+                    },
+                    Some(true),
+                ),
+                None => (z, Some(false)),
+            },
+            None => (z, None),
+        })
+        .collect();
     let mut found = Vec::new();
     let mut cancelled = Vec::new();
     let mut near = Vec::new();
-    for s in candidates {
+    for (s, settled) in candidates {
         let nearest = pool
             .iter()
             .enumerate()
             .map(|(j, p)| (j, (s - p).norm() / p.norm()))
             .min_by(|a, b| a.1.total_cmp(&b.1));
+        // Cancelled: Newton on T did not settle next to a pole, or (without that test, on
+        // large models) the root is a pole to round-off.
+        let cancels = |d: f64| match settled {
+            Some(true) => d <= 1e-15,
+            Some(false) => d <= NEAR_POLE,
+            None => d <= CANCEL_TOL,
+        };
         match nearest {
-            Some((j, d)) if d <= CANCEL_TOL => {
+            Some((j, d)) if cancels(d) => {
                 cancelled.push(NearPair {
                     zero: s,
                     pole: pool.swap_remove(j),
@@ -538,22 +615,40 @@ impl<'m> Transfer<'m> {
     }
 
     fn value(&self, s: c64) -> Option<c64> {
+        let (g, _) = self.numerator_part(s, false)?;
+        let (_, power, factor) =
+            crate::frf::output_row(self.model, &self.model.outputs[self.output]);
+        let mut sp = cx(1.0);
+        for _ in 0..power {
+            sp *= s;
+        }
+        let t = g * factor * sp;
+        (t.re.is_finite() && t.im.is_finite()).then_some(t)
+    }
+
+    /// `g(s) = o . x(s) + o_p` (the output without its factor and power of `s`, whose
+    /// zeros away from the origin are `T`'s) and, if asked, `g'(s)`, from one factorisation:
+    /// `x = P^-1 r`, `x' = P^-1 (r' - P' x)`.
+    fn numerator_part(&self, s: c64, derivative: bool) -> Option<(c64, c64)> {
         let model = self.model;
         let n = model.n_free;
         let d = &self.d;
         let mats = &model.matrices;
         let mut rhs = Mat::<c64>::zeros(n, 1);
+        let mut drhs = Mat::<c64>::zeros(n, 1);
         let inp = &model.inputs[self.input];
         let input_coord = match &inp.kind {
             InputKind::Displacement { coord } => {
                 for t in mats.mass.triplet_iter() {
                     if t.col == *coord && t.row < n {
                         rhs[(t.row, 0)] -= s * s * (*t.val * d[t.row]);
+                        drhs[(t.row, 0)] -= s * (2.0 * *t.val * d[t.row]);
                     }
                 }
                 for t in mats.damping.triplet_iter() {
                     if t.col == *coord && t.row < n {
                         rhs[(t.row, 0)] -= s * (*t.val * d[t.row]);
+                        drhs[(t.row, 0)] -= cx(*t.val * d[t.row]);
                     }
                 }
                 for t in mats.stiffness.triplet_iter() {
@@ -572,22 +667,88 @@ impl<'m> Transfer<'m> {
                 None
             }
         };
-        let y = self.pencil.solve(s, &rhs)?;
-        let (row, power, factor) = crate::frf::output_row(model, &model.outputs[self.output]);
-        let mut t = cx(0.0);
-        for &(i, v) in &row.terms {
-            if i < n {
-                t += y[(i, 0)] * (v * d[i]);
-            } else if Some(i) == input_coord {
-                t += cx(v);
+        let lu = self.pencil.factor(s)?;
+        let y = lu.solve(&rhs);
+        let (row, _, _) = crate::frf::output_row(model, &model.outputs[self.output]);
+        let dot = |y: &Mat<c64>, with_input: bool| {
+            let mut t = cx(0.0);
+            for &(i, v) in &row.terms {
+                if i < n {
+                    t += y[(i, 0)] * (v * d[i]);
+                } else if with_input && Some(i) == input_coord {
+                    t += cx(v);
+                }
+            }
+            t
+        };
+        let g = dot(&y, true);
+        let dg = if derivative {
+            let py = self.pencil.apply_derivative(s, &y);
+            let dy = lu.solve(&(&drhs - &py));
+            dot(&dy, false)
+        } else {
+            cx(0.0)
+        };
+        (g.re.is_finite() && g.im.is_finite() && dg.re.is_finite() && dg.im.is_finite())
+            .then_some((g, dg))
+    }
+
+    /// A zero of `T` refined from `z0` by Newton's method on `g` (exact derivative);
+    /// `None` when the steps do not settle: a root of the numerator where `T` does not
+    /// vanish (a cancelled pole-zero pair) does not attract it.
+    fn refine_zero(&self, z0: c64, delta: f64) -> Option<c64> {
+        // Next to a pole at relative distance `delta`, T is evaluated with a relative error
+        // of about 1e-16 / delta: the tolerances follow.
+        let tol = (1e-9f64).max(1e-15 / delta.max(1e-300)).min(1e-6);
+        let mut z = z0;
+        let mut best: Option<(f64, c64)> = None;
+        for k in 0..8 {
+            let (g, dg) = self.numerator_part(z, true)?;
+            if g.norm() == 0.0 {
+                return Some(z);
+            }
+            if dg.norm() == 0.0 {
+                break;
+            }
+            let step = g / dg;
+            let size = step.norm();
+            if !size.is_finite() || (k == 0 && size > 1e-3 * z0.norm().max(1e-300)) {
+                return None; // T does not vanish near z0
+            }
+            if best.is_some_and(|(b, _)| size > 1e3 * b) {
+                break; // round-off took over
+            }
+            z -= step;
+            if best.is_none_or(|(b, _)| size < b) {
+                best = Some((size, z));
+            }
+            if size <= 1e-15 * z.norm() {
+                break;
             }
         }
-        let mut sp = cx(1.0);
-        for _ in 0..power {
-            sp *= s;
+        // Settled: a step fell below 1e-9 |z| (the attainable accuracy of a zero is
+        // limited by cancellation in T; a cancelled pair never gets that far), and T
+        // really vanishes there: |g| small against |g| a relative 1e-4 away (where T is
+        // round-off all around, Newton's steps are small but mean nothing).
+        let (size, z) = best?;
+        if size > tol * z.norm() {
+            return None;
         }
-        let t = t * factor * sp;
-        (t.re.is_finite() && t.im.is_finite()).then_some(t)
+        let at = self.numerator_part(z, false)?.0.norm();
+        let h = (1e-4f64).min(0.1 * delta) * z.norm();
+        let near = [
+            c64::new(h, 0.0),
+            c64::new(0.0, h),
+            c64::new(-h, 0.0),
+            c64::new(0.0, -h),
+        ]
+        .iter()
+        .filter_map(|d| self.numerator_part(z + d, false))
+        .map(|(g, _)| g.norm())
+        .fold(0.0, f64::max);
+        // A genuine zero dips by orders of magnitude (1e-10 typically, 1e-2 beside a pole
+        // 1e-8 away); at a cancelled pair T is about as large as all around.
+        (at <= 0.1 * near).then_some(z)
     }
 }
 
@@ -868,10 +1029,13 @@ pub fn pole_shapes(model: &Model, poles: &[Pole]) -> Result<Vec<Vec<c64>>, Eigen
 /// The inertial element (mass, lever, inerter) that carries most kinetic energy in a
 /// shape over the free coordinates; `None` if no inertial element moves.
 pub fn dominant_mass(model: &Model, shape: &[c64]) -> Option<usize> {
-    inertial_energies(model, |c| shape[c])
+    let energies = inertial_energies(model, |c| shape[c]);
+    let max = energies.iter().map(|(_, e)| *e).fold(0.0, f64::max);
+    // Symmetric masses tie up to round-off: the first of those within 1e-6 of the
+    // largest, so that the answer does not flip with the last bits of the shape.
+    energies
         .into_iter()
-        .filter(|(_, e)| *e > 0.0)
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .find(|(_, e)| *e > 0.0 && *e >= (1.0 - 1e-6) * max)
         .map(|(i, _)| i)
 }
 

@@ -683,7 +683,7 @@ pub(crate) fn deflate_origin(a: &Mat<c64>) -> Result<(Mat<c64>, usize), EigenErr
         let min_pivot = (0..n)
             .map(|i| u[(i, i)].norm())
             .fold(f64::INFINITY, f64::min);
-        if min_pivot > 1e-11 * norm * (n as f64).sqrt() {
+        if min_pivot > 1e-13 * norm * (n as f64).sqrt() {
             break;
         }
         let svd = a
@@ -724,7 +724,7 @@ pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), Eig
         let min_pivot = (0..n)
             .map(|i| u[(i, i)].abs())
             .fold(f64::INFINITY, f64::min);
-        if min_pivot > 1e-11 * norm * (n as f64).sqrt() {
+        if min_pivot > 1e-13 * norm * (n as f64).sqrt() {
             break;
         }
         let svd = a
@@ -923,12 +923,12 @@ pub(crate) fn siso_zeros(
     let mut c = c.to_vec();
     let norm = |v: &[c64]| v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
     let (bn, cn) = (norm(&b), norm(&c));
-    if bn == 0.0 || cn == 0.0 {
-        // T = D: a nonzero constant has no zeros; zero is identically zero.
-        return Ok((d.norm() > 0.0).then(|| (Vec::new(), 0)));
+    if (bn == 0.0 || cn == 0.0) && d.norm() == 0.0 {
+        return Ok(None); // identically zero
     }
-    // D != 0: zeros = eig(A - B C / D).
-    if d.norm() > MARKOV_TOL * bn * cn {
+    // D != 0: zeros = eig(A - B C / D). With B or C zero these are the eigenvalues of A
+    // (every mode decoupled): they cancel the poles, but count at the origin.
+    if d.norm() > MARKOV_TOL * bn * cn || bn == 0.0 || cn == 0.0 {
         let z = Mat::from_fn(n0, n0, |i, j| a[(i, j)] - b[i] * c[j] / d);
         return eigenvalues_with_origin(&z, real).map(Some);
     }
@@ -1114,8 +1114,21 @@ impl SparsePencil {
         })
     }
 
+    /// `(2 s M + C) x`.
+    pub fn apply_derivative(&self, s: c64, x: &Mat<c64>) -> Mat<c64> {
+        let mut out = Mat::<c64>::zeros(self.n, 1);
+        let col_ptr = self.pattern.col_ptr();
+        let row_idx = self.pattern.row_idx();
+        for j in 0..self.n {
+            for q in col_ptr[j]..col_ptr[j + 1] {
+                out[(row_idx[q], 0)] += (s * (2.0 * self.m[q]) + self.c[q]) * x[(j, 0)];
+            }
+        }
+        out
+    }
+
     /// The sparse LU of `P(s)`.
-    fn factor(&self, s: c64) -> Option<SparseLu<usize, c64>> {
+    pub(crate) fn factor(&self, s: c64) -> Option<SparseLu<usize, c64>> {
         let vals: Vec<c64> = (0..self.m.len())
             .map(|i| s * s * self.m[i] + s * self.c[i] + self.k[i])
             .collect();
@@ -1123,10 +1136,66 @@ impl SparsePencil {
         SparseLu::try_new_with_symbolic(self.symbolic.clone(), a).ok()
     }
 
-    /// `P(s)^-1 rhs` (columns), `None` where `P(s)` is singular or the result not finite.
-    pub fn solve(&self, s: c64, rhs: &Mat<c64>) -> Option<Mat<c64>> {
-        let x = self.factor(s)?.solve(rhs);
-        check_finite(&x).then_some(x)
+    /// `x^T P(s) x` and `x^T P'(s) x` (the bilinear form, not Hermitian: `P` is
+    /// complex symmetric, so `x^T` is its left eigenvector where `x` is the right one).
+    fn forms(&self, s: c64, x: &[c64]) -> (c64, c64) {
+        let col_ptr = self.pattern.col_ptr();
+        let row_idx = self.pattern.row_idx();
+        let (mut p, mut dp) = (cx(0.0), cx(0.0));
+        for j in 0..self.n {
+            for q in col_ptr[j]..col_ptr[j + 1] {
+                let w = x[row_idx[q]] * x[j];
+                p += (s * s * self.m[q] + s * self.c[q] + self.k[q]) * w;
+                dp += (s * (2.0 * self.m[q]) + self.c[q]) * w;
+            }
+        }
+        (p, dp)
+    }
+
+    /// A root of `det P` refined from `s0` by the two-sided Rayleigh iteration
+    /// `s <- s - x^T P(s) x / x^T P'(s) x` with `x` from inverse iteration at `s` (cubic
+    /// convergence for a simple root); `s0` itself when the steps do not settle.
+    pub fn refine_root(&self, s0: c64) -> c64 {
+        let n = self.n;
+        let mut s = s0;
+        let mut last = f64::INFINITY;
+        for _ in 0..4 {
+            let shift = s * c64::new(1.0, 1e-13) + c64::new(1e-300, 0.0);
+            let Some(lu) = self.factor(shift) else {
+                return s;
+            };
+            let b = Mat::from_fn(n, 1, |i, _| {
+                c64::new(1.0 + 0.37 * ((i * 7919) % 13) as f64, 0.1 * i as f64)
+            });
+            let mut x = lu.solve(&b);
+            x = lu.solve(&x);
+            if !check_finite(&x) {
+                return s;
+            }
+            let peak = (0..n).map(|i| x[(i, 0)].norm()).fold(0.0, f64::max);
+            if !(peak > 0.0 && peak.is_finite()) {
+                return s;
+            }
+            let xv: Vec<c64> = (0..n).map(|i| x[(i, 0)] / peak).collect();
+            let (p, dp) = self.forms(s, &xv);
+            if dp.norm() == 0.0 {
+                return s;
+            }
+            let step = p / dp;
+            if !(step.re.is_finite() && step.im.is_finite()) {
+                return s;
+            }
+            let size = step.norm();
+            if size > 1e-4 * s0.norm().max(1e-300) || size > last {
+                return if last.is_finite() { s } else { s0 };
+            }
+            s -= step;
+            last = size;
+            if size <= 1e-16 * s.norm() {
+                break;
+            }
+        }
+        s
     }
 
     /// `x^H M x`, `x^H C x`, `x^H Re(K) x`.
