@@ -10,6 +10,7 @@ mod band;
 mod compare;
 mod eigen;
 mod frf;
+mod lowest;
 mod ordering;
 mod peaks;
 mod solve1d;
@@ -25,6 +26,7 @@ pub use frf::{
     SweepOptions, SweepSystem, SweepWorkspace, frequency_response, frequency_response_with,
     output_row,
 };
+pub use lowest::{ANALYZE_LOWEST, LowestPoles, lowest_modes, lowest_poles};
 pub use peaks::{
     ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, SEED_LIMIT, channel_extrema,
     channel_extrema_seeded, find_extrema, refined_extrema, seed_roots,

@@ -92,19 +92,11 @@ pub fn report(model: &Model) -> Result<String, Failure> {
     out.push_str(&format!("sweep {}\n", model.sweep));
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
-    out.push_str("\npoles (one of each pair, Im >= 0)\n");
-    let poles = qcar::analysis::poles(model);
-    match &poles {
-        Ok(poles) => out.push_str(
-            &crate::eigen::poles_table(model, poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
-        ),
-        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
-    }
-    out.push_str("\nundamped modes\n");
-    match qcar::analysis::modes(model) {
-        Ok(modes) => out.push_str(&crate::eigen::modes_table(model, &modes)),
-        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
-    }
+    let poles = if model.n_free > qcar::analysis::DENSE_EIGEN_LIMIT {
+        crate::lowest::analyze_sections(model, &mut out)
+    } else {
+        dense_sections(model, &mut out)
+    };
 
     let frf = crate::frf::compute(model, &model.sweep)?;
     for r in &frf.responses {
@@ -183,4 +175,25 @@ fn count(n: usize, noun: &str) -> String {
     } else {
         format!("{n} {noun}s")
     }
+}
+
+/// The poles and modes sections by the dense solvers.
+fn dense_sections(
+    model: &Model,
+    out: &mut String,
+) -> Result<Vec<qcar::analysis::Pole>, qcar::analysis::EigenError> {
+    out.push_str("\npoles (one of each pair, Im >= 0)\n");
+    let poles = qcar::analysis::poles(model);
+    match &poles {
+        Ok(poles) => out.push_str(
+            &crate::eigen::poles_table(model, poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
+        ),
+        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+    }
+    out.push_str("\nundamped modes\n");
+    match qcar::analysis::modes(model) {
+        Ok(modes) => out.push_str(&crate::eigen::modes_table(model, &modes)),
+        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+    }
+    poles
 }

@@ -8,7 +8,7 @@ use qcar::analysis::{self, Mode, Pole, Zero};
 use qcar::model::Model;
 use std::f64::consts::TAU;
 
-fn numerical(e: analysis::EigenError) -> Failure {
+pub fn numerical(e: analysis::EigenError) -> Failure {
     match e {
         analysis::EigenError::UnknownChannel(m) => Failure::Usage(m),
         other => Failure::Numerical(other.to_string()),
@@ -16,6 +16,9 @@ fn numerical(e: analysis::EigenError) -> Failure {
 }
 
 pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
+    if let Some(k) = args.lowest {
+        return crate::lowest::run_poles(args, k);
+    }
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let poles = analysis::poles(model).map_err(numerical)?;
@@ -55,6 +58,9 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
 }
 
 pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
+    if let Some(k) = args.lowest {
+        return crate::lowest::run_modes(args, k);
+    }
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let modes = analysis::modes(model).map_err(numerical)?;

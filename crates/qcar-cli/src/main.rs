@@ -11,6 +11,7 @@ mod eigen;
 mod freq;
 mod frf;
 mod load;
+mod lowest;
 mod matrices;
 mod peaks;
 mod plot;
@@ -301,6 +302,10 @@ pub struct EigenArgs {
     pub model: ModelArgs,
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
+    /// Only the K of smallest |s| (poles) or lowest frequency (modes), by a sparse
+    /// shift-invert Krylov method: any model size.
+    #[arg(long, value_name = "K")]
+    pub lowest: Option<usize>,
 }
 
 #[derive(Args, Debug)]
