@@ -271,24 +271,27 @@ fn symmetric_krylov_schur(
 
     // A start vector in range(op), B-normalised; `None` if op has nothing left outside
     // the first `j` basis vectors.
+    // The random vector is taken out of the basis before `op` is applied, so that the
+    // directions found already (which `op` may stretch by many decades) do not swamp it.
     let fresh = |v: &Mat<f64>, j: usize, seed: u64, w: &mut Vec<f64>, bw: &mut Vec<f64>| {
-        let r = random_vector(n, seed);
-        op(&r, w);
+        let mut x = random_vector(n, seed);
+        let orth = |x: &mut Vec<f64>, bx: &mut Vec<f64>| {
+            for _ in 0..2 {
+                if j > 0 {
+                    b(x, bx);
+                    let mut total = vec![0.0; j];
+                    project_out(v.subcols(0, j), x, bx, &mut total);
+                }
+            }
+        };
+        orth(&mut x, bw);
+        op(&x, w);
         b(w, bw);
         let before = dot(w, bw).max(0.0).sqrt();
-        for _ in 0..2 {
-            if j > 0 {
-                b(w, bw);
-                let coef = v.subcols(0, j).transpose() * col(bw);
-                let proj = v.subcols(0, j) * &coef;
-                w.iter_mut()
-                    .enumerate()
-                    .for_each(|(i, x)| *x -= proj[(i, 0)]);
-            }
-        }
+        orth(w, bw);
         b(w, bw);
         let norm = dot(w, bw).max(0.0).sqrt();
-        (norm > 1e-8 * before && norm > 0.0).then_some(norm)
+        (norm.is_finite() && norm > 1e-8 * before && norm > 0.0).then_some(norm)
     };
 
     match fresh(&v, 0, seed, &mut w, &mut bw) {
@@ -402,31 +405,41 @@ fn general_krylov_schur(
 
     // Applied three times to a random vector, so that the start has no components along
     // the nilpotent part (the infinite eigenvalues of index up to 3).
-    let fresh = |v: &Mat<c64>, j: usize, seed: u64, w: &mut Vec<c64>| {
-        let r = random_vector(n, seed);
-        let mut x: Vec<c64> = r.iter().map(|&a| c64::new(a, 0.0)).collect();
+    // Applied three times to a random vector, so that the start has no components along
+    // the nilpotent part (the infinite eigenvalues of index up to 3); taken out of the
+    // basis before each application, so that the directions found already do not swamp it.
+    let fresh = |v: &Mat<c64>, j: usize, seed: u64, w: &mut Vec<c64>, scale: f64| {
+        let mut x: Vec<c64> = random_vector(n, seed)
+            .into_iter()
+            .map(|a| c64::new(a, 0.0))
+            .collect();
+        let orth = |x: &mut Vec<c64>| {
+            for _ in 0..2 {
+                if j > 0 {
+                    let mut total = vec![c64::new(0.0, 0.0); j];
+                    project_out_c(v.subcols(0, j), x, &mut total);
+                }
+            }
+        };
+        let mut last = 0.0;
         for _ in 0..3 {
+            orth(&mut x);
             op(&x, w);
+            let before = norm(w);
+            orth(w);
             let s = norm(w);
             if !(s.is_finite() && s > 0.0) {
                 return None;
             }
+            last = s / before.max(scale);
             x.iter_mut().zip(w.iter()).for_each(|(a, b)| *a = b / s);
         }
         w.copy_from_slice(&x);
-        for _ in 0..2 {
-            if j > 0 {
-                let coef = v.subcols(0, j).adjoint() * col_c(w);
-                let proj = v.subcols(0, j) * &coef;
-                w.iter_mut()
-                    .enumerate()
-                    .for_each(|(i, x)| *x -= proj[(i, 0)]);
-            }
-        }
-        let s = norm(w);
-        (s > 1e-8).then_some(s)
+        // Nothing left outside the basis: what op leaves is round-off of its largest
+        // eigenvalues (`scale`, the largest entry of H so far).
+        (last > 1e-13).then_some(1.0)
     };
-    match fresh(&v, 0, seed, &mut w) {
+    match fresh(&v, 0, seed, &mut w, 0.0) {
         Some(s) => (0..n).for_each(|i| v[(i, 0)] = w[i] / s),
         None => {
             return Ok(Converged {
@@ -457,7 +470,11 @@ fn general_krylov_schur(
             } else {
                 seed += 1;
                 h[(j + 1, j)] = c64::new(0.0, 0.0);
-                match fresh(&v, j + 1, seed, &mut w) {
+                let scale = (0..=j)
+                    .flat_map(|c| (0..=c + 1).map(move |r| (r, c)))
+                    .map(|(r, c)| h[(r, c)].norm())
+                    .fold(0.0, f64::max);
+                match fresh(&v, j + 1, seed, &mut w, scale) {
                     Some(s) => (0..n).for_each(|i| v[(i, j + 1)] = w[i] / s),
                     None => {
                         size = j + 1;
@@ -860,8 +877,12 @@ pub fn lowest_poles(model: &Model, count: usize) -> Result<LowestPoles, EigenErr
     let mut sigma = c64::new(0.0, 0.0);
     let mut factored = lu_of(sigma).ok().filter(|(z, lu)| factor_usable(z, lu));
     if factored.is_none() {
-        // K_ff singular (a floating part): a tiny shift off both axes.
-        sigma = c64::from_polar(1e-8 * gamma, 1.0);
+        // K_ff singular (a floating part): a shift off both axes, small against the root
+        // scale. Not tinier: the defective rigid-body roots make |OP| grow like
+        // 1 / |sigma|^2, and the round-off of its largest directions must not swamp the
+        // others. Roots are then found by distance from sigma; the ones within reach of
+        // the origin are checked below.
+        sigma = c64::from_polar(1e-2 * gamma, 1.0);
         factored = Some(lu_of(sigma)?);
     }
     let (_, lu) = factored.expect("factored above");
@@ -879,50 +900,77 @@ pub fn lowest_poles(model: &Model, count: usize) -> Result<LowestPoles, EigenErr
             y2[i] = a[i] + sigma * y1[i];
         }
     };
-    let found = general_krylov_schur(2 * n, nev, &op)?;
     let max_loss = model
         .elements
         .iter()
         .map(|e| e.loss.abs())
         .fold(0.0, f64::max);
-    let mut roots: Vec<(c64, Vec<c64>)> = Vec::new();
-    let mut worst: f64 = 0.0;
-    for (j, &theta) in found.theta.iter().enumerate() {
-        let mut s = sigma + c64::new(1.0, 0.0) / theta;
-        if sigma.norm() > 0.0 && s.norm() <= 1e-6 * sigma.norm() {
-            s = c64::new(0.0, 0.0);
+    let mut nev = 2 * count + 4;
+    let mut kept = loop {
+        let found = general_krylov_schur(2 * n, nev, &op)?;
+        let mut roots: Vec<(c64, Vec<c64>)> = Vec::new();
+        let mut worst: f64 = 0.0;
+        for (j, &theta) in found.theta.iter().enumerate() {
+            let mut s = sigma + c64::new(1.0, 0.0) / theta;
+            // With K_ff singular, the rigid-body roots at 0 are defective (a free mass has
+            // s^2 m = 0): any backward-stable solver returns them split by ~sqrt(eps) of the
+            // root scale, so roots that near the origin are the origin.
+            if sigma.norm() > 0.0 && s.norm() <= 1e-6 * gamma {
+                s = c64::new(0.0, 0.0);
+            }
+            let x: Vec<c64> = found.vectors.col_as_slice(j)[..n].to_vec();
+            if s != c64::new(0.0, 0.0) {
+                s = polish(&sys, &x, s);
+            }
+            // The residual of the quadratic problem, relative to its terms.
+            let mut zx = vec![c64::new(0.0, 0.0); n];
+            mul_add_c(&sys.k, &x, &mut zx);
+            mul_add_real_c(c, s, &x, &mut zx);
+            mul_add_real_c(m, s * s, &x, &mut zx);
+            let xn = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+            let res = zx.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+            let size = (nk + s.norm() * nc + s.norm_sqr() * nm) * xn;
+            if size > 0.0 {
+                worst = worst.max(res / size);
+            }
+            roots.push((s, x));
         }
-        let x: Vec<c64> = found.vectors.col_as_slice(j)[..n].to_vec();
-        // The residual of the quadratic problem, relative to its terms.
-        let mut zx = vec![c64::new(0.0, 0.0); n];
-        mul_add_c(&sys.k, &x, &mut zx);
-        mul_add_real_c(c, s, &x, &mut zx);
-        mul_add_real_c(m, s * s, &x, &mut zx);
-        let xn = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-        let res = zx.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-        let size = (nk + s.norm() * nc + s.norm_sqr() * nm) * xn;
-        if size > 0.0 {
-            worst = worst.max(res / size);
+        if worst > 1e-8 {
+            return Err(EigenError::NoConvergence(format!(
+                "shift-invert Arnoldi: relative residual {worst:.1e} of the lowest poles"
+            )));
         }
-        roots.push((s, x));
-    }
-    if worst > 1e-8 {
-        return Err(EigenError::NoConvergence(format!(
-            "shift-invert Arnoldi: relative residual {worst:.1e} of the lowest poles"
-        )));
-    }
-    let tol = 1e-9 + max_loss;
-    let mut kept: Vec<(c64, Vec<c64>)> = roots
-        .into_iter()
-        .filter(|(s, _)| s.im >= -tol * s.norm())
-        .map(|(s, x)| (tidy_root(s), x))
-        .collect();
-    kept.sort_by(|(a, _), (b, _)| {
-        a.norm()
-            .total_cmp(&b.norm())
-            .then(a.im.total_cmp(&b.im))
-            .then(a.re.total_cmp(&b.re))
-    });
+        let tol = 1e-9 + max_loss;
+        let mut kept: Vec<(c64, Vec<c64>)> = roots
+            .into_iter()
+            .filter(|(s, _)| s.im >= -tol * s.norm())
+            .map(|(s, x)| (tidy_root(s), x))
+            .collect();
+        kept.sort_by(|(a, _), (b, _)| {
+            a.norm()
+                .total_cmp(&b.norm())
+                .then(a.im.total_cmp(&b.im))
+                .then(a.re.total_cmp(&b.re))
+        });
+        // Every root with |s| <= reach is among those found (the nev nearest sigma);
+        // fewer than nev found means every finite one was.
+        let complete = found.theta.len() < nev;
+        let reach = found
+            .theta
+            .iter()
+            .map(|t| (c64::new(1.0, 0.0) / t).norm())
+            .fold(0.0, f64::max)
+            - sigma.norm();
+        if complete || (kept.len() >= count && kept[count - 1].0.norm() <= reach) {
+            break kept;
+        }
+        nev *= 2;
+        if basis_size(nev, 2 * n).is_none() {
+            return Err(EigenError::NoConvergence(format!(
+                "shift-invert Arnoldi: the {count} poles nearest 0 are not within reach of the shift {sigma}"
+            )));
+        }
+    };
     kept.truncate(count);
     let mut poles = Vec::with_capacity(kept.len());
     let mut shapes = Vec::with_capacity(kept.len());
@@ -943,6 +991,44 @@ pub fn lowest_poles(model: &Model, count: usize) -> Result<LowestPoles, EigenErr
         shapes,
         shift: sigma,
     })
+}
+
+/// `x^T Z(s) x`, and its derivative `x^T (2 s M + C) x`.
+fn bilinear(sys: &SparseFree, x: &[c64], s: c64) -> (c64, c64) {
+    let n = sys.n;
+    let zero = c64::new(0.0, 0.0);
+    let (mut kx, mut cx, mut mx) = (vec![zero; n], vec![zero; n], vec![zero; n]);
+    mul_add_c(&sys.k, x, &mut kx);
+    mul_add_real_c(&sys.c, c64::new(1.0, 0.0), x, &mut cx);
+    mul_add_real_c(&sys.m, c64::new(1.0, 0.0), x, &mut mx);
+    let dot = |a: &[c64]| -> c64 { x.iter().zip(a).map(|(p, q)| p * q).sum() };
+    let (xk, xc, xm) = (dot(&kx), dot(&cx), dot(&mx));
+    (xk + s * xc + s * s * xm, xc + s * xm * 2.0)
+}
+
+/// Newton on the two-sided Rayleigh functional `x^T Z(s) x = 0`. `Z` is complex
+/// symmetric (`M`, `C`, `K` symmetric, `K` complex with loss), so `x^T` is the left
+/// eigenvector, and the root it gives is off by the square of the error in `x`: it
+/// sharpens the Ritz value, whose error is linear in it for a non-normal operator.
+fn polish(sys: &SparseFree, x: &[c64], s0: c64) -> c64 {
+    let mut s = s0;
+    for _ in 0..3 {
+        let (f, df) = bilinear(sys, x, s);
+        if df.norm() == 0.0 || !(f / df).norm().is_finite() {
+            return s0;
+        }
+        let step = f / df;
+        s -= step;
+        if step.norm() <= 1e-15 * s.norm() {
+            break;
+        }
+    }
+    // A step that runs off (a poor vector) keeps the Ritz value.
+    if (s - s0).norm() <= 1e-6 * s0.norm() {
+        s
+    } else {
+        s0
+    }
 }
 
 /// Near-real roots made real and near-imaginary ones imaginary, as `poles` prints them.
