@@ -19,7 +19,17 @@ fn pretty(v: &serde_json::Value) -> String {
     serde_json::to_string_pretty(v).expect("JSON values serialise") + "\n"
 }
 
+fn check_count(k: usize) -> Result<(), Failure> {
+    if k == 0 {
+        return Err(Failure::Usage(
+            "--lowest needs a count of at least 1".into(),
+        ));
+    }
+    Ok(())
+}
+
 pub fn run_poles(args: &EigenArgs, k: usize) -> Result<(), Failure> {
+    check_count(k)?;
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let found = analysis::lowest_poles(model, k).map_err(numerical)?;
@@ -39,6 +49,7 @@ pub fn run_poles(args: &EigenArgs, k: usize) -> Result<(), Failure> {
 }
 
 pub fn run_modes(args: &EigenArgs, k: usize) -> Result<(), Failure> {
+    check_count(k)?;
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let modes = analysis::lowest_modes(model, k).map_err(numerical)?;
