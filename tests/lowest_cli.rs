@@ -80,6 +80,7 @@ fn analyze_above_the_dense_limit_reports_the_lowest_and_says_so() {
         let rows = section
             .lines()
             .filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+            .filter(|l| !l.contains("free coordinates"))
             .count();
         assert_eq!(rows, 10, "{section}");
     }
