@@ -1,7 +1,8 @@
 //! Analyses of a compiled model: frequency response (a banded LU under a
 //! bandwidth-reducing order, or faer's sparse LU with one symbolic factorisation, the
 //! frequencies split across threads), poles, zeros and modes (dense, faer's QZ and self-adjoint
-//! eigen-solvers), and the peaks and notches of a response.
+//! eigen-solvers), the lowest modes and poles of a model of any size (sparse shift-invert
+//! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response.
 //!
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
