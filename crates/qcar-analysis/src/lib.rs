@@ -1,7 +1,8 @@
 //! Analyses of a compiled model: frequency response (a banded LU under a
 //! bandwidth-reducing order, or faer's sparse LU with one symbolic factorisation, the
 //! frequencies split across threads), poles, zeros and modes (dense, faer's QZ and self-adjoint
-//! eigen-solvers), and the peaks and notches of a response.
+//! eigen-solvers), the lowest modes and poles of a model of any size (sparse shift-invert
+//! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response.
 //!
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
@@ -10,6 +11,7 @@ mod band;
 mod compare;
 mod eigen;
 mod frf;
+mod lowest;
 mod ordering;
 mod peaks;
 mod pencil;
@@ -30,6 +32,7 @@ pub use frf::{
     SweepOptions, SweepSystem, SweepWorkspace, frequency_response, frequency_response_with,
     output_row,
 };
+pub use lowest::{ANALYZE_LOWEST, LowestPoles, lowest_modes, lowest_poles};
 pub use peaks::{
     AXIS_TOL, AxisRoot, COINCIDENT, ChannelResponse, ChannelRoots, Extremum, ExtremumKind,
     REFINE_TOL, SEED_LIMIT, channel_extrema, channel_extrema_seeded, extrema_with_roots,

@@ -101,30 +101,13 @@ pub fn report(model: &Model) -> Result<String, Failure> {
     out.push_str(&format!("sweep {}\n", model.sweep));
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
-    out.push_str("\npoles (one of each pair, Im >= 0)\n");
     // One reduction and one eigen-solution serve the poles and every channel's zeros.
     let mut system = qcar::analysis::EigenSystem::new(model);
-    let report = match &mut system {
-        Ok(sys) => sys.pole_report(),
-        Err(e) => Err(e.clone()),
+    let poles = if model.n_free > qcar::analysis::DENSE_EIGEN_LIMIT {
+        crate::lowest::analyze_sections(model, &mut out)
+    } else {
+        dense_sections(model, &mut system, &mut out)
     };
-    let poles = report.map(|r| {
-        for n in &r.notes {
-            out.push_str(&format!("  note: {n}\n"));
-        }
-        r.poles
-    });
-    match &poles {
-        Ok(poles) => out.push_str(
-            &crate::eigen::poles_table(model, poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
-        ),
-        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
-    }
-    out.push_str("\nundamped modes\n");
-    match qcar::analysis::modes(model) {
-        Ok(modes) => out.push_str(&crate::eigen::modes_table(model, &modes)),
-        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
-    }
 
     let frf = crate::frf::compute(model, &model.sweep)?;
     for r in &frf.responses {
@@ -215,4 +198,35 @@ fn count(n: usize, noun: &str) -> String {
     } else {
         format!("{n} {noun}s")
     }
+}
+
+/// The poles and modes sections by the dense solvers.
+fn dense_sections(
+    model: &Model,
+    system: &mut Result<qcar::analysis::EigenSystem<'_>, qcar::analysis::EigenError>,
+    out: &mut String,
+) -> Result<Vec<qcar::analysis::Pole>, qcar::analysis::EigenError> {
+    out.push_str("\npoles (one of each pair, Im >= 0)\n");
+    let report = match system {
+        Ok(sys) => sys.pole_report(),
+        Err(e) => Err(e.clone()),
+    };
+    let poles = report.map(|r| {
+        for n in &r.notes {
+            out.push_str(&format!("  note: {n}\n"));
+        }
+        r.poles
+    });
+    match &poles {
+        Ok(poles) => out.push_str(
+            &crate::eigen::poles_table(model, poles).unwrap_or_else(|_| "  (no shapes)\n".into()),
+        ),
+        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+    }
+    out.push_str("\nundamped modes\n");
+    match qcar::analysis::modes(model) {
+        Ok(modes) => out.push_str(&crate::eigen::modes_table(model, &modes)),
+        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+    }
+    poles
 }

@@ -10,7 +10,7 @@ use qcar::model::Model;
 use qcar::syntax::Diagnostic;
 use std::f64::consts::TAU;
 
-fn numerical(e: analysis::EigenError) -> Failure {
+pub fn numerical(e: analysis::EigenError) -> Failure {
     match e {
         analysis::EigenError::UnknownChannel(m) => Failure::Usage(m),
         other => Failure::Numerical(other.to_string()),
@@ -68,6 +68,9 @@ fn warn(notes: &[String]) {
 }
 
 pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
+    if let Some(k) = args.lowest {
+        return crate::lowest::run_poles(args, k);
+    }
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let report = analysis::pole_report(model)
@@ -155,6 +158,9 @@ pub fn zero_notes(report: &ZeroReport, indent: &str) -> String {
 }
 
 pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
+    if let Some(k) = args.lowest {
+        return crate::lowest::run_modes(args, k);
+    }
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let modes = analysis::modes(model)
