@@ -43,7 +43,37 @@ pub struct FrequencyResponse {
     pub responses: Vec<Response>,
     /// Frequencies (Hz) at which `Z_ff` was singular; the responses there are NaN.
     pub singular_hz: Vec<f64>,
+    /// Frequencies where iterative refinement could not bring the responses to
+    /// [`ACCURACY_TARGET`], with the estimated relative error there (largest over the
+    /// responses): the problem is too ill-conditioned at that frequency for double
+    /// precision. Empty where every response met the target.
+    pub inaccurate: Vec<Inaccurate>,
 }
+
+/// A frequency where the responses may be less accurate than [`ACCURACY_TARGET`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inaccurate {
+    pub frequency_hz: f64,
+    /// The estimated relative error of the worst response there.
+    pub relative_error: f64,
+}
+
+/// The relative accuracy every response is refined towards; a frequency whose estimated
+/// error stays above it is reported in [`FrequencyResponse::inaccurate`].
+pub const ACCURACY_TARGET: f64 = 1e-12;
+
+/// Refinement stops once the last correction changes no response by more than this.
+const REFINED: f64 = 4.0 * f64::EPSILON;
+
+/// At most this many refinement steps per frequency (each gains about
+/// `-log10(eps * cond)` digits; three reach the target from a condition number of 1e10).
+const MAX_REFINEMENT_STEPS: usize = 3;
+
+/// A chain whose assembled diagonal hides an element contribution smaller than this
+/// fraction of the entry (a stiff spring beside a soft one, a heavy mass beside a light
+/// one) leaves the unrefined tridiagonal fast path for the refined band LU: rounding the
+/// sum has then already lost `log10(1/SPREAD_LIMIT)` digits of that element.
+pub const SPREAD_LIMIT: f64 = 1e-3;
 
 impl FrequencyResponse {
     pub fn response(&self, output: &str, input: &str) -> Option<&Response> {
@@ -174,6 +204,49 @@ pub struct SweepSystem<'m> {
     /// The coordinate each input prescribes (`None` for a force input).
     input_coord: Vec<Option<usize>>,
     outputs: Vec<OutputEval>,
+    /// The equilibration: the engine solves `(D Z D) y = D b / rho_j` for `y` with `D`
+    /// a diagonal of powers of two, one per free coordinate (engine order), and `x =
+    /// rho_j D y` (see [`equilibration`]).
+    scale: Vec<f64>,
+    /// `rho_j`, one per input (a power of two).
+    rho: Vec<f64>,
+    /// The element forms in the engine's scaled variables, for the refinement's residual;
+    /// `None` where the sweep does not refine (the fast tridiagonal path).
+    refiner: Option<Refiner>,
+    /// Whether the tridiagonal fast path (no stored `L`, no refinement) is used.
+    fast_tridiagonal: bool,
+}
+
+/// One element in the engine's scaled variables: its terms are
+/// `Refiner::terms[start..end]`.
+#[derive(Debug)]
+struct ResidualElement {
+    matrix: MatrixKind,
+    coefficient: f64,
+    /// `coefficient * loss` for a spring.
+    coefficient_loss: f64,
+    start: usize,
+    end: usize,
+}
+
+/// Where a term of a scaled element form sits.
+#[derive(Debug, Clone, Copy)]
+enum Term {
+    /// A free coordinate: its row in the engine's order.
+    Free(usize),
+    /// A prescribed coordinate (index into `Model::coords`).
+    Prescribed(usize),
+}
+
+/// What the accurate residual `r = D b / rho - (D Z D) y` needs: every element as
+/// `z_e d'_e d'_e^T` with the scaled form `d'_e = D d_e`, and each force input's scaled
+/// load.
+#[derive(Debug)]
+struct Refiner {
+    elements: Vec<ResidualElement>,
+    terms: Vec<(Term, f64)>,
+    /// Per input: the rows (engine order) and values of `D f / rho_j` for a force input.
+    loads: Vec<Vec<(usize, f64)>>,
 }
 
 /// The buffers one frequency needs: the factor storage, pivots and solutions. One per
@@ -187,6 +260,22 @@ pub struct SweepWorkspace {
     stack: MemBuffer,
     /// The solutions, one column of `n_free` per input, in the engine's order.
     x: Vec<c64>,
+    /// The refinement's residuals and corrections (same layout as `x`), and one column
+    /// of double-double accumulators.
+    residual: Vec<c64>,
+    accumulator: Vec<CDd>,
+    /// The estimated relative error of the last frequency solved (0 where the sweep does
+    /// not refine).
+    error: f64,
+}
+
+impl SweepWorkspace {
+    /// The estimated relative error of the responses of the last frequency solved with
+    /// this workspace (the last refinement step's relative change; 0 where the sweep
+    /// does not refine).
+    pub fn error(&self) -> f64 {
+        self.error
+    }
 }
 
 impl std::fmt::Debug for SweepWorkspace {
@@ -211,6 +300,8 @@ impl<'m> SweepSystem<'m> {
     pub fn with_solver(model: &'m Model, solver: Solver) -> Result<Self, FrfError> {
         let nf = model.n_free;
         let pattern = free_pattern(model)?;
+        // `D` over every coordinate, in the model's order.
+        let coord_scale = equilibration(model);
         let (engine, order) = if nf == 0 {
             (Engine::Empty, Vec::new())
         } else {
@@ -228,7 +319,8 @@ impl<'m> SweepSystem<'m> {
                 let shape = BandShape { n: nf, kl, ku };
                 let narrow = nf <= SMALL_MODEL
                     || shape.len() <= BAND_FILL_LIMIT.saturating_mul(row_idx.len());
-                (solver == Solver::Banded || narrow).then(|| band_values(model, shape, &inverse))
+                (solver == Solver::Banded || narrow)
+                    .then(|| band_values(model, shape, &inverse, &coord_scale))
             });
             match (banded, order) {
                 (Some(band), Some(order)) => (Engine::Band(band), order),
@@ -238,9 +330,9 @@ impl<'m> SweepSystem<'m> {
                             .map_err(factorisation_error)?;
                     let m = &model.matrices;
                     let sparse = Sparse {
-                        mass: align(&pattern, m.mass.as_ref()),
-                        damping: align(&pattern, m.damping.as_ref()),
-                        stiffness: align(&pattern, m.stiffness.as_ref()),
+                        mass: align(&pattern, m.mass.as_ref(), &coord_scale),
+                        damping: align(&pattern, m.damping.as_ref(), &coord_scale),
+                        stiffness: align(&pattern, m.stiffness.as_ref(), &coord_scale),
                         pattern,
                         symbolic,
                     };
@@ -249,10 +341,16 @@ impl<'m> SweepSystem<'m> {
             }
         };
         let inverse = invert(&order);
+        let rho: Vec<f64> = model
+            .inputs
+            .iter()
+            .map(|input| input_scale(&input.kind, &coord_scale))
+            .collect();
         let rhs = model
             .inputs
             .iter()
-            .map(|input| rhs_entries(model, &input.kind, &inverse))
+            .zip(&rho)
+            .map(|(input, &rho)| rhs_entries(model, &input.kind, &inverse, &coord_scale, rho))
             .collect();
         let input_coord = model
             .inputs
@@ -265,8 +363,15 @@ impl<'m> SweepSystem<'m> {
         let outputs = model
             .outputs
             .iter()
-            .map(|output| output_eval(model, output, &inverse))
+            .map(|output| output_eval(model, output, &inverse, &coord_scale))
             .collect();
+        let scale: Vec<f64> = order.iter().map(|&old| coord_scale[old]).collect();
+        let tridiagonal = matches!(&engine, Engine::Band(b) if b.shape.is_tridiagonal());
+        // A chain keeps the fast path unless its assembly has hidden an element.
+        let fast_tridiagonal = tridiagonal && !hides_an_element(model, &coord_scale);
+        let refiner =
+            (!fast_tridiagonal && nf > 0 && !model.inputs.is_empty() && !model.outputs.is_empty())
+                .then(|| refiner(model, &inverse, &coord_scale, &rho));
         Ok(SweepSystem {
             model,
             engine,
@@ -274,6 +379,10 @@ impl<'m> SweepSystem<'m> {
             rhs,
             input_coord,
             outputs,
+            scale,
+            rho,
+            refiner,
+            fast_tridiagonal,
         })
     }
 
@@ -306,7 +415,7 @@ impl<'m> SweepSystem<'m> {
             Engine::Empty => (0, StackReq::EMPTY),
             // The tridiagonal solver keeps `U` in three vectors and needs no pivot list; it
             // solves two frequencies at a time.
-            Engine::Band(b) if b.shape.is_tridiagonal() => (3 * nf * PAIR, StackReq::EMPTY),
+            Engine::Band(_) if self.fast_tridiagonal => (3 * nf * PAIR, StackReq::EMPTY),
             Engine::Band(b) => (b.shape.len(), StackReq::EMPTY),
             Engine::Sparse(s) => (
                 s.pattern.row_idx().len(),
@@ -319,9 +428,10 @@ impl<'m> SweepSystem<'m> {
         };
         values.resize(len, zero);
         let pivots = match &self.engine {
-            Engine::Band(b) if !b.shape.is_tridiagonal() => nf,
+            Engine::Band(_) if !self.fast_tridiagonal => nf,
             _ => 0,
         };
+        let refine = self.refiner.is_some();
         SweepWorkspace {
             values,
             ipiv: vec![0; pivots],
@@ -329,6 +439,17 @@ impl<'m> SweepSystem<'m> {
             numeric: NumericLu::new(),
             stack: MemBuffer::new(stack),
             x: vec![zero; nf * self.rhs.len() * self.batch()],
+            residual: if refine {
+                vec![zero; nf * self.rhs.len()]
+            } else {
+                Vec::new()
+            },
+            accumulator: if refine {
+                vec![CDd::default(); nf]
+            } else {
+                Vec::new()
+            },
+            error: 0.0,
         }
     }
 
@@ -338,24 +459,32 @@ impl<'m> SweepSystem<'m> {
     }
 
     fn is_tridiagonal(&self) -> bool {
-        matches!(&self.engine, Engine::Band(b) if b.shape.is_tridiagonal())
+        self.fast_tridiagonal
     }
 
-    /// Solves `Z_ff(w) X = B` for every input into `ws.x`; `false` if `Z_ff` is singular
-    /// at `omega` (a zero pivot or a non-finite solution).
+    /// Whether the sweep refines its solutions (every path but the fast tridiagonal one).
+    pub fn refines(&self) -> bool {
+        self.refiner.is_some()
+    }
+
+    /// Solves `Z_ff(w) X = B` for every input into `ws.x` (scaled: see
+    /// [`SweepSystem::scale`]), refined where the system refines; `false` if `Z_ff` is
+    /// singular at `omega` (a zero pivot or a non-finite solution). The estimated
+    /// relative error is left in `ws.error`.
     fn solve_into(&self, omega: f64, ws: &mut SweepWorkspace) -> bool {
         let nf = self.model.n_free;
+        let n_in = self.rhs.len();
         let w2 = omega * omega;
-        let load_rhs = |x: &mut [c64]| self.load_rhs(omega, x);
+        ws.error = 0.0;
         match &self.engine {
             Engine::Empty => true,
-            Engine::Band(b) if b.shape.is_tridiagonal() => {
+            Engine::Band(b) if self.fast_tridiagonal => {
                 // A chain: the tridiagonal solver, in one pass with the right-hand sides,
                 // forming Z(w)'s entries as it goes.
                 let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
-                let x = &mut ws.x[..nf * self.rhs.len()];
-                load_rhs(x);
-                band::solve_tridiagonal(nf, z, &mut ws.values, x, self.rhs.len())
+                let x = &mut ws.x[..nf * n_in];
+                self.load_rhs(omega, x);
+                band::solve_tridiagonal(nf, z, &mut ws.values, x, n_in)
             }
             Engine::Band(b) => {
                 let shape = b.shape;
@@ -363,11 +492,28 @@ impl<'m> SweepSystem<'m> {
                 if !band::factor(shape, &mut ws.values, &mut ws.ipiv, &mut ws.diag_inv) {
                     return false;
                 }
-                load_rhs(&mut ws.x);
-                for col in ws.x.chunks_exact_mut(nf) {
-                    band::solve(shape, &ws.values, &ws.ipiv, &ws.diag_inv, col);
+                self.load_rhs(omega, &mut ws.x);
+                let (values, ipiv, diag_inv) = (&ws.values, &ws.ipiv, &ws.diag_inv);
+                let solve = |v: &mut [c64]| {
+                    for col in v.chunks_exact_mut(nf) {
+                        band::solve(shape, values, ipiv, diag_inv, col);
+                    }
+                };
+                solve(&mut ws.x);
+                if !all_finite(&ws.x) {
+                    return false;
                 }
-                all_finite(&ws.x)
+                if let Some(refiner) = &self.refiner {
+                    ws.error = self.refine(
+                        refiner,
+                        omega,
+                        &mut ws.x,
+                        &mut ws.residual,
+                        &mut ws.accumulator,
+                        solve,
+                    );
+                }
+                true
             }
             Engine::Sparse(s) => {
                 for (k, z) in ws.values.iter_mut().enumerate() {
@@ -384,20 +530,179 @@ impl<'m> SweepSystem<'m> {
                 ) else {
                     return false;
                 };
-                load_rhs(&mut ws.x);
-                let n_in = self.rhs.len();
-                if n_in > 0 {
-                    let x = MatMut::from_column_major_slice_mut(&mut ws.x, nf, n_in);
-                    lu.solve_in_place_with_conj(Conj::No, x, Par::Seq, stack);
+                self.load_rhs(omega, &mut ws.x);
+                if n_in == 0 {
+                    return true;
                 }
-                all_finite(&ws.x)
+                let mut solve = |v: &mut [c64]| {
+                    let v = MatMut::from_column_major_slice_mut(v, nf, n_in);
+                    lu.solve_in_place_with_conj(Conj::No, v, Par::Seq, &mut *stack);
+                };
+                solve(&mut ws.x);
+                if !all_finite(&ws.x) {
+                    return false;
+                }
+                if let Some(refiner) = &self.refiner {
+                    ws.error = self.refine(
+                        refiner,
+                        omega,
+                        &mut ws.x,
+                        &mut ws.residual,
+                        &mut ws.accumulator,
+                        solve,
+                    );
+                }
+                true
             }
         }
+    }
+
+    /// Iterative refinement of the scaled solutions `y` (every input's column): the
+    /// residual `r = b' - Z' y` from the element forms in double-double arithmetic (see
+    /// [`Refiner`]), the correction `Z' dy = r` from the existing factors, `y += dy`;
+    /// repeated while the correction still changes a response by more than [`REFINED`]
+    /// and shrinks. Returns the last correction's largest relative change of a response,
+    /// the estimate of the remaining error (an overestimate once the steps converge).
+    fn refine(
+        &self,
+        refiner: &Refiner,
+        omega: f64,
+        y: &mut [c64],
+        residual: &mut [c64],
+        accumulator: &mut [CDd],
+        mut solve: impl FnMut(&mut [c64]),
+    ) -> f64 {
+        let mut previous = f64::INFINITY;
+        let mut estimate = 0.0;
+        for _ in 0..MAX_REFINEMENT_STEPS {
+            self.residual(refiner, omega, y, residual, accumulator);
+            solve(residual);
+            if !all_finite(residual) {
+                return previous;
+            }
+            estimate = self.correction_size(y, residual);
+            for (v, d) in y.iter_mut().zip(residual.iter()) {
+                *v += *d;
+            }
+            if estimate <= REFINED || estimate > 0.5 * previous {
+                break;
+            }
+            previous = estimate;
+        }
+        estimate
+    }
+
+    /// `b' - Z' y` for every input's column into `out`, accurately: each element's
+    /// `d'^T y`, its force `z_e d'^T y` and the sums over a row's elements are formed in
+    /// double-double arithmetic and rounded once at the end. The residual must come from
+    /// the elements, not from the assembled `Z'`: assembling `k_stiff + k_soft` into one
+    /// diagonal entry has already rounded away the soft spring's low digits (a stiffness
+    /// ratio of 1e8 leaves it 8 digits), which no residual of the assembled matrix can
+    /// bring back; the element forms still hold them exactly.
+    fn residual(
+        &self,
+        refiner: &Refiner,
+        omega: f64,
+        y: &[c64],
+        out: &mut [c64],
+        accumulator: &mut [CDd],
+    ) {
+        let nf = self.model.n_free;
+        let w2 = omega * omega;
+        for (j, (y, out)) in y.chunks_exact(nf).zip(out.chunks_exact_mut(nf)).enumerate() {
+            accumulator.fill(CDd::default());
+            for &(row, v) in &refiner.loads[j] {
+                accumulator[row].re = accumulator[row].re.add_f64(v);
+            }
+            let input = self.input_coord[j];
+            for e in &refiner.elements {
+                let terms = &refiner.terms[e.start..e.end];
+                let mut t = CDd::default();
+                for &(term, c) in terms {
+                    match term {
+                        Term::Free(row) => {
+                            t.re = t.re.add_product(c, y[row].re);
+                            t.im = t.im.add_product(c, y[row].im);
+                        }
+                        // The input's unit displacement (in the scaled variables, `y_p = 1`).
+                        Term::Prescribed(p) if Some(p) == input => t.re = t.re.add_f64(c),
+                        Term::Prescribed(_) => {}
+                    }
+                }
+                // The element's force `z_e t`.
+                let f = match e.matrix {
+                    MatrixKind::Stiffness => CDd {
+                        re: t
+                            .re
+                            .mul_f64(e.coefficient)
+                            .add(t.im.mul_f64(-e.coefficient_loss)),
+                        im: t
+                            .im
+                            .mul_f64(e.coefficient)
+                            .add(t.re.mul_f64(e.coefficient_loss)),
+                    },
+                    MatrixKind::Damping => {
+                        let a = omega * e.coefficient;
+                        CDd {
+                            re: t.im.mul_f64(-a),
+                            im: t.re.mul_f64(a),
+                        }
+                    }
+                    MatrixKind::Mass => {
+                        let a = -w2 * e.coefficient;
+                        CDd {
+                            re: t.re.mul_f64(a),
+                            im: t.im.mul_f64(a),
+                        }
+                    }
+                };
+                for &(term, c) in terms {
+                    if let Term::Free(row) = term {
+                        let acc = &mut accumulator[row];
+                        acc.re = acc.re.add(f.re.mul_f64(-c));
+                        acc.im = acc.im.add(f.im.mul_f64(-c));
+                    }
+                }
+            }
+            for (o, a) in out.iter_mut().zip(accumulator.iter()) {
+                *o = c64::new(a.re.hi + a.re.lo, a.im.hi + a.im.lo);
+            }
+        }
+    }
+
+    /// The largest relative change a correction `dy` makes to a response (before its
+    /// output gain, which cancels): `|c'^T dy| / |c'^T y + c_p / rho_j|`. With no
+    /// outputs, the largest relative change of a coordinate.
+    fn correction_size(&self, y: &[c64], dy: &[c64]) -> f64 {
+        let nf = self.model.n_free;
+        let mut worst = 0.0f64;
+        for (j, (y, dy)) in y.chunks_exact(nf).zip(dy.chunks_exact(nf)).enumerate() {
+            for eval in &self.outputs {
+                let (mut value, mut change) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
+                for &(row, c) in &eval.free {
+                    value += y[row] * c;
+                    change += dy[row] * c;
+                }
+                if let Some(p) = self.input_coord[j] {
+                    for &(i, c) in &eval.prescribed {
+                        if i == p {
+                            value += c64::new(c / self.rho[j], 0.0);
+                        }
+                    }
+                }
+                let (v, d) = (value.norm(), change.norm());
+                if d > 0.0 {
+                    worst = worst.max(if v > 0.0 { d / v } else { f64::INFINITY });
+                }
+            }
+        }
+        worst
     }
 
     /// Every response (output-major: for each output, one value per input) at one
     /// frequency `omega` (rad/s) into `out` (length [`SweepSystem::n_responses`]);
     /// `false`, with `out` untouched, where `Z_ff` is singular. Allocates nothing.
+    /// [`SweepWorkspace::error`] has the estimated relative error after the call.
     pub fn responses_into(&self, omega: f64, ws: &mut SweepWorkspace, out: &mut [c64]) -> bool {
         if !self.solve_into(omega, ws) {
             return false;
@@ -417,7 +722,7 @@ impl<'m> SweepSystem<'m> {
     ) -> [bool; 2] {
         let [out_a, out_b] = out;
         let b = match &self.engine {
-            Engine::Band(b) if self.is_tridiagonal() => b,
+            Engine::Band(b) if self.fast_tridiagonal => b,
             _ => {
                 return [
                     self.responses_into(omegas[0], ws, out_a),
@@ -432,6 +737,7 @@ impl<'m> SweepSystem<'m> {
             let (k, m, c) = (b.stiffness[t], b.mass[t], b.damping[t]);
             [0, 1].map(|s| k + c64::new(-w2[s] * m, omegas[s] * c))
         };
+        ws.error = 0.0;
         // (`max(1)`: a model without inputs has nothing to load.)
         for (&omega, x) in omegas.iter().zip(ws.x.chunks_exact_mut(block.max(1))) {
             self.load_rhs(omega, x);
@@ -485,6 +791,9 @@ impl<'m> SweepSystem<'m> {
                 for &(row, c) in &eval.free {
                     acc += x[row] * c;
                 }
+                // From the scaled solution back to the input's units (`x = rho D y`; `D`
+                // is in the output's coefficients).
+                acc *= self.rho[j];
                 // The prescribed displacements for this input: unit amplitude on its
                 // coordinate, zero elsewhere.
                 if let Some(p) = self.input_coord[j] {
@@ -521,9 +830,257 @@ impl<'m> SweepSystem<'m> {
         let ok = self.solve_into(omega, &mut ws);
         let nf = self.model.n_free;
         let inverse = invert(&self.order);
-        let x = Mat::from_fn(nf, self.rhs.len(), |i, j| ws.x[j * nf + inverse[i]]);
+        let x = Mat::from_fn(nf, self.rhs.len(), |i, j| {
+            ws.x[j * nf + inverse[i]] * (self.rho[j] * self.scale[inverse[i]])
+        });
         *scratch = ws.values;
         ok.then_some(x)
+    }
+}
+
+/// `2^k` for `k` in the normal range, exactly.
+fn pow2(k: i32) -> f64 {
+    f64::from_bits(((1023 + k.clamp(-1022, 1023)) as u64) << 52)
+}
+
+/// The exponent `e` of a positive finite `v` (`2^e <= v < 2^(e+1)`).
+fn exponent(v: f64) -> i32 {
+    if v >= f64::MIN_POSITIVE {
+        ((v.to_bits() >> 52) & 0x7ff) as i32 - 1023
+    } else {
+        v.log2().floor() as i32
+    }
+}
+
+/// The symmetric equilibration `D`: one power of two per coordinate (every coordinate,
+/// the model's order), `D_i = 2^-round(log2(g_i) / 2)` with `g_i = |K_ii| + w_ref |C_ii|
+/// + w_ref^2 |M_ii|` and `w_ref` the model's own frequency scale (`sqrt(sum |K_ii| /
+/// sum |M_ii|)` over the free coordinates, or the ratio of the sums that exist).
+///
+/// Why: `Z(w)` in the user's units can sit anywhere in the floating-point range (all
+/// coefficients times 1e200 squares past the largest double in a pivot's modulus; times
+/// 1e-200 underflows it), and coordinates in different units (a rotation in rad beside a
+/// translation in m) differ in scale by the square of a length. `D Z D` has every
+/// diagonal near 1 at `w_ref`, whatever the units: `g_i` scales with the coordinate's
+/// unit squared and with a factor common to all coefficients, `w_ref` with the unit of
+/// time, so `D Z D` (and the responses computed from it) does not depend on the units the
+/// model was written in. Powers of two make the scaling exact: it changes no digit, only
+/// the exponents (and, through the row scaling, which rows partial pivoting prefers).
+fn equilibration(model: &Model) -> Vec<f64> {
+    let n = model.n_coords();
+    let nf = model.n_free;
+    let m = &model.matrices;
+    let (mut k, mut c, mut mass) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    for t in m.stiffness.triplet_iter() {
+        if t.row == t.col {
+            k[t.row] += t.val.norm();
+        }
+    }
+    for t in m.damping.triplet_iter() {
+        if t.row == t.col {
+            c[t.row] += t.val.abs();
+        }
+    }
+    for t in m.mass.triplet_iter() {
+        if t.row == t.col {
+            mass[t.row] += t.val.abs();
+        }
+    }
+    let sum = |v: &[f64]| v[..nf].iter().sum::<f64>();
+    let (sk, sc, sm) = (sum(&k), sum(&c), sum(&mass));
+    // Ratios of sums, not products: the sums may be near either end of the range.
+    let w_ref = if sk > 0.0 && sm > 0.0 {
+        (sk / sm).sqrt()
+    } else if sk > 0.0 && sc > 0.0 {
+        sk / sc
+    } else if sc > 0.0 && sm > 0.0 {
+        sc / sm
+    } else {
+        1.0
+    };
+    (0..n)
+        .map(|i| {
+            let g = k[i] + w_ref * (c[i] + w_ref * mass[i]);
+            if g > 0.0 && g.is_finite() {
+                pow2(-(exponent(g).div_euclid(2)))
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
+/// `rho_j` for one input: `1 / D_p` for a displacement of coordinate `p` (so that the
+/// scaled right-hand side is a column of `D Z D`), and for a force along `f` the power of
+/// two that brings `max |D_i f_i|` into [1, 2).
+fn input_scale(kind: &InputKind, d: &[f64]) -> f64 {
+    match kind {
+        InputKind::Displacement { coord } => 1.0 / d[*coord],
+        InputKind::Force { form } => {
+            let size = form
+                .terms
+                .iter()
+                .map(|&(i, c)| (c * d[i]).abs())
+                .fold(0.0, f64::max);
+            if size > 0.0 && size.is_finite() {
+                pow2(exponent(size))
+            } else {
+                1.0
+            }
+        }
+    }
+}
+
+/// Whether assembling the free-free matrices has rounded away much of an element: some
+/// element's share of a diagonal entry of `D M D`, `D C D` or `D K D` (its contribution
+/// over the sum of the contributions' magnitudes) is below [`SPREAD_LIMIT`]. The
+/// unrefined tridiagonal solve then loses about `log10(1/share)` digits of that element
+/// (a spring of 1e4 N/m beside one of 1e12 N/m: 8 digits).
+fn hides_an_element(model: &Model, d: &[f64]) -> bool {
+    let nf = model.n_free;
+    // Per row and matrix: the sum of the contributions' magnitudes and the smallest one.
+    let mut sum = vec![[0.0f64; 3]; nf];
+    let mut least = vec![[f64::INFINITY; 3]; nf];
+    for e in &model.elements {
+        let slot = match e.kind.matrix() {
+            MatrixKind::Mass => 0,
+            MatrixKind::Damping => 1,
+            MatrixKind::Stiffness => 2,
+        };
+        let size = e.coefficient.abs() * e.loss.hypot(1.0);
+        if size == 0.0 {
+            continue;
+        }
+        for &(i, c) in &e.form.terms {
+            if i < nf {
+                let v = size * (c * d[i]) * (c * d[i]);
+                sum[i][slot] += v;
+                least[i][slot] = least[i][slot].min(v);
+            }
+        }
+    }
+    sum.iter()
+        .zip(&least)
+        .any(|(s, l)| (0..3).any(|k| s[k] > 0.0 && l[k] < SPREAD_LIMIT * s[k]))
+}
+
+/// The element forms in the engine's scaled variables (`d' = D d`, free terms by their
+/// engine row) and each force input's scaled load `D f / rho_j`.
+fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner {
+    let nf = model.n_free;
+    let mut elements = Vec::with_capacity(model.elements.len());
+    let mut terms = Vec::new();
+    for e in &model.elements {
+        if e.coefficient == 0.0 {
+            continue;
+        }
+        let start = terms.len();
+        for &(i, c) in &e.form.terms {
+            let term = if i < nf {
+                Term::Free(inverse[i])
+            } else {
+                Term::Prescribed(i)
+            };
+            terms.push((term, c * d[i]));
+        }
+        if !terms[start..].iter().any(|t| matches!(t.0, Term::Free(_))) {
+            terms.truncate(start);
+            continue;
+        }
+        elements.push(ResidualElement {
+            matrix: e.kind.matrix(),
+            coefficient: e.coefficient,
+            coefficient_loss: e.coefficient * e.loss,
+            start,
+            end: terms.len(),
+        });
+    }
+    let loads = model
+        .inputs
+        .iter()
+        .zip(rho)
+        .map(|(input, &rho)| match &input.kind {
+            InputKind::Displacement { .. } => Vec::new(),
+            InputKind::Force { form } => form
+                .terms
+                .iter()
+                .filter(|&&(i, _)| i < nf)
+                .map(|&(i, c)| (inverse[i], c * d[i] / rho))
+                .collect(),
+        })
+        .collect();
+    Refiner {
+        elements,
+        terms,
+        loads,
+    }
+}
+
+/// A double-double number `hi + lo` (`|lo| <= ulp(hi) / 2`): about 32 digits, for the
+/// refinement's residual. Written here because no maintained crate offers a double-double
+/// with a fused-multiply-add product that compiles to plain `f64` arithmetic; the
+/// residual needs only sums and products by doubles.
+#[derive(Debug, Clone, Copy, Default)]
+struct Dd {
+    hi: f64,
+    lo: f64,
+}
+
+/// A complex double-double.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct CDd {
+    re: Dd,
+    im: Dd,
+}
+
+/// `a + b = s + e` exactly (Knuth's two-sum).
+#[inline(always)]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `a * b = p + e` exactly (the error of the product from one fused multiply-add).
+#[inline(always)]
+fn two_product(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+impl Dd {
+    #[inline(always)]
+    fn renormalise(s: f64, e: f64) -> Dd {
+        let hi = s + e;
+        Dd {
+            hi,
+            lo: e - (hi - s),
+        }
+    }
+
+    #[inline(always)]
+    fn add(self, other: Dd) -> Dd {
+        let (s, e) = two_sum(self.hi, other.hi);
+        Dd::renormalise(s, e + (self.lo + other.lo))
+    }
+
+    #[inline(always)]
+    fn add_f64(self, b: f64) -> Dd {
+        let (s, e) = two_sum(self.hi, b);
+        Dd::renormalise(s, e + self.lo)
+    }
+
+    /// `self + a * b`, the product exact.
+    #[inline(always)]
+    fn add_product(self, a: f64, b: f64) -> Dd {
+        let (p, e) = two_product(a, b);
+        self.add(Dd { hi: p, lo: e })
+    }
+
+    #[inline(always)]
+    fn mul_f64(self, b: f64) -> Dd {
+        let (p, e) = two_product(self.hi, b);
+        Dd::renormalise(p, e + self.lo * b)
     }
 }
 
@@ -572,8 +1129,9 @@ fn free_pattern(model: &Model) -> Result<SymbolicSparseColMat<usize>, FrfError> 
         .map_err(factorisation_error)
 }
 
-/// `M`, `C`, `K`'s free-free blocks in band storage under `inverse[old] = new`.
-fn band_values(model: &Model, shape: BandShape, inverse: &[usize]) -> Band {
+/// `D M D`, `D C D`, `D K D`'s free-free blocks in band storage under
+/// `inverse[old] = new`.
+fn band_values(model: &Model, shape: BandShape, inverse: &[usize], d: &[f64]) -> Band {
     let nf = shape.n;
     let width = shape.kl + shape.ku + 1;
     let at = |row: usize, col: usize| {
@@ -584,19 +1142,20 @@ fn band_values(model: &Model, shape: BandShape, inverse: &[usize]) -> Band {
     let mut mass = vec![0.0; nf * width];
     let mut damping = vec![0.0; nf * width];
     let mut stiffness = vec![c64::new(0.0, 0.0); nf * width];
+    // (`D` is powers of two: scaling is exact.)
     for t in m.mass.triplet_iter() {
         if t.row < nf && t.col < nf {
-            mass[at(t.row, t.col)] += *t.val;
+            mass[at(t.row, t.col)] += *t.val * (d[t.row] * d[t.col]);
         }
     }
     for t in m.damping.triplet_iter() {
         if t.row < nf && t.col < nf {
-            damping[at(t.row, t.col)] += *t.val;
+            damping[at(t.row, t.col)] += *t.val * (d[t.row] * d[t.col]);
         }
     }
     for t in m.stiffness.triplet_iter() {
         if t.row < nf && t.col < nf {
-            stiffness[at(t.row, t.col)] += *t.val;
+            stiffness[at(t.row, t.col)] += *t.val * (d[t.row] * d[t.col]);
         }
     }
     Band {
@@ -632,10 +1191,11 @@ fn fill_band(b: &Band, omega: f64, ab: &mut [c64]) {
 
 /// `Z_ff(w)`'s three diagonals from a band of width 3 (`kl = ku = 1`): column `j` holds
 /// `A[j-1, j]`, `A[j, j]`, `A[j+1, j]`.
-/// The values of `mat`'s free-free block, aligned to `pattern` (which contains it).
-fn align<T: Copy + Default + std::ops::AddAssign>(
+/// The values of `D mat D`'s free-free block, aligned to `pattern` (which contains it).
+fn align<T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f64, Output = T>>(
     pattern: &SymbolicSparseColMat<usize>,
     mat: SparseColMatRef<'_, usize, T>,
+    d: &[f64],
 ) -> Vec<T> {
     let nf = pattern.ncols();
     let col_ptr = pattern.col_ptr();
@@ -647,7 +1207,7 @@ fn align<T: Copy + Default + std::ops::AddAssign>(
             let k = row_idx[range.clone()]
                 .binary_search(&t.row)
                 .expect("the pattern contains every entry");
-            out[range.start + k] += *t.val;
+            out[range.start + k] += *t.val * (d[t.row] * d[t.col]);
         }
     }
     out
@@ -662,15 +1222,30 @@ fn column<T: Copy>(
     rows.iter().zip(vals).map(|(r, v)| (*r, *v))
 }
 
-/// The free rows of an input's right-hand side, in the engine's order, one entry a row.
-fn rhs_entries(model: &Model, kind: &InputKind, inverse: &[usize]) -> Vec<RhsEntry> {
+/// The free rows of an input's scaled right-hand side `D b / rho`, in the engine's
+/// order, one entry a row.
+fn rhs_entries(
+    model: &Model,
+    kind: &InputKind,
+    inverse: &[usize],
+    d: &[f64],
+    rho: f64,
+) -> Vec<RhsEntry> {
     let nf = model.n_free;
     let zero = c64::new(0.0, 0.0);
-    let entry = |row: usize, mass: f64, damping: f64, stiffness: c64| RhsEntry {
-        row: inverse[row],
-        mass,
-        damping,
-        stiffness,
+    // Column `p` of `-Z` scaled: `D_row * D_p`, and `rho = 1 / D_p`; a force: `D_row / rho`.
+    let column_scale = match kind {
+        InputKind::Displacement { coord } => d[*coord],
+        InputKind::Force { .. } => 1.0 / rho,
+    };
+    let entry = |row: usize, mass: f64, damping: f64, stiffness: c64| {
+        let f = d[row] * column_scale;
+        RhsEntry {
+            row: inverse[row],
+            mass: mass * f,
+            damping: damping * f,
+            stiffness: stiffness * f,
+        }
     };
     let mut entries: Vec<RhsEntry> = Vec::new();
     match kind {
@@ -708,7 +1283,13 @@ fn rhs_entries(model: &Model, kind: &InputKind, inverse: &[usize]) -> Vec<RhsEnt
     merged
 }
 
-fn output_eval(model: &Model, output: &qcar_model::Output, inverse: &[usize]) -> OutputEval {
+/// An output's form with its free coefficients scaled by `D` (the solve's `y = x / D`).
+fn output_eval(
+    model: &Model,
+    output: &qcar_model::Output,
+    inverse: &[usize],
+    d: &[f64],
+) -> OutputEval {
     let nf = model.n_free;
     let (form, gain) = match &output.kind {
         OutputKind::Displacement(form) => (form, Gain::One),
@@ -718,7 +1299,10 @@ fn output_eval(model: &Model, output: &qcar_model::Output, inverse: &[usize]) ->
     };
     let (free, prescribed): (Vec<_>, Vec<_>) = form.terms.iter().partition(|&&(i, _)| i < nf);
     OutputEval {
-        free: free.into_iter().map(|(i, c)| (inverse[i], c)).collect(),
+        free: free
+            .into_iter()
+            .map(|(i, c)| (inverse[i], c * d[i]))
+            .collect(),
         prescribed,
         gain,
     }
@@ -791,33 +1375,51 @@ pub fn frequency_response_with(
     // empty when there is nothing to report but singularity).
     let stride = n_resp.max(1);
     let mut flat = vec![c64::new(0.0, 0.0); n_freq * stride];
-    let mut singular = vec![false; n_freq];
-    let run = |ws: &mut SweepWorkspace, freqs: &[f64], rows: &mut [c64], flags: &mut [bool]| {
+    // Per frequency: NaN where `Z_ff` is singular, else the estimated relative error.
+    let mut status = vec![0.0f64; n_freq];
+    let run = |ws: &mut SweepWorkspace, freqs: &[f64], rows: &mut [c64], flags: &mut [f64]| {
         let nan = c64::new(f64::NAN, f64::NAN);
-        // Two frequencies at a time (the tridiagonal solver overlaps them), then the odd one.
-        let pairs = freqs.len() / 2;
-        let (rows2, rows1) = rows.split_at_mut(2 * pairs * stride);
-        let (flags2, flags1) = flags.split_at_mut(2 * pairs);
-        for ((f, row), flag) in freqs
-            .chunks_exact(2)
-            .zip(rows2.chunks_exact_mut(2 * stride))
-            .zip(flags2.chunks_exact_mut(2))
-        {
-            let (a, b) = row.split_at_mut(stride);
-            let omegas = [TAU * f[0], TAU * f[1]];
-            let ok = system.responses_pair_into(omegas, ws, [&mut a[..n_resp], &mut b[..n_resp]]);
-            for (s, part) in [a, b].into_iter().enumerate() {
-                if !ok[s] {
-                    flag[s] = true;
-                    part.fill(nan);
+        if system.fast_tridiagonal {
+            // Two frequencies at a time (the tridiagonal solver overlaps them), then the
+            // odd one.
+            let pairs = freqs.len() / 2;
+            let (rows2, rows1) = rows.split_at_mut(2 * pairs * stride);
+            let (flags2, flags1) = flags.split_at_mut(2 * pairs);
+            for ((f, row), flag) in freqs
+                .chunks_exact(2)
+                .zip(rows2.chunks_exact_mut(2 * stride))
+                .zip(flags2.chunks_exact_mut(2))
+            {
+                let (a, b) = row.split_at_mut(stride);
+                let omegas = [TAU * f[0], TAU * f[1]];
+                let ok =
+                    system.responses_pair_into(omegas, ws, [&mut a[..n_resp], &mut b[..n_resp]]);
+                for (s, part) in [a, b].into_iter().enumerate() {
+                    if !ok[s] {
+                        flag[s] = f64::NAN;
+                        part.fill(nan);
+                    }
                 }
             }
-        }
-        if let [f] = freqs[2 * pairs..]
-            && !system.responses_into(TAU * f, ws, &mut rows1[..n_resp])
-        {
-            flags1[0] = true;
-            rows1.fill(nan);
+            if let [f] = freqs[2 * pairs..]
+                && !system.responses_into(TAU * f, ws, &mut rows1[..n_resp])
+            {
+                flags1[0] = f64::NAN;
+                rows1.fill(nan);
+            }
+        } else {
+            for ((f, row), flag) in freqs
+                .iter()
+                .zip(rows.chunks_exact_mut(stride))
+                .zip(flags.iter_mut())
+            {
+                if system.responses_into(TAU * f, ws, &mut row[..n_resp]) {
+                    *flag = ws.error;
+                } else {
+                    *flag = f64::NAN;
+                    row.fill(nan);
+                }
+            }
         }
         if let Some(progress) = options.progress {
             progress(freqs.len());
@@ -836,7 +1438,7 @@ pub fn frequency_response_with(
         frequency_hz
             .par_chunks(chunk)
             .zip(flat.par_chunks_mut(chunk * stride))
-            .zip(singular.par_chunks_mut(chunk))
+            .zip(status.par_chunks_mut(chunk))
             .for_each_init(
                 || system.workspace(),
                 |ws, ((freqs, rows), flags)| run(ws, freqs, rows, flags),
@@ -846,7 +1448,7 @@ pub fn frequency_response_with(
         for ((freqs, rows), flags) in frequency_hz
             .chunks(chunk)
             .zip(flat.chunks_mut(chunk * stride))
-            .zip(singular.chunks_mut(chunk))
+            .zip(status.chunks_mut(chunk))
         {
             run(&mut ws, freqs, rows, flags);
         }
@@ -864,13 +1466,23 @@ pub fn frequency_response_with(
         .collect();
     let singular_hz = frequency_hz
         .iter()
-        .zip(&singular)
-        .filter(|(_, s)| **s)
+        .zip(&status)
+        .filter(|(_, s)| s.is_nan())
         .map(|(f, _)| *f)
+        .collect();
+    let inaccurate = frequency_hz
+        .iter()
+        .zip(&status)
+        .filter(|(_, s)| **s > ACCURACY_TARGET)
+        .map(|(&frequency_hz, &relative_error)| Inaccurate {
+            frequency_hz,
+            relative_error,
+        })
         .collect();
     Ok(FrequencyResponse {
         frequency_hz: frequency_hz.to_vec(),
         responses,
         singular_hz,
+        inaccurate,
     })
 }

@@ -21,9 +21,9 @@ pub use eigen::{
     poles, transfer_at, zeros,
 };
 pub use frf::{
-    BAND_FILL_LIMIT, FrequencyResponse, FrfError, Response, SMALL_MODEL, Solver, SolverKind,
-    SweepOptions, SweepSystem, SweepWorkspace, frequency_response, frequency_response_with,
-    output_row,
+    ACCURACY_TARGET, BAND_FILL_LIMIT, FrequencyResponse, FrfError, Inaccurate, Response,
+    SMALL_MODEL, SPREAD_LIMIT, Solver, SolverKind, SweepOptions, SweepSystem, SweepWorkspace,
+    frequency_response, frequency_response_with, output_row,
 };
 pub use peaks::{
     ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, SEED_LIMIT, channel_extrema,

@@ -101,6 +101,29 @@ pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failur
             list.join(", ")
         );
     }
+    if !frf.inaccurate.is_empty() {
+        let list: Vec<String> = frf
+            .inaccurate
+            .iter()
+            .take(5)
+            .map(|f| format!("{} Hz", num(f.frequency_hz, 8)))
+            .collect();
+        let more = if frf.inaccurate.len() > 5 {
+            format!(" and {} more", frf.inaccurate.len() - 5)
+        } else {
+            String::new()
+        };
+        let worst = frf
+            .inaccurate
+            .iter()
+            .map(|f| f.relative_error)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "warning: the responses at {}{more} may be less accurate than {:e} relative (estimated error up to {worst:.1e}): the network is too ill-conditioned there for double precision, even after iterative refinement",
+            list.join(", "),
+            qcar::analysis::ACCURACY_TARGET
+        );
+    }
     Ok(frf)
 }
 
