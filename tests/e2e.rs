@@ -465,3 +465,42 @@ fn poles_zeros_and_modes_json_have_the_documented_keys() {
     let out = qcar(&["zeros", model, "--output", "X"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
 }
+
+#[test]
+fn a_singular_pencil_is_refused_at_the_declaring_line() {
+    // Today's binary printed three poles at 0 for a lone node, NaN responses for a
+    // dangling one, with exit 0.
+    for (file, line, what) in [
+        ("tests/data/err/lone_node.qcar", 2, "no element acts on `x`"),
+        (
+            "tests/data/err/dangling_node.qcar",
+            4,
+            "no element acts on `loose`",
+        ),
+        (
+            "tests/data/err/floating_nodes.qcar",
+            6,
+            "`a` and `b` can move",
+        ),
+        (
+            "tests/data/err/lever_null_vector.qcar",
+            6,
+            "`b` and `a` can move",
+        ),
+    ] {
+        for command in ["poles", "frf", "modes"] {
+            let out = qcar(&[command, file, "--diagnostic-format", "short"]);
+            assert_eq!(out.status.code(), Some(2), "qcar {command} {file}");
+            let err = stderr(&out);
+            assert!(
+                err.contains(&format!("{file}:{line}:6: error: {what}")),
+                "qcar {command} {file}: {err}"
+            );
+            assert!(
+                stdout(&out).is_empty(),
+                "qcar {command} {file}: {}",
+                stdout(&out)
+            );
+        }
+    }
+}

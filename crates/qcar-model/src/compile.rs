@@ -11,7 +11,7 @@ use crate::elaborate::{EnvId, Flat, Local, ROOT};
 use crate::eval::{Form, Quantity, Value};
 use crate::form::LinearForm;
 use crate::model::*;
-use crate::network::Network;
+use crate::network::{Network, Undetermined, undetermined_coordinates};
 use crate::units::{Dim, Exps, UNIT_NAMES, lookup_unit};
 use qcar_syntax::ast::{self, BinaryOp, ExprKind, StmtKind, UnaryOp};
 use qcar_syntax::{Diagnostic, Diagnostics, Span, suggest};
@@ -1391,9 +1391,11 @@ impl<'a> Compiler<'a> {
         let network_of = || {
             let network = Network::build(&coords, &elements, &grounded);
             let floating = network.floating_coordinates(&coords, &elements);
-            (network, floating)
+            let undetermined = undetermined_coordinates(n_free, &elements);
+            (network, (floating, undetermined))
         };
-        let ((network, floating), matrices) = if elements.len() >= PARALLEL_ASSEMBLY {
+        let ((network, (floating, undetermined)), matrices) = if elements.len() >= PARALLEL_ASSEMBLY
+        {
             std::thread::scope(|scope| {
                 let network = scope.spawn(network_of);
                 let matrices = assemble(coords.len(), &elements);
@@ -1402,6 +1404,10 @@ impl<'a> Compiler<'a> {
         } else {
             (network_of(), assemble(coords.len(), &elements))
         };
+        if !undetermined.is_empty() {
+            self.refuse_undetermined(&coords, &undetermined);
+            return None;
+        }
         if !floating.is_empty() {
             let names: Vec<String> = floating
                 .iter()
@@ -1451,6 +1457,49 @@ impl<'a> Compiler<'a> {
             network,
             warnings: Vec::new(),
         })
+    }
+
+    /// One error per dangling coordinate and per group of coordinates that move with
+    /// nothing resisting, at the line that declared the (first) coordinate.
+    fn refuse_undetermined(&mut self, coords: &[Coordinate], found: &[Undetermined]) {
+        const NAMED: usize = 4;
+        for u in found {
+            let d = match u {
+                Undetermined::Dangling(i) => Diagnostic::error(
+                    coords[*i].span,
+                    format!(
+                        "no element acts on `{}`: its motion is undetermined at every frequency (the network's equations are singular)",
+                        coords[*i].name
+                    ),
+                )
+                .with_hint("connect it with a spring (or another element), or remove it"),
+                Undetermined::Group(group) => {
+                    let mut names: Vec<String> = group
+                        .iter()
+                        .take(NAMED)
+                        .map(|&i| format!("`{}`", coords[i].name))
+                        .collect();
+                    if group.len() > NAMED {
+                        names.push(format!("{} more", group.len() - NAMED));
+                    }
+                    let list = match names.len() {
+                        1 => names[0].clone(),
+                        n => format!("{} and {}", names[..n - 1].join(", "), names[n - 1]),
+                    };
+                    let mut d = Diagnostic::error(
+                        coords[group[0]].span,
+                        format!(
+                            "{list} can move with no mass, damper or spring resisting: det(s^2 M + s C + K) is zero at every s, so no response, pole or zero exists"
+                        ),
+                    );
+                    for &i in group.iter().skip(1).take(NAMED - 1) {
+                        d = d.with_label(coords[i].span, "also free to move");
+                    }
+                    d.with_hint("tie these coordinates to ground, an input or a mass with a spring, give one of them a mass, or remove them")
+                }
+            };
+            self.diags.push(d);
+        }
     }
 
     fn values_of(&mut self, names: &[&'a str], are_params: bool) -> Vec<ParamValue> {

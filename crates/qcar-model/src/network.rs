@@ -74,3 +74,218 @@ impl Network {
         (0..coords.len()).filter(|&i| !anchored[i]).collect()
     }
 }
+
+/// Free coordinates whose motion no equation determines: the network's pencil
+/// `s^2 M + s C + K` restricted to the free coordinates is singular at every `s`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Undetermined {
+    /// A free coordinate that no element (with a nonzero coefficient) acts on.
+    Dangling(usize),
+    /// Free coordinates that can move together (along a common null vector of every
+    /// element's form) with no element resisting; the ones the null vector moves most,
+    /// largest first.
+    Group(Vec<usize>),
+}
+
+/// Components (of the coordinates left undetermined by the propagation) up to this size
+/// get a dense rank check; larger ones only the rigid-translation test.
+pub const DENSE_RANK_LIMIT: usize = 400;
+
+/// The free coordinates along which every element form vanishes, `n_free` being the
+/// number of free coordinates (indices `0..n_free`).
+///
+/// Each element adds `coefficient * d d^T` (complex `k (1 + i loss)` for a spring) to one
+/// of `M`, `C`, `K`, so a vector `v` of the free coordinates with `d_e . v = 0` for every
+/// element makes `(s^2 M + s C + K) v = 0` at every `s`: the pencil is singular and no
+/// response, pole or zero exists. For a passive network (every coefficient and loss
+/// factor >= 0) the converse holds too: at `s = 1`, `M + C + K` is a sum of positive
+/// semidefinite terms (plus `i` times one), singular only on the common null space of
+/// all of them. So this finds exactly the singular pencils of passive networks, and
+/// singular pencils (never a false one) of the others.
+///
+/// The null space of the matrix whose rows are the forms is found without a dense
+/// factorisation of the whole network:
+/// 1. a row with a single nonzero term pins its coordinate to zero (a mass on its own
+///    coordinate, a spring to ground or to an input); removing pinned coordinates from
+///    every row pins more (a chain hanging from ground is pinned link by link). This is
+///    exact, no rounding involved.
+/// 2. What is left falls into connected components (rows join the coordinates they
+///    share), whose null spaces are independent. A component all of whose rows sum to
+///    zero moves rigidly (the vector of ones is a null vector: springs, dampers and
+///    inerters between massless nodes, tied to nothing else); a component of at most
+///    [`DENSE_RANK_LIMIT`] coordinates gets a dense singular value decomposition of its
+///    rows (scaled to unit rows and columns), rank-deficient below `64 eps n` relative.
+///    Larger components that pass neither test are not checked.
+pub fn undetermined_coordinates(n_free: usize, elements: &[Element]) -> Vec<Undetermined> {
+    // The rows: each element's free terms (zero-coefficient elements add nothing).
+    let rows: Vec<Vec<(usize, f64)>> = elements
+        .iter()
+        .filter(|e| e.coefficient != 0.0)
+        .map(|e| {
+            e.form
+                .terms
+                .iter()
+                .copied()
+                .filter(|&(i, c)| i < n_free && c != 0.0)
+                .collect::<Vec<_>>()
+        })
+        .filter(|r| !r.is_empty())
+        .collect();
+    // Coordinate -> rows (CSR).
+    let mut start = vec![0usize; n_free + 1];
+    for r in &rows {
+        for &(i, _) in r {
+            start[i + 1] += 1;
+        }
+    }
+    for i in 0..n_free {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut rows_of = vec![0usize; start[n_free]];
+    for (k, r) in rows.iter().enumerate() {
+        for &(i, _) in r {
+            rows_of[fill[i]] = k;
+            fill[i] += 1;
+        }
+    }
+    let mut found = Vec::new();
+    for i in 0..n_free {
+        if start[i] == start[i + 1] {
+            found.push(Undetermined::Dangling(i));
+        }
+    }
+    // 1. Propagation of pinned coordinates.
+    let mut pinned = vec![false; n_free];
+    let mut open: Vec<usize> = rows.iter().map(Vec::len).collect();
+    let mut queue: Vec<usize> = (0..rows.len()).filter(|&k| open[k] == 1).collect();
+    while let Some(k) = queue.pop() {
+        if open[k] != 1 {
+            continue;
+        }
+        let Some(&(i, _)) = rows[k].iter().find(|&&(i, _)| !pinned[i]) else {
+            continue;
+        };
+        pinned[i] = true;
+        for &other in &rows_of[start[i]..start[i + 1]] {
+            open[other] -= 1;
+            if open[other] == 1 {
+                queue.push(other);
+            }
+        }
+    }
+    // 2. Components of what is left (union-find over the rows' open terms).
+    let mut parent: Vec<usize> = (0..n_free).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for r in &rows {
+        let mut first = None;
+        for &(i, _) in r.iter().filter(|&&(i, _)| !pinned[i]) {
+            match first {
+                None => first = Some(i),
+                Some(f) => {
+                    let (a, b) = (root(&mut parent, f), root(&mut parent, i));
+                    if a != b {
+                        parent[a.max(b)] = a.min(b);
+                    }
+                }
+            }
+        }
+    }
+    let mut members: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for i in 0..n_free {
+        if !pinned[i] && start[i] < start[i + 1] {
+            let r = root(&mut parent, i);
+            members.entry(r).or_default().push(i);
+        }
+    }
+    let mut component_rows: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for (k, r) in rows.iter().enumerate() {
+        if let Some(&(i, _)) = r.iter().find(|&&(i, _)| !pinned[i]) {
+            component_rows
+                .entry(root(&mut parent, i))
+                .or_default()
+                .push(k);
+        }
+    }
+    for (r, coords) in members {
+        let ks = component_rows.get(&r).map(Vec::as_slice).unwrap_or(&[]);
+        let open_terms = |k: usize| rows[k].iter().filter(|&&(i, _)| !pinned[i]);
+        let rigid = ks.iter().all(|&k| {
+            let sum: f64 = open_terms(k).map(|&(_, c)| c).sum();
+            let size: f64 = open_terms(k).map(|&(_, c)| c.abs()).sum();
+            sum.abs() <= 1e-12 * size
+        });
+        if rigid {
+            found.push(Undetermined::Group(coords));
+        } else if coords.len() <= DENSE_RANK_LIMIT
+            && let Some(null) = dense_null_vector(&coords, ks, &rows, &pinned)
+        {
+            found.push(Undetermined::Group(null));
+        }
+    }
+    found
+}
+
+/// A null vector of a component's rows (dense SVD), as the component's coordinates it
+/// moves by more than 1e-6 of its largest entry, largest first; `None` at full rank.
+fn dense_null_vector(
+    coords: &[usize],
+    ks: &[usize],
+    rows: &[Vec<(usize, f64)>],
+    pinned: &[bool],
+) -> Option<Vec<usize>> {
+    let n = coords.len();
+    let local: std::collections::HashMap<usize, usize> =
+        coords.iter().enumerate().map(|(j, &i)| (i, j)).collect();
+    // At least as many rows as columns, so that the SVD shows every null direction.
+    let m = ks.len().max(n);
+    let mut a = faer::Mat::<f64>::zeros(m, n);
+    for (r, &k) in ks.iter().enumerate() {
+        for &(i, c) in rows[k].iter().filter(|&&(i, _)| !pinned[i]) {
+            a[(r, local[&i])] = c;
+        }
+    }
+    // Unit rows, then unit columns (by powers of two: exact), so that units do not decide
+    // the rank.
+    for r in 0..m {
+        let size = (0..n).map(|j| a[(r, j)].abs()).fold(0.0, f64::max);
+        if size > 0.0 {
+            let s = 2f64.powi(-size.log2().round() as i32);
+            for j in 0..n {
+                a[(r, j)] *= s;
+            }
+        }
+    }
+    for j in 0..n {
+        let size = (0..m).map(|r| a[(r, j)].abs()).fold(0.0, f64::max);
+        if size > 0.0 {
+            let s = 2f64.powi(-size.log2().round() as i32);
+            for r in 0..m {
+                a[(r, j)] *= s;
+            }
+        }
+    }
+    let svd = a.svd().ok()?;
+    let s = svd.S().column_vector();
+    let largest = (0..n).map(|j| s[j]).fold(0.0, f64::max);
+    let (j_min, smallest) = (0..n)
+        .map(|j| (j, s[j]))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    if smallest > 64.0 * f64::EPSILON * n as f64 * largest {
+        return None;
+    }
+    let v = svd.V().col(j_min);
+    let big = (0..n).map(|j| v[j].abs()).fold(0.0, f64::max);
+    let mut moved: Vec<(usize, f64)> = (0..n)
+        .filter(|&j| v[j].abs() > 1e-6 * big)
+        .map(|j| (coords[j], v[j].abs()))
+        .collect();
+    moved.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    Some(moved.into_iter().map(|(i, _)| i).collect())
+}
