@@ -238,24 +238,71 @@ pub fn solve_tridiagonal_batch<const K: usize>(
     assert!(work.len() >= 3 * n * K && b.len() >= n * nrhs * K);
     if nrhs == 1 {
         // The common case, with the column loops gone.
-        return tridiagonal_impl::<K>(n, entry, work, b, 1);
+        return tridiagonal_impl::<K, false>(n, entry, work, &mut [], b, 1);
     }
-    tridiagonal_impl::<K>(n, entry, work, b, nrhs)
+    tridiagonal_impl::<K, false>(n, entry, work, &mut [], b, nrhs)
+}
+
+/// [`solve_tridiagonal`] that also keeps `L` (the multipliers in `work`, which needs
+/// `4n` values, and the row interchanges in `swaps`, `n - 1` of them), so that
+/// [`tridiagonal_resolve`] can solve more right-hand sides with the same factors (the
+/// sweep's iterative refinement).
+pub fn solve_tridiagonal_keep(
+    n: usize,
+    entry: impl Fn(usize) -> c64,
+    work: &mut [c64],
+    swaps: &mut [bool],
+    b: &mut [c64],
+    nrhs: usize,
+) -> bool {
+    if n == 0 {
+        return true;
+    }
+    assert!(work.len() >= 4 * n && swaps.len() + 1 >= n && b.len() >= n * nrhs);
+    let [ok] = tridiagonal_impl::<1, true>(n, |t| [entry(t)], work, swaps, b, nrhs);
+    ok
+}
+
+/// Solves with the factors [`solve_tridiagonal_keep`] left: `b` (`nrhs` columns of
+/// length `n`) is overwritten with `A^-1 b`.
+pub fn tridiagonal_resolve(n: usize, work: &[c64], swaps: &[bool], b: &mut [c64], nrhs: usize) {
+    if n == 0 {
+        return;
+    }
+    for col in b.chunks_exact_mut(n).take(nrhs) {
+        for i in 0..n - 1 {
+            if swaps[i] {
+                col.swap(i, i + 1);
+            }
+            col[i + 1] -= work[4 * i + 3] * col[i];
+        }
+        col[n - 1] *= work[4 * (n - 1)];
+        if n > 1 {
+            let at = 4 * (n - 2);
+            col[n - 2] = (col[n - 2] - work[at + 1] * col[n - 1]) * work[at];
+        }
+        for i in (0..n.saturating_sub(2)).rev() {
+            let at = 4 * i;
+            col[i] = (col[i] - work[at + 1] * col[i + 1] - work[at + 2] * col[i + 2]) * work[at];
+        }
+    }
 }
 
 #[inline(always)]
-fn tridiagonal_impl<const K: usize>(
+fn tridiagonal_impl<const K: usize, const KEEP: bool>(
     n: usize,
     entry: impl Fn(usize) -> [c64; K],
     work: &mut [c64],
+    swaps: &mut [bool],
     b: &mut [c64],
     nrhs: usize,
 ) -> [bool; K] {
     let zero = c64::new(0.0, 0.0);
     let block = n * nrhs;
     // `U` row by row: for row i and system k, at 3 (i K + k): the reciprocal pivot and
-    // the two superdiagonals.
-    let u = |i: usize, k: usize| 3 * (i * K + k);
+    // the two superdiagonals (and with `KEEP`, at 4 i, then the multiplier).
+    let stride = if KEEP { 4 } else { 3 };
+    let u = |i: usize, k: usize| stride * (i * K + k);
     let mut ok = [true; K];
     // Row i of the active matrix: its diagonal and superdiagonal (both changed by the
     // step before); the next row's entries are read as they are needed.
@@ -292,6 +339,10 @@ fn tridiagonal_impl<const K: usize>(
             work[at] = r;
             work[at + 1] = p1;
             work[at + 2] = p2;
+            if KEEP {
+                work[at + 3] = fact;
+                swaps[i] = swap;
+            }
             for c in 0..nrhs {
                 let col = &mut b[k * block + c * n..k * block + (c + 1) * n];
                 let (bp, bo) = if swap {

@@ -62,18 +62,18 @@ pub struct Inaccurate {
 /// error stays above it is reported in [`FrequencyResponse::inaccurate`].
 pub const ACCURACY_TARGET: f64 = 1e-12;
 
+/// Responses (in the equilibrated system, where the inputs have unit size) below this
+/// are not estimated: they lie under the tridiagonal solver's flush of decaying values
+/// (1e-280) or have decayed through most of the floating-point range, and have no
+/// relative accuracy to speak of.
+const NEGLIGIBLE: f64 = 1e-250;
+
 /// Refinement stops once the last correction changes no response by more than this.
 const REFINED: f64 = 4.0 * f64::EPSILON;
 
 /// At most this many refinement steps per frequency (each gains about
 /// `-log10(eps * cond)` digits; three reach the target from a condition number of 1e10).
 const MAX_REFINEMENT_STEPS: usize = 3;
-
-/// A chain whose assembled diagonal hides an element contribution smaller than this
-/// fraction of the entry (a stiff spring beside a soft one, a heavy mass beside a light
-/// one) leaves the unrefined tridiagonal fast path for the refined band LU: rounding the
-/// sum has then already lost `log10(1/SPREAD_LIMIT)` digits of that element.
-pub const SPREAD_LIMIT: f64 = 1e-3;
 
 impl FrequencyResponse {
     pub fn response(&self, output: &str, input: &str) -> Option<&Response> {
@@ -188,9 +188,14 @@ enum Gain {
 /// prescribed terms (coordinate indices).
 #[derive(Debug)]
 struct OutputEval {
+    /// `c_i D_i / sigma`: the free coefficients in the scaled variables, normalised.
     free: Vec<(usize, f64)>,
     prescribed: Vec<(usize, f64)>,
     gain: Gain,
+    /// The power of two the free coefficients were divided by (`sigma rho_j` brings the
+    /// sum back to the input's units in one exact factor, without passing through a
+    /// scale that could underflow).
+    sigma: f64,
 }
 
 /// Everything about the sweep that does not depend on frequency.
@@ -255,6 +260,8 @@ pub struct SweepWorkspace {
     /// Band factor storage, or the values of `Z_ff` on the sparse pattern.
     values: Vec<c64>,
     ipiv: Vec<usize>,
+    /// The refined tridiagonal solver's row interchanges.
+    swaps: Vec<bool>,
     diag_inv: Vec<c64>,
     numeric: NumericLu<usize, c64>,
     stack: MemBuffer,
@@ -367,11 +374,11 @@ impl<'m> SweepSystem<'m> {
             .collect();
         let scale: Vec<f64> = order.iter().map(|&old| coord_scale[old]).collect();
         let tridiagonal = matches!(&engine, Engine::Band(b) if b.shape.is_tridiagonal());
-        // A chain keeps the fast path unless its assembly has hidden an element.
-        let fast_tridiagonal = tridiagonal && !hides_an_element(model, &coord_scale);
-        let refiner =
-            (!fast_tridiagonal && nf > 0 && !model.inputs.is_empty() && !model.outputs.is_empty())
-                .then(|| refiner(model, &inverse, &coord_scale, &rho));
+        // Every sweep with something to compute is refined; only a chain with no input or
+        // no output keeps the unrefined two-frequency tridiagonal path.
+        let refiner = (nf > 0 && !model.inputs.is_empty() && !model.outputs.is_empty())
+            .then(|| refiner(model, &inverse, &coord_scale, &rho));
+        let fast_tridiagonal = tridiagonal && refiner.is_none();
         Ok(SweepSystem {
             model,
             engine,
@@ -416,6 +423,8 @@ impl<'m> SweepSystem<'m> {
             // The tridiagonal solver keeps `U` in three vectors and needs no pivot list; it
             // solves two frequencies at a time.
             Engine::Band(_) if self.fast_tridiagonal => (3 * nf * PAIR, StackReq::EMPTY),
+            // The refined tridiagonal solver keeps `L` too.
+            Engine::Band(b) if b.shape.is_tridiagonal() => (4 * nf, StackReq::EMPTY),
             Engine::Band(b) => (b.shape.len(), StackReq::EMPTY),
             Engine::Sparse(s) => (
                 s.pattern.row_idx().len(),
@@ -428,13 +437,18 @@ impl<'m> SweepSystem<'m> {
         };
         values.resize(len, zero);
         let pivots = match &self.engine {
-            Engine::Band(_) if !self.fast_tridiagonal => nf,
+            Engine::Band(b) if !b.shape.is_tridiagonal() => nf,
+            _ => 0,
+        };
+        let swaps = match &self.engine {
+            Engine::Band(b) if b.shape.is_tridiagonal() && !self.fast_tridiagonal => nf,
             _ => 0,
         };
         let refine = self.refiner.is_some();
         SweepWorkspace {
             values,
             ipiv: vec![0; pivots],
+            swaps: vec![false; swaps],
             diag_inv: vec![zero; pivots],
             numeric: NumericLu::new(),
             stack: MemBuffer::new(stack),
@@ -462,7 +476,7 @@ impl<'m> SweepSystem<'m> {
         self.fast_tridiagonal
     }
 
-    /// Whether the sweep refines its solutions (every path but the fast tridiagonal one).
+    /// Whether the sweep refines its solutions (every sweep with an input and an output).
     pub fn refines(&self) -> bool {
         self.refiner.is_some()
     }
@@ -485,6 +499,34 @@ impl<'m> SweepSystem<'m> {
                 let x = &mut ws.x[..nf * n_in];
                 self.load_rhs(omega, x);
                 band::solve_tridiagonal(nf, z, &mut ws.values, x, n_in)
+            }
+            Engine::Band(b) if b.shape.is_tridiagonal() => {
+                // A chain, refined: the same elimination, keeping `L` for the corrections.
+                let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
+                self.load_rhs(omega, &mut ws.x);
+                if !band::solve_tridiagonal_keep(
+                    nf,
+                    z,
+                    &mut ws.values,
+                    &mut ws.swaps,
+                    &mut ws.x,
+                    n_in,
+                ) {
+                    return false;
+                }
+                let (values, swaps) = (&ws.values, &ws.swaps);
+                let solve = |v: &mut [c64]| band::tridiagonal_resolve(nf, values, swaps, v, n_in);
+                if let Some(refiner) = &self.refiner {
+                    ws.error = self.refine(
+                        refiner,
+                        omega,
+                        &mut ws.x,
+                        &mut ws.residual,
+                        &mut ws.accumulator,
+                        solve,
+                    );
+                }
+                true
             }
             Engine::Band(b) => {
                 let shape = b.shape;
@@ -560,9 +602,8 @@ impl<'m> SweepSystem<'m> {
     /// Iterative refinement of the scaled solutions `y` (every input's column): the
     /// residual `r = b' - Z' y` from the element forms in double-double arithmetic (see
     /// [`Refiner`]), the correction `Z' dy = r` from the existing factors, `y += dy`;
-    /// repeated while the correction still changes a response by more than [`REFINED`]
-    /// and shrinks. Returns the last correction's largest relative change of a response,
-    /// the estimate of the remaining error (an overestimate once the steps converge).
+    /// repeated while the error left is estimated above [`REFINED`] and the corrections
+    /// shrink. Returns the estimate of the remaining relative error of the responses.
     fn refine(
         &self,
         refiner: &Refiner,
@@ -572,24 +613,61 @@ impl<'m> SweepSystem<'m> {
         accumulator: &mut [CDd],
         mut solve: impl FnMut(&mut [c64]),
     ) -> f64 {
-        let mut previous = f64::INFINITY;
-        let mut estimate = 0.0;
+        // The error before the first step is taken as 1 (relative); each step's
+        // correction `c` measures the error it removed, and the steps contract by about
+        // `c / previous`, so the error left is about `c * min(1, c / previous)`.
+        let mut previous = 1.0f64;
+        let mut left = f64::INFINITY;
         for _ in 0..MAX_REFINEMENT_STEPS {
             self.residual(refiner, omega, y, residual, accumulator);
             solve(residual);
             if !all_finite(residual) {
-                return previous;
+                return left;
             }
-            estimate = self.correction_size(y, residual);
+            let change = self.correction_size(y, residual);
             for (v, d) in y.iter_mut().zip(residual.iter()) {
                 *v += *d;
             }
-            if estimate <= REFINED || estimate > 0.5 * previous {
+            left = change * (change / previous).min(1.0);
+            if left <= REFINED || change > 0.5 * previous {
+                // Converged, or no longer converging (the estimate stays).
                 break;
             }
-            previous = estimate;
+            previous = change;
         }
-        estimate
+        left.max(self.evaluation_error(y))
+    }
+
+    /// The rounding error of evaluating the outputs from `y`, relative: about
+    /// `eps * sum |c_i x_i| / |T|`, large where an output is a near-cancellation (a
+    /// difference of two nearly equal displacements, a notch of a sum).
+    fn evaluation_error(&self, y: &[c64]) -> f64 {
+        let nf = self.model.n_free;
+        let mut worst = 0.0f64;
+        for (j, y) in y.chunks_exact(nf).enumerate() {
+            for eval in &self.outputs {
+                let (mut value, mut size) = (c64::new(0.0, 0.0), 0.0);
+                for &(row, c) in &eval.free {
+                    value += y[row] * c;
+                    size += y[row].norm() * c.abs();
+                }
+                if let Some(p) = self.input_coord[j] {
+                    for &(i, c) in &eval.prescribed {
+                        if i == p {
+                            let c = c / (eval.sigma * self.rho[j]);
+                            value += c64::new(c, 0.0);
+                            size += c.abs();
+                        }
+                    }
+                }
+                let terms = eval.free.len() + eval.prescribed.len();
+                let v = value.norm();
+                if terms > 1 && size >= NEGLIGIBLE {
+                    worst = worst.max(f64::EPSILON * size / v.max(NEGLIGIBLE));
+                }
+            }
+        }
+        worst
     }
 
     /// `b' - Z' y` for every input's column into `out`, accurately: each element's
@@ -686,13 +764,13 @@ impl<'m> SweepSystem<'m> {
                 if let Some(p) = self.input_coord[j] {
                     for &(i, c) in &eval.prescribed {
                         if i == p {
-                            value += c64::new(c / self.rho[j], 0.0);
+                            value += c64::new(c / (eval.sigma * self.rho[j]), 0.0);
                         }
                     }
                 }
                 let (v, d) = (value.norm(), change.norm());
-                if d > 0.0 {
-                    worst = worst.max(if v > 0.0 { d / v } else { f64::INFINITY });
+                if v >= NEGLIGIBLE {
+                    worst = worst.max(d / v);
                 }
             }
         }
@@ -791,21 +869,25 @@ impl<'m> SweepSystem<'m> {
                 for &(row, c) in &eval.free {
                     acc += x[row] * c;
                 }
-                // From the scaled solution back to the input's units (`x = rho D y`; `D`
-                // is in the output's coefficients).
-                acc *= self.rho[j];
                 // The prescribed displacements for this input: unit amplitude on its
                 // coordinate, zero elsewhere.
+                let mut prescribed = 0.0;
                 if let Some(p) = self.input_coord[j] {
                     for &(i, c) in &eval.prescribed {
                         if i == p {
-                            acc += c64::new(c, 0.0);
+                            prescribed += c;
                         }
                     }
                 }
+                // From the scaled solution back to the input's units (`x = rho D y`, `D`
+                // in the output's coefficients): the factors (and the gain) are multiplied
+                // together first, so that a value of the user's size is never formed
+                // from one of the scaled system's size through an intermediate that
+                // under- or overflows.
+                let f = eval.sigma * self.rho[j];
                 out[o * n_in + j] = match gain {
-                    None => acc,
-                    Some(g) => acc * g,
+                    None => acc * f + prescribed,
+                    Some(g) => acc * (g * f) + g * prescribed,
                 };
             }
         }
@@ -854,8 +936,8 @@ fn exponent(v: f64) -> i32 {
 
 /// The symmetric equilibration `D`: one power of two per coordinate (every coordinate,
 /// the model's order), `D_i = 2^-round(log2(g_i) / 2)` with `g_i = |K_ii| + w_ref |C_ii|
-/// + w_ref^2 |M_ii|` and `w_ref` the model's own frequency scale (`sqrt(sum |K_ii| /
-/// sum |M_ii|)` over the free coordinates, or the ratio of the sums that exist).
+/// + w_ref^2 |M_ii|` and `w_ref` the model's own frequency scale (the geometric mean of
+/// the free coordinates' `sqrt(K_ii / M_ii)`, or of the ratios that exist).
 ///
 /// Why: `Z(w)` in the user's units can sit anywhere in the floating-point range (all
 /// coefficients times 1e200 squares past the largest double in a pivot's modulus; times
@@ -886,18 +968,27 @@ fn equilibration(model: &Model) -> Vec<f64> {
             mass[t.row] += t.val.abs();
         }
     }
-    let sum = |v: &[f64]| v[..nf].iter().sum::<f64>();
-    let (sk, sc, sm) = (sum(&k), sum(&c), sum(&mass));
-    // Ratios of sums, not products: the sums may be near either end of the range.
-    let w_ref = if sk > 0.0 && sm > 0.0 {
-        (sk / sm).sqrt()
-    } else if sk > 0.0 && sc > 0.0 {
-        sk / sc
-    } else if sc > 0.0 && sm > 0.0 {
-        sc / sm
-    } else {
-        1.0
+    // The geometric mean, over the free coordinates that have both, of `sqrt(K_ii / M_ii)`
+    // (else of `K_ii / C_ii`, else of `C_ii / M_ii`): each ratio is independent of its
+    // coordinate's unit, the mean scales with the unit of time.
+    let mean = |ratio: &dyn Fn(usize) -> Option<f64>| {
+        let (mut sum, mut count) = (0.0, 0usize);
+        for i in 0..nf {
+            if let Some(r) = ratio(i)
+                && r > 0.0
+                && r.is_finite()
+            {
+                sum += r.ln();
+                count += 1;
+            }
+        }
+        (count > 0).then(|| (sum / count as f64).exp())
     };
+    let both = |a: f64, b: f64| (a > 0.0 && b > 0.0).then(|| a / b);
+    let w_ref = mean(&|i| both(k[i], mass[i]).map(f64::sqrt))
+        .or_else(|| mean(&|i| both(k[i], c[i])))
+        .or_else(|| mean(&|i| both(c[i], mass[i])))
+        .unwrap_or(1.0);
     (0..n)
         .map(|i| {
             let g = k[i] + w_ref * (c[i] + w_ref * mass[i]);
@@ -931,39 +1022,6 @@ fn input_scale(kind: &InputKind, d: &[f64]) -> f64 {
     }
 }
 
-/// Whether assembling the free-free matrices has rounded away much of an element: some
-/// element's share of a diagonal entry of `D M D`, `D C D` or `D K D` (its contribution
-/// over the sum of the contributions' magnitudes) is below [`SPREAD_LIMIT`]. The
-/// unrefined tridiagonal solve then loses about `log10(1/share)` digits of that element
-/// (a spring of 1e4 N/m beside one of 1e12 N/m: 8 digits).
-fn hides_an_element(model: &Model, d: &[f64]) -> bool {
-    let nf = model.n_free;
-    // Per row and matrix: the sum of the contributions' magnitudes and the smallest one.
-    let mut sum = vec![[0.0f64; 3]; nf];
-    let mut least = vec![[f64::INFINITY; 3]; nf];
-    for e in &model.elements {
-        let slot = match e.kind.matrix() {
-            MatrixKind::Mass => 0,
-            MatrixKind::Damping => 1,
-            MatrixKind::Stiffness => 2,
-        };
-        let size = e.coefficient.abs() * e.loss.hypot(1.0);
-        if size == 0.0 {
-            continue;
-        }
-        for &(i, c) in &e.form.terms {
-            if i < nf {
-                let v = size * (c * d[i]) * (c * d[i]);
-                sum[i][slot] += v;
-                least[i][slot] = least[i][slot].min(v);
-            }
-        }
-    }
-    sum.iter()
-        .zip(&least)
-        .any(|(s, l)| (0..3).any(|k| s[k] > 0.0 && l[k] < SPREAD_LIMIT * s[k]))
-}
-
 /// The element forms in the engine's scaled variables (`d' = D d`, free terms by their
 /// engine row) and each force input's scaled load `D f / rho_j`.
 fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner {
@@ -975,22 +1033,39 @@ fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner 
             continue;
         }
         let start = terms.len();
+        // The scaled form `D d` normalised by a power of two `sigma` (its largest term in
+        // [1, 2)), the coefficient times `sigma^2`: `z d' d'^T` unchanged and exact, but
+        // the force `z (d' . y)` formed at the scaled system's own size, not at the
+        // user's (with every coefficient 1e-200 of itself, `coefficient * (d' . y)` would
+        // underflow before the second factor brought it back).
+        let size = e
+            .form
+            .terms
+            .iter()
+            .map(|&(i, c)| (c * d[i]).abs())
+            .fold(0.0, f64::max);
+        let sigma = if size > 0.0 && size.is_finite() {
+            pow2(exponent(size))
+        } else {
+            1.0
+        };
         for &(i, c) in &e.form.terms {
             let term = if i < nf {
                 Term::Free(inverse[i])
             } else {
                 Term::Prescribed(i)
             };
-            terms.push((term, c * d[i]));
+            terms.push((term, c * d[i] / sigma));
         }
         if !terms[start..].iter().any(|t| matches!(t.0, Term::Free(_))) {
             terms.truncate(start);
             continue;
         }
+        let coefficient = e.coefficient * sigma * sigma;
         elements.push(ResidualElement {
             matrix: e.kind.matrix(),
-            coefficient: e.coefficient,
-            coefficient_loss: e.coefficient * e.loss,
+            coefficient,
+            coefficient_loss: coefficient * e.loss,
             start,
             end: terms.len(),
         });
@@ -1298,13 +1373,23 @@ fn output_eval(
         OutputKind::Force { element } => (&model.elements[*element].form, Gain::Element(*element)),
     };
     let (free, prescribed): (Vec<_>, Vec<_>) = form.terms.iter().partition(|&&(i, _)| i < nf);
+    let size = free
+        .iter()
+        .map(|&(i, c)| (c * d[i]).abs())
+        .fold(0.0, f64::max);
+    let sigma = if size > 0.0 && size.is_finite() {
+        pow2(exponent(size))
+    } else {
+        1.0
+    };
     OutputEval {
         free: free
             .into_iter()
-            .map(|(i, c)| (inverse[i], c * d[i]))
+            .map(|(i, c)| (inverse[i], c * d[i] / sigma))
             .collect(),
         prescribed,
         gain,
+        sigma,
     }
 }
 

@@ -22,8 +22,8 @@ pub use eigen::{
 };
 pub use frf::{
     ACCURACY_TARGET, BAND_FILL_LIMIT, FrequencyResponse, FrfError, Inaccurate, Response,
-    SMALL_MODEL, SPREAD_LIMIT, Solver, SolverKind, SweepOptions, SweepSystem, SweepWorkspace,
-    frequency_response, frequency_response_with, output_row,
+    SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem, SweepWorkspace, frequency_response,
+    frequency_response_with, output_row,
 };
 pub use peaks::{
     ChannelResponse, Extremum, ExtremumKind, REFINE_TOL, SEED_LIMIT, channel_extrema,
