@@ -14,7 +14,7 @@
 mod common;
 
 use common::{compile_model, log_grid};
-use qcar::analysis::{Solver, SweepOptions, frequency_response_with};
+use qcar::analysis::{ACCURACY_TARGET, Solver, SweepOptions, frequency_response_with};
 use qcar::c64;
 use qcar::model::{CompileOptions, InputKind, MatrixKind, Model, OutputKind, assemble};
 use std::f64::consts::TAU;
@@ -389,8 +389,9 @@ fn reference(model: &Model, freq_hz: f64) -> Vec<(String, String, c64)> {
                 if f.size() == 0.0 {
                     continue;
                 }
-                for k in col..nf {
-                    a[row][k] = a[row][k].sub(f.mul(a[col][k]));
+                let pivot_row = a[col].clone();
+                for (v, p) in a[row][col..].iter_mut().zip(&pivot_row[col..]) {
+                    *v = v.sub(f.mul(*p));
                 }
                 b[row] = b[row].sub(f.mul(b[col]));
             }
@@ -548,7 +549,7 @@ fn random_network(seed: u64, n: usize) -> String {
             10f64.powf(-4.0 + 8.0 * u())
         ));
     }
-    let mut pick = |u: &mut dyn FnMut() -> f64| {
+    let pick = |u: &mut dyn FnMut() -> f64| {
         let a = (u() * n as f64) as usize % n;
         let b = (a + 1 + (u() * (n - 1) as f64) as usize) % n;
         (a, b)
@@ -621,13 +622,25 @@ fn an_ill_conditioned_frequency_is_reported() {
         "input road\nmass a = 1 kg\nmass b = 1 kg\nspring k0 (road, a) k = 1 kN/m\n\
          spring k1 (a, b) k = 1 kN/m\noutput x = b\n",
     );
-    // w^2 = k (3 - sqrt 5) / 2 m.
-    let f = (1000.0 * (3.0 - 5f64.sqrt()) / 2.0).sqrt() / TAU;
-    let frf = sweep(&model, &[0.5 * f, f], Solver::SparseLu);
-    if frf.singular_hz.is_empty() {
-        assert_eq!(frf.inaccurate.len(), 1, "{:?}", frf.inaccurate);
-        assert_eq!(frf.inaccurate[0].frequency_hz, f);
-        assert!(frf.inaccurate[0].relative_error > 1e-12);
+    // w^2 = k (3 - sqrt 5) / 2 m; the grid: a few ulps around it, and half of it.
+    let f0 = (1000.0 * (3.0 - 5f64.sqrt()) / 2.0).sqrt() / TAU;
+    let mut freqs: Vec<f64> = (-6..=6)
+        .map(|k: i32| f0 * (1.0 + k as f64 * f64::EPSILON))
+        .collect();
+    freqs.push(0.5 * f0);
+    for solver in SOLVERS {
+        let frf = sweep(&model, &freqs, solver);
+        // Some of the near-resonant frequencies are reported (or exactly singular)...
+        let near = freqs.len() - 1;
+        let flagged = frf.inaccurate.len() + frf.singular_hz.len();
+        assert!(
+            flagged >= near / 2 && !frf.inaccurate.is_empty(),
+            "{solver:?}: {frf:?}"
+        );
+        for i in &frf.inaccurate {
+            assert!(i.relative_error > ACCURACY_TARGET && i.frequency_hz != 0.5 * f0);
+        }
+        // ... and the one far from it is not.
+        assert!(!frf.singular_hz.contains(&(0.5 * f0)));
     }
-    assert!(!frf.inaccurate.iter().any(|i| i.frequency_hz == 0.5 * f));
 }

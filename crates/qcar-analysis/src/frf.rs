@@ -68,8 +68,10 @@ pub const ACCURACY_TARGET: f64 = 1e-12;
 /// relative accuracy to speak of.
 const NEGLIGIBLE: f64 = 1e-250;
 
-/// Refinement stops once the last correction changes no response by more than this.
-const REFINED: f64 = 4.0 * f64::EPSILON;
+/// Refinement stops once the error left is estimated below this: a hundredth of
+/// [`ACCURACY_TARGET`], so that one step suffices wherever the first correction is below
+/// 1e-7 (the error left is about its square).
+const REFINED: f64 = 1e-2 * ACCURACY_TARGET;
 
 /// At most this many refinement steps per frequency (each gains about
 /// `-log10(eps * cond)` digits; three reach the target from a condition number of 1e10).
@@ -232,6 +234,9 @@ struct ResidualElement {
     coefficient_loss: f64,
     start: usize,
     end: usize,
+    /// Every coefficient of the scaled form is a power of two (a difference of two
+    /// coordinates, a mass on its own one): its products are exact in plain `f64`.
+    exact: bool,
 }
 
 /// Where a term of a scaled element form sits.
@@ -698,6 +703,10 @@ impl<'m> SweepSystem<'m> {
                 let mut t = CDd::default();
                 for &(term, c) in terms {
                     match term {
+                        Term::Free(row) if e.exact => {
+                            t.re = t.re.add_f64(c * y[row].re);
+                            t.im = t.im.add_f64(c * y[row].im);
+                        }
                         Term::Free(row) => {
                             t.re = t.re.add_product(c, y[row].re);
                             t.im = t.im.add_product(c, y[row].im);
@@ -737,8 +746,13 @@ impl<'m> SweepSystem<'m> {
                 for &(term, c) in terms {
                     if let Term::Free(row) = term {
                         let acc = &mut accumulator[row];
-                        acc.re = acc.re.add(f.re.mul_f64(-c));
-                        acc.im = acc.im.add(f.im.mul_f64(-c));
+                        if e.exact {
+                            acc.re = acc.re.add(f.re.scale_exact(-c));
+                            acc.im = acc.im.add(f.im.scale_exact(-c));
+                        } else {
+                            acc.re = acc.re.add(f.re.mul_f64(-c));
+                            acc.im = acc.im.add(f.im.mul_f64(-c));
+                        }
                     }
                 }
             }
@@ -1062,7 +1076,11 @@ fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner 
             continue;
         }
         let coefficient = e.coefficient * sigma * sigma;
+        let exact = terms[start..]
+            .iter()
+            .all(|&(_, c)| c.abs().to_bits() & ((1u64 << 52) - 1) == 0 && c.is_normal());
         elements.push(ResidualElement {
+            exact,
             matrix: e.kind.matrix(),
             coefficient,
             coefficient_loss: coefficient * e.loss,
@@ -1093,8 +1111,8 @@ fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner 
 
 /// A double-double number `hi + lo` (`|lo| <= ulp(hi) / 2`): about 32 digits, for the
 /// refinement's residual. Written here because no maintained crate offers a double-double
-/// with a fused-multiply-add product that compiles to plain `f64` arithmetic; the
-/// residual needs only sums and products by doubles.
+/// that compiles to plain inlined `f64` arithmetic; the residual needs only sums and
+/// products by doubles.
 #[derive(Debug, Clone, Copy, Default)]
 struct Dd {
     hi: f64,
@@ -1116,11 +1134,24 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
     (s, (a - (s - bb)) + (b - bb))
 }
 
-/// `a * b = p + e` exactly (the error of the product from one fused multiply-add).
+/// `a * b = p + e` exactly, by Dekker's splitting (each factor into two 26-bit halves
+/// whose products are exact). Not `f64::mul_add`: without the `fma` target feature (the
+/// release build targets baseline x86-64) that is a call into libm per product, which made
+/// the residual cost four times the whole solve. Valid while `|a|, |b| < 1e300` (the
+/// split multiplies by 2^27 + 1): the residual works on the equilibrated system, whose
+/// entries and solutions are far from that.
 #[inline(always)]
 fn two_product(a: f64, b: f64) -> (f64, f64) {
+    #[inline(always)]
+    fn split(a: f64) -> (f64, f64) {
+        let c = 134_217_729.0 * a;
+        let hi = c - (c - a);
+        (hi, a - hi)
+    }
     let p = a * b;
-    (p, a.mul_add(b, -p))
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
 }
 
 impl Dd {
@@ -1150,6 +1181,15 @@ impl Dd {
     fn add_product(self, a: f64, b: f64) -> Dd {
         let (p, e) = two_product(a, b);
         self.add(Dd { hi: p, lo: e })
+    }
+
+    /// `self * b` for `b` a power of two: exact.
+    #[inline(always)]
+    fn scale_exact(self, b: f64) -> Dd {
+        Dd {
+            hi: self.hi * b,
+            lo: self.lo * b,
+        }
     }
 
     #[inline(always)]
