@@ -700,13 +700,40 @@ impl<'m> SweepSystem<'m> {
             let input = self.input_coord[j];
             for e in &refiner.elements {
                 let terms = &refiner.terms[e.start..e.end];
+                if e.exact {
+                    // A form of powers of two (a coordinate, a difference of two): its
+                    // products are exact, so `d' . y` and the force `z_e d' . y` are each
+                    // rounded once, i.e. exact for a coefficient off by at most 2 eps
+                    // relative. The sum over a row's elements, where the cancellation is,
+                    // stays double-double. The residual is then exact for element data
+                    // perturbed by 2 eps each, and the refined responses are as accurate
+                    // as that perturbation allows (the element data's own conditioning,
+                    // not the assembled matrix's), at a fifth of the full cost.
+                    let mut t = c64::new(0.0, 0.0);
+                    for &(term, c) in terms {
+                        match term {
+                            Term::Free(row) => t += y[row] * c,
+                            Term::Prescribed(p) if Some(p) == input => t.re += c,
+                            Term::Prescribed(_) => {}
+                        }
+                    }
+                    let f = match e.matrix {
+                        MatrixKind::Stiffness => t * c64::new(e.coefficient, e.coefficient_loss),
+                        MatrixKind::Damping => t * c64::new(0.0, omega * e.coefficient),
+                        MatrixKind::Mass => t * (-w2 * e.coefficient),
+                    };
+                    for &(term, c) in terms {
+                        if let Term::Free(row) = term {
+                            let acc = &mut accumulator[row];
+                            acc.re = acc.re.add_f64(-c * f.re);
+                            acc.im = acc.im.add_f64(-c * f.im);
+                        }
+                    }
+                    continue;
+                }
                 let mut t = CDd::default();
                 for &(term, c) in terms {
                     match term {
-                        Term::Free(row) if e.exact => {
-                            t.re = t.re.add_f64(c * y[row].re);
-                            t.im = t.im.add_f64(c * y[row].im);
-                        }
                         Term::Free(row) => {
                             t.re = t.re.add_product(c, y[row].re);
                             t.im = t.im.add_product(c, y[row].im);
@@ -746,13 +773,8 @@ impl<'m> SweepSystem<'m> {
                 for &(term, c) in terms {
                     if let Term::Free(row) = term {
                         let acc = &mut accumulator[row];
-                        if e.exact {
-                            acc.re = acc.re.add(f.re.scale_exact(-c));
-                            acc.im = acc.im.add(f.im.scale_exact(-c));
-                        } else {
-                            acc.re = acc.re.add(f.re.mul_f64(-c));
-                            acc.im = acc.im.add(f.im.mul_f64(-c));
-                        }
+                        acc.re = acc.re.add(f.re.mul_f64(-c));
+                        acc.im = acc.im.add(f.im.mul_f64(-c));
                     }
                 }
             }
@@ -1181,15 +1203,6 @@ impl Dd {
     fn add_product(self, a: f64, b: f64) -> Dd {
         let (p, e) = two_product(a, b);
         self.add(Dd { hi: p, lo: e })
-    }
-
-    /// `self * b` for `b` a power of two: exact.
-    #[inline(always)]
-    fn scale_exact(self, b: f64) -> Dd {
-        Dd {
-            hi: self.hi * b,
-            lo: self.lo * b,
-        }
     }
 
     #[inline(always)]
