@@ -55,8 +55,10 @@ fn cabs1(z: c64) -> f64 {
 /// right-hand sides and solutions. Along a long lossy chain the response decays geometrically, through
 /// the subnormal numbers below 2.2e-308, where every operation costs a processor about a
 /// hundred times more; a 50,000-mass chain spent most of its sweep there. Zero in their
-/// place is what a processor's flush-to-zero mode gives, 280 orders of magnitude below
-/// any displacement or force in SI units.
+/// place is what a processor's flush-to-zero mode gives. The sweep calls this solver on
+/// the equilibrated system (`frf.rs`: `D Z D` with its diagonal near 1, right-hand sides
+/// of unit size), so the threshold is 280 orders of magnitude below the system's own
+/// scale whatever units the model was written in, not below SI.
 const FLUSH_BELOW: f64 = 1e-280;
 
 #[inline(always)]
