@@ -289,3 +289,86 @@ fn dense_null_vector(
     moved.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
     Some(moved.into_iter().map(|(i, _)| i).collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::CompileOptions;
+
+    fn compile(body: &str) -> Result<crate::Model, Vec<String>> {
+        let source = format!(
+            "input road\nmass body = 10 kg\nspring s0 (road, body) k = 1 kN/m\noutput x = body\n{body}"
+        );
+        crate::compile_str(&source, &CompileOptions::default()).map_err(|d| {
+            d.into_iter()
+                .filter(|d| d.is_error())
+                .map(|d| d.message)
+                .collect()
+        })
+    }
+
+    #[track_caller]
+    fn refused(body: &str, needle: &str) {
+        match compile(body) {
+            Ok(_) => panic!("compiled, expected `{needle}`:\n{body}"),
+            Err(e) => assert!(e.iter().any(|m| m.contains(needle)), "{e:?}"),
+        }
+    }
+
+    #[test]
+    fn floating_masses_are_a_rigid_body_mode_not_a_singular_pencil() {
+        let m = compile("mass a = 1 kg\nmass b = 2 kg\nspring s (a, b) k = 10 N/m\n").unwrap();
+        assert!(m.warnings.iter().any(|w| w.message.contains("rigid-body")));
+    }
+
+    #[test]
+    fn a_node_chain_hanging_from_ground_or_an_input_is_determined() {
+        let mut body = String::from("node n0\nspring g (n0) k = 1 N/m\n");
+        for i in 1..200 {
+            body += &format!("node n{i}\ndamper d{i} (n{}, n{i}) c = 1 N*s/m\n", i - 1);
+        }
+        compile(&body).unwrap();
+        compile("node a\nnode b\nspring s (road, a) k = 1 N/m\ninerter i (a, b) b = 1 kg\n")
+            .unwrap();
+        // A node on a lever's base, the lever's load a mass.
+        compile("node a\nlever l (a, body) ratio = 2, mass = 1 kg\nspring t (a) k = 1 N/m\n")
+            .unwrap();
+    }
+
+    #[test]
+    fn a_large_floating_group_of_nodes_is_named_with_a_count() {
+        let mut body = String::from("node n0\n");
+        for i in 1..1000 {
+            body += &format!("node n{i}\nspring s{i} (n{}, n{i}) k = 1 N/m\n", i - 1);
+        }
+        refused(
+            &body,
+            "`n0`, `n1`, `n2`, `n3` and 996 more can move with no mass",
+        );
+    }
+
+    #[test]
+    fn a_dangling_node_and_a_node_on_a_zero_element_are_refused() {
+        refused("node loose\n", "no element acts on `loose`");
+        refused(
+            "node a\ndamper d (a) c = 0 N*s/m\n",
+            "no element acts on `a`",
+        );
+    }
+
+    #[test]
+    fn a_common_null_vector_of_general_forms_is_found() {
+        // Every form sees `a`, `b`, `c` only through `a + b - 2c` and `b - c`: the direction
+        // (1, 1, 1) moves nothing.
+        refused(
+            "node a\nnode b\nnode c\nspring p (a + b - 2*c, body) k = 1 N/m\n\
+             spring q (b - c) k = 1 N/m\ndamper r (a + b - 2*c) c = 1 N*s/m\n",
+            "can move with no mass",
+        );
+        // With one more independent form the network is determined.
+        compile(
+            "node a\nnode b\nnode c\nspring p (a + b - 2*c, body) k = 1 N/m\n\
+             spring q (b - c) k = 1 N/m\ndamper r (a + b - 2*c) c = 1 N*s/m\nspring t (a - 3*b) k = 1 N/m\n",
+        )
+        .unwrap();
+    }
+}
