@@ -28,9 +28,9 @@ pub use eigen::{
     zeros,
 };
 pub use frf::{
-    BAND_FILL_LIMIT, FrequencyResponse, FrfError, Response, SMALL_MODEL, Solver, SolverKind,
-    SweepOptions, SweepSystem, SweepWorkspace, frequency_response, frequency_response_with,
-    output_row,
+    ACCURACY_TARGET, BAND_FILL_LIMIT, FrequencyResponse, FrfError, Inaccurate, Response,
+    SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem, SweepWorkspace, frequency_response,
+    frequency_response_with, output_row,
 };
 pub use lowest::{ANALYZE_LOWEST, LowestPoles, lowest_modes, lowest_poles};
 pub use peaks::{
