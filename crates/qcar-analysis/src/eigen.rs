@@ -913,6 +913,17 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
         });
     }
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    // The dense eigen-solver's error is relative to the largest w^2 (1e10 times the
+    // body mode's in a fine chain tire): the lowest modes (all of them in small models)
+    // are refined on the sparse pencil.
+    if let Some(sp) = SparsePencil::new(model, &sc.d) {
+        let count = if nf <= REFINE_LIMIT { modes.len() } else { 20 };
+        for m in modes.iter_mut().take(count) {
+            let w = m.frequency_hz * TAU;
+            m.frequency_hz = sp.refine_mode(w * w).max(0.0).sqrt() / TAU;
+        }
+        modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    }
     Ok(modes)
 }
 

@@ -1198,6 +1198,51 @@ impl SparsePencil {
         s
     }
 
+    /// An undamped mode's `w^2` refined by inverse iteration on `Re K - sigma M` and the
+    /// Rayleigh quotient `x^T Re(K) x / x^T M x` (its error is the square of the
+    /// vector's): `lam` itself when that fails.
+    pub fn refine_mode(&self, lam: f64) -> f64 {
+        let n = self.n;
+        if lam.is_nan() || lam <= 0.0 {
+            return lam;
+        }
+        let sigma = lam * (1.0 + 1e-10);
+        let vals: Vec<c64> = (0..self.m.len())
+            .map(|i| cx(self.k[i].re - sigma * self.m[i]))
+            .collect();
+        let a = faer::sparse::SparseColMatRef::new(self.pattern.as_ref(), &vals);
+        let Ok(lu) = SparseLu::try_new_with_symbolic(self.symbolic.clone(), a) else {
+            return lam;
+        };
+        let mut x = Mat::from_fn(n, 1, |i, _| cx(1.0 + 0.37 * ((i * 7919) % 13) as f64));
+        for _ in 0..2 {
+            x = lu.solve(&x);
+            let peak = (0..n).map(|i| x[(i, 0)].norm()).fold(0.0, f64::max);
+            if !(peak > 0.0 && peak.is_finite()) {
+                return lam;
+            }
+            x = Mat::from_fn(n, 1, |i, _| cx(x[(i, 0)].re / peak));
+        }
+        let col_ptr = self.pattern.col_ptr();
+        let row_idx = self.pattern.row_idx();
+        let (mut num, mut den) = (0.0, 0.0);
+        for j in 0..n {
+            for q in col_ptr[j]..col_ptr[j + 1] {
+                let w = x[(row_idx[q], 0)].re * x[(j, 0)].re;
+                num += self.k[q].re * w;
+                den += self.m[q] * w;
+            }
+        }
+        let r = num / den;
+        // Accept only a correction the dense value could have missed (round-off of a
+        // graded spectrum), not a jump to another mode.
+        if r.is_finite() && (r - lam).abs() <= 1e-4 * lam {
+            r
+        } else {
+            lam
+        }
+    }
+
     /// `x^H M x`, `x^H C x`, `x^H Re(K) x`.
     pub fn rayleigh(&self, x: &[c64]) -> (f64, f64, f64) {
         let col_ptr = self.pattern.col_ptr();
