@@ -237,8 +237,8 @@ fn all_roots(model: &Model, red: &Reduced) -> Result<Vec<c64>, EigenError> {
     let mut roots: Vec<c64> = mus.into_iter().map(|m| m * g).collect();
     // Refined on the sparse pencil itself (the eigen-solver's backward error is relative
     // to the whole reduced matrix; the refinement's to the root's own neighbourhood).
-    if model.n_free <= REFINE_LIMIT
-        && let Some(sp) = SparsePencil::new(model, &red.sc.d)
+    if let Some(sp) = SparsePencil::new(model, &red.sc.d)
+        && refinable(model, &sp)
     {
         let real = !red.sc.lossy;
         let original = roots.clone();
@@ -332,8 +332,14 @@ fn poles_from_roots(model: &Model, red: &Reduced, roots: Vec<c64>) -> PoleReport
     PoleReport { poles: out, notes }
 }
 
-/// Roots are refined on the sparse pencil for models up to this many free coordinates.
+/// Roots are refined on the sparse pencil for models up to this many free coordinates,
+/// and for sparse ones (a chain, a tree: at most 12 stored entries per coordinate) up to
+/// the dense limit.
 pub const REFINE_LIMIT: usize = 200;
+
+fn refinable(model: &Model, sp: &SparsePencil) -> bool {
+    model.n_free <= REFINE_LIMIT || sp.nnz() <= 12 * model.n_free
+}
 
 /// How far right of the imaginary axis (relative to `|s|`) a root of a passive network
 /// may fall by round-off before it is reported as a failed passivity check.
@@ -471,14 +477,26 @@ fn zero_report_in(
         .map(|m| m * g)
         .filter(|s| s.norm() > 0.0)
         .collect();
-    // The poles, for the cancellation test (each used once below).
-    let mut pool = if candidates.is_empty() {
-        Vec::new()
-    } else {
-        if roots_cache.is_none() {
-            *roots_cache = Some(all_roots(model, red)?);
+    // Each candidate is refined by Newton's method on T itself (the zero-dynamics matrix
+    // can be much worse conditioned than the zero). Whether Newton settles where T
+    // vanishes tells a zero of T from a cancelled pair: at a pole that cancels, T does
+    // not vanish. The poles it is compared with: on a refinable model, the one the
+    // Rayleigh iteration finds next to each candidate (if any, within 1e-4); otherwise
+    // every root of det P.
+    let transfer =
+        Transfer::new(model, output, input, &red.sc.d).filter(|t| refinable(model, &t.pencil));
+    let mut pool: Vec<c64> = match &transfer {
+        Some(t) => candidates
+            .iter()
+            .filter_map(|&z| t.pencil.nearby_root(z))
+            .collect(),
+        None if candidates.is_empty() => Vec::new(),
+        None => {
+            if roots_cache.is_none() {
+                *roots_cache = Some(all_roots(model, red)?);
+            }
+            roots_cache.clone().unwrap_or_default()
         }
-        roots_cache.clone().unwrap_or_default()
     };
     pool.retain(|p| p.norm() > 0.0);
     let distance = |s: c64| {
@@ -486,13 +504,6 @@ fn zero_report_in(
             .map(|p| (s - p).norm() / p.norm())
             .fold(f64::INFINITY, f64::min)
     };
-    // Each candidate refined by Newton's method on T itself (the zero-dynamics matrix
-    // can be much worse conditioned than the zero). Whether Newton settles where T
-    // vanishes tells a zero of T from a cancelled pair: at a pole that cancels, T does
-    // not vanish.
-    let transfer = (model.n_free <= REFINE_LIMIT)
-        .then(|| Transfer::new(model, output, input, &red.sc.d))
-        .flatten();
     let candidates: Vec<(c64, Option<bool>)> = candidates
         .into_iter()
         .map(|z| match &transfer {
@@ -917,7 +928,11 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
     // body mode's in a fine chain tire): the lowest modes (all of them in small models)
     // are refined on the sparse pencil.
     if let Some(sp) = SparsePencil::new(model, &sc.d) {
-        let count = if nf <= REFINE_LIMIT { modes.len() } else { 20 };
+        let count = if refinable(model, &sp) {
+            modes.len()
+        } else {
+            20
+        };
         for m in modes.iter_mut().take(count) {
             let w = m.frequency_hz * TAU;
             m.frequency_hz = sp.refine_mode(w * w).max(0.0).sqrt() / TAU;

@@ -23,9 +23,9 @@ pub use compare::{
 };
 pub use eigen::{
     CANCEL_TOL, DENSE_EIGEN_LIMIT, EigenError, EigenSystem, Mode, NEAR_POLE, NearPair,
-    PASSIVITY_TOL, Pole, PoleReport, Zero, ZeroReport, channel, check_regular, dominant_mass,
-    is_passive, modes, pole_report, pole_shape, pole_shapes, poles, transfer_at, zero_report,
-    zeros,
+    PASSIVITY_TOL, Pole, PoleReport, REFINE_LIMIT, Zero, ZeroReport, channel, check_regular,
+    dominant_mass, is_passive, modes, pole_report, pole_shape, pole_shapes, poles, transfer_at,
+    zero_report, zeros,
 };
 pub use frf::{
     ACCURACY_TARGET, BAND_FILL_LIMIT, FrequencyResponse, FrfError, Inaccurate, Response,

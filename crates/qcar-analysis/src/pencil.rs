@@ -1114,6 +1114,11 @@ impl SparsePencil {
         })
     }
 
+    /// Stored entries of the pattern (for a cost estimate).
+    pub fn nnz(&self) -> usize {
+        self.m.len()
+    }
+
     /// `(2 s M + C) x`.
     pub fn apply_derivative(&self, s: c64, x: &Mat<c64>) -> Mat<c64> {
         let mut out = Mat::<c64>::zeros(self.n, 1);
@@ -1156,13 +1161,26 @@ impl SparsePencil {
     /// `s <- s - x^T P(s) x / x^T P'(s) x` with `x` from inverse iteration at `s` (cubic
     /// convergence for a simple root); `s0` itself when the steps do not settle.
     pub fn refine_root(&self, s0: c64) -> c64 {
+        self.rayleigh_root(s0).0
+    }
+
+    /// The root of `det P` that the Rayleigh iteration from `s0` settles on, if it settles
+    /// within `1e-4 |s0|` of it: a pole next to a zero's candidate.
+    pub fn nearby_root(&self, s0: c64) -> Option<c64> {
+        let (s, settled) = self.rayleigh_root(s0);
+        settled.then_some(s)
+    }
+
+    /// `(root, settled)`; see [`SparsePencil::refine_root`].
+    fn rayleigh_root(&self, s0: c64) -> (c64, bool) {
         let n = self.n;
         let mut s = s0;
         let mut last = f64::INFINITY;
         for _ in 0..4 {
             let shift = s * c64::new(1.0, 1e-13) + c64::new(1e-300, 0.0);
             let Some(lu) = self.factor(shift) else {
-                return s;
+                // Singular to working precision: s is on the root.
+                return (s, true);
             };
             let b = Mat::from_fn(n, 1, |i, _| {
                 c64::new(1.0 + 0.37 * ((i * 7919) % 13) as f64, 0.1 * i as f64)
@@ -1170,24 +1188,28 @@ impl SparsePencil {
             let mut x = lu.solve(&b);
             x = lu.solve(&x);
             if !check_finite(&x) {
-                return s;
+                return (s, true);
             }
             let peak = (0..n).map(|i| x[(i, 0)].norm()).fold(0.0, f64::max);
             if !(peak > 0.0 && peak.is_finite()) {
-                return s;
+                return (s, true);
             }
             let xv: Vec<c64> = (0..n).map(|i| x[(i, 0)] / peak).collect();
             let (p, dp) = self.forms(s, &xv);
             if dp.norm() == 0.0 {
-                return s;
+                return (s, false);
             }
             let step = p / dp;
             if !(step.re.is_finite() && step.im.is_finite()) {
-                return s;
+                return (s, false);
             }
             let size = step.norm();
             if size > 1e-4 * s0.norm().max(1e-300) || size > last {
-                return if last.is_finite() { s } else { s0 };
+                return if last.is_finite() {
+                    (s, last <= 1e-10 * s.norm())
+                } else {
+                    (s0, false)
+                };
             }
             s -= step;
             last = size;
@@ -1195,7 +1217,7 @@ impl SparsePencil {
                 break;
             }
         }
-        s
+        (s, last <= 1e-10 * s.norm())
     }
 
     /// An undamped mode's `w^2` refined by inverse iteration on `Re K - sigma M` and the
