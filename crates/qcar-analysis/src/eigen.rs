@@ -867,19 +867,21 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
     let sys = dense_free(model);
     let influence = input_influences(model, &sys)?;
     let mut modes = Vec::with_capacity(nq);
+    // Every shape at once: W = L^-T Psi, Y = V_q W + V_n R W (a few matrix products; one
+    // product per mode costs more in thread hand-offs than in arithmetic).
+    let mut w_all = psi.to_owned();
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+        l.transpose(),
+        w_all.as_mut(),
+        faer::Par::Seq,
+    );
+    let wc_all = Mat::from_fn(nq, nq, |i, j| cx(w_all[(i, j)]));
+    let mut y_all = &split.q.mat * &wc_all;
+    if null.ncols() > 0 {
+        y_all = &y_all + &null.mat * (&r_of_q * &wc_all);
+    }
     for j in 0..nq {
-        // w = L^-T psi
-        let mut w = Mat::from_fn(nq, 1, |i, _| psi[(i, j)]);
-        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
-            l.transpose(),
-            w.as_mut(),
-            faer::Par::Seq,
-        );
-        let wc = Mat::from_fn(nq, 1, |i, _| cx(w[(i, 0)]));
-        let mut y = &split.q.mat * &wc;
-        if null.ncols() > 0 {
-            y = &y + &null.mat * (&r_of_q * &wc);
-        }
+        let y = Mat::from_fn(nf, 1, |i, _| y_all[(i, j)]);
         let mut shape: Vec<f64> = (0..nf).map(|i| y[(i, 0)].re * sc.d[i]).collect();
         // Unit modal mass in the model's units.
         let mut mm = 0.0;
