@@ -556,15 +556,10 @@ fn zero_report_in(
             _ => found.push(s),
         }
     }
-    let mut notes = Vec::new();
-    let mut kept = physical_half_zeros(model, red, found, &mut notes);
+    let mut kept = physical_half_zeros(model, red, found);
     kept.extend(std::iter::repeat_n(cx(0.0), at_origin));
-    let upper: Vec<c64> = physical_half_zeros(
-        model,
-        red,
-        cancelled.iter().map(|c| c.zero).collect(),
-        &mut notes,
-    );
+    let upper: Vec<c64> =
+        physical_half_zeros(model, red, cancelled.iter().map(|c| c.zero).collect());
     let mut cancelled: Vec<NearPair> = cancelled
         .into_iter()
         .filter(|c| upper.contains(&c.zero))
@@ -589,12 +584,7 @@ fn zero_report_in(
 /// Zeros have no mode of their own to classify: of a lossy channel, a zero below the
 /// real axis is kept when it lies within `max_loss |s|` of it (a first-order zero that
 /// the loss moved), as the loss moves a real zero by at most that much.
-fn physical_half_zeros(
-    model: &Model,
-    red: &Reduced,
-    roots: Vec<c64>,
-    _notes: &mut Vec<String>,
-) -> Vec<c64> {
+fn physical_half_zeros(model: &Model, red: &Reduced, roots: Vec<c64>) -> Vec<c64> {
     if !red.sc.lossy {
         return roots.into_iter().filter(|l| l.im >= 0.0).collect();
     }
@@ -765,9 +755,7 @@ impl<'m> Transfer<'m> {
 
 /// `T(s)` at a complex `s`; `None` where `Z_ff(s)` is singular.
 pub fn transfer_at(model: &Model, output: usize, input: usize, s: c64) -> Option<c64> {
-    let g = pencil::root_scale(model);
-    let d = vec![1.0; model.n_free];
-    let _ = g;
+    let d = pencil::coordinate_scale(model).ok()?;
     Transfer::new(model, output, input, &d)?.value(s)
 }
 
@@ -819,7 +807,7 @@ pub fn modes(model: &Model) -> Result<Vec<Mode>, EigenError> {
         return Ok(Vec::new()); // nothing carries mass: no modes
     }
     let kr = Mat::from_fn(nf, nf, |i, j| cx(sc.k[(i, j)].re));
-    let null = pencil::Basis::concat_pub(nf, &[&split.d, &split.s]);
+    let null = pencil::Basis::concat(nf, &[&split.d, &split.s]);
     let k_qq = pencil::project(&split.q, &kr, &split.q);
     // Condense M's null space statically: y = V_q w + V_n r, r = -K_nn^{-1} K_nq w.
     let (k_hat, r_of_q) = if null.ncols() > 0 {
@@ -1033,9 +1021,7 @@ pub fn pole_shape(model: &Model, pole: &Pole) -> Result<Vec<c64>, EigenError> {
 /// [`pole_shape`] for many poles on one symbolic factorisation.
 pub fn pole_shapes(model: &Model, poles: &[Pole]) -> Result<Vec<Vec<c64>>, EigenError> {
     let nf = model.n_free;
-    let gamma = pencil::root_scale(model);
-    let d = pencil::scaled(model)?.d;
-    let _ = gamma;
+    let d = pencil::coordinate_scale(model)?;
     let sp = SparsePencil::new(model, &d)
         .ok_or_else(|| EigenError::NoConvergence("sparse factorisation".into()))?;
     Ok(poles

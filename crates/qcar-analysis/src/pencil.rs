@@ -128,6 +128,11 @@ fn coordinate_scaling(model: &Model, gamma: f64) -> Result<Vec<f64>, EigenError>
     Ok(d)
 }
 
+/// The coordinate scaling `x = D y` alone (no dense matrices).
+pub(crate) fn coordinate_scale(model: &Model) -> Result<Vec<f64>, EigenError> {
+    coordinate_scaling(model, root_scale(model))
+}
+
 pub(crate) fn scaled(model: &Model) -> Result<Scaled, EigenError> {
     let n = model.n_free;
     let gamma = root_scale(model);
@@ -189,10 +194,7 @@ impl Basis {
     pub fn ncols(&self) -> usize {
         self.mat.ncols()
     }
-    pub fn concat_pub(n: usize, parts: &[&Basis]) -> Basis {
-        Self::concat(n, parts)
-    }
-    fn concat(n: usize, parts: &[&Basis]) -> Basis {
+    pub fn concat(n: usize, parts: &[&Basis]) -> Basis {
         let total: usize = parts.iter().map(|b| b.ncols()).sum();
         let unit = parts
             .iter()
