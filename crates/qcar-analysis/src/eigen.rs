@@ -1056,7 +1056,7 @@ pub fn dominant_mass(model: &Model, shape: &[c64]) -> Option<usize> {
 /// `|b| |d . x|^2` of every inertial element (mass, lever, inerter) for a shape `x` over
 /// the free coordinates (prescribed ones held at zero): its share of kinetic energy,
 /// unnormalised.
-fn inertial_energies(model: &Model, shape: impl Fn(usize) -> c64) -> Vec<(usize, f64)> {
+pub(crate) fn inertial_energies(model: &Model, shape: impl Fn(usize) -> c64) -> Vec<(usize, f64)> {
     let nf = model.n_free;
     model
         .elements

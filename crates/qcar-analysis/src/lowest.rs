@@ -642,7 +642,7 @@ fn finish_mode(model: &Model, mut shape: Vec<f64>, w2: f64, influence: &[Vec<f64
     let peak = shape[imax].abs();
     let modal_mass = if peak > 0.0 { 1.0 / (peak * peak) } else { 0.0 };
     let participation = influence.iter().map(|g| dot(&shape, g)).collect();
-    let mut energies = inertial_energies(model, &shape);
+    let mut energies = crate::eigen::inertial_energies(model, |c| faer::c64::new(shape[c], 0.0));
     let total: f64 = energies.iter().map(|(_, e)| e).sum();
     if total > 0.0 {
         energies.iter_mut().for_each(|(_, e)| *e /= total);
@@ -654,27 +654,6 @@ fn finish_mode(model: &Model, mut shape: Vec<f64>, w2: f64, influence: &[Vec<f64
         participation,
         kinetic_energy_fraction: energies,
     }
-}
-
-/// `|b| (d . x)^2` of every inertial element for a real shape (prescribed coordinates at 0).
-fn inertial_energies(model: &Model, shape: &[f64]) -> Vec<(usize, f64)> {
-    let nf = model.n_free;
-    model
-        .elements
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| e.kind.is_inertial())
-        .map(|(i, e)| {
-            let d: f64 = e
-                .form
-                .terms
-                .iter()
-                .filter(|(c, _)| *c < nf)
-                .map(|&(c, v)| shape[c] * v)
-                .sum();
-            (i, e.coefficient.abs() * d * d)
-        })
-        .collect()
 }
 
 /// Per input, `g` with participation `phi^T g`, as the dense `modes` defines it: `F` for a

@@ -668,48 +668,21 @@ pub(crate) fn eigenvalues(a: &Mat<c64>, real: bool) -> Result<Vec<c64>, EigenErr
 /// Deflates the eigenvalue 0 of `a` exactly: returns the remaining matrix and the
 /// algebraic multiplicity of 0.
 pub(crate) fn deflate_origin(a: &Mat<c64>) -> Result<(Mat<c64>, usize), EigenError> {
-    let mut a = a.clone();
-    let mut at_origin = 0;
-    loop {
-        let n = a.nrows();
-        if n == 0 {
-            return Ok((a, at_origin));
-        }
-        // Cheap test first: full-pivoting LU reveals a (numerically) singular matrix.
-        let norm = (0..n)
-            .flat_map(|i| (0..n).map(move |j| (i, j)))
-            .map(|(i, j)| a[(i, j)].norm())
-            .fold(0.0, f64::max);
-        let lu = a.full_piv_lu();
-        let u = lu.U();
-        let min_pivot = (0..n)
-            .map(|i| u[(i, i)].norm())
-            .fold(f64::INFINITY, f64::min);
-        if min_pivot > 1e-13 * norm * (n as f64).sqrt() {
-            break;
-        }
-        let svd = a
-            .svd()
-            .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
-        let s = svd.S().column_vector();
-        let smax = s[0].re;
-        let k = (0..n)
-            .filter(|&i| s[i].re <= 1e-12 * smax * (n as f64).sqrt())
-            .count();
-        if k == 0 {
-            break;
-        }
-        at_origin += k;
-        // V = [V1, V2] with V2 the null space: eig(A) = {0}^k + eig(V1^H A V1).
-        let v = svd.V();
-        let v1 = Mat::from_fn(n, n - k, |i, j| v[(i, j)]);
-        a = v1.adjoint() * &a * &v1;
-    }
-    Ok((a, at_origin))
+    deflate_origin_with(a, |z| z.norm())
 }
 
 /// [`deflate_origin`] in real arithmetic (so that a real matrix stays real).
 pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), EigenError> {
+    deflate_origin_with(a, f64::abs)
+}
+
+/// The deflation for either field, `abs` its modulus: a full-pivoting LU tests cheaply
+/// for a (numerically) singular matrix; its SVD null space `V_2` is then deflated,
+/// `eig(A) = {0}^k + eig(V_1^H A V_1)`, until none is left.
+fn deflate_origin_with<T: faer::traits::ComplexField + Copy>(
+    a: &Mat<T>,
+    abs: impl Fn(T) -> f64,
+) -> Result<(Mat<T>, usize), EigenError> {
     let mut a = a.clone();
     let mut at_origin = 0;
     loop {
@@ -719,13 +692,11 @@ pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), Eig
         }
         let norm = (0..n)
             .flat_map(|i| (0..n).map(move |j| (i, j)))
-            .map(|(i, j)| a[(i, j)].abs())
+            .map(|(i, j)| abs(a[(i, j)]))
             .fold(0.0, f64::max);
         let lu = a.full_piv_lu();
         let u = lu.U();
-        let min_pivot = (0..n)
-            .map(|i| u[(i, i)].abs())
-            .fold(f64::INFINITY, f64::min);
+        let min_pivot = (0..n).map(|i| abs(u[(i, i)])).fold(f64::INFINITY, f64::min);
         if min_pivot > 1e-13 * norm * (n as f64).sqrt() {
             break;
         }
@@ -733,9 +704,9 @@ pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), Eig
             .svd()
             .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
         let s = svd.S().column_vector();
-        let smax = s[0];
+        let smax = abs(s[0]);
         let k = (0..n)
-            .filter(|&i| s[i] <= 1e-12 * smax * (n as f64).sqrt())
+            .filter(|&i| abs(s[i]) <= 1e-12 * smax * (n as f64).sqrt())
             .count();
         if k == 0 {
             break;
@@ -743,7 +714,7 @@ pub(crate) fn deflate_origin_real(a: &Mat<f64>) -> Result<(Mat<f64>, usize), Eig
         at_origin += k;
         let v = svd.V();
         let v1 = Mat::from_fn(n, n - k, |i, j| v[(i, j)]);
-        a = v1.transpose() * &a * &v1;
+        a = v1.adjoint() * &a * &v1;
     }
     Ok((a, at_origin))
 }
