@@ -61,6 +61,22 @@ pub fn compile_with_loader(
     compile_flat(&flat, &options)
 }
 
+/// The value of a constant expression (numbers, units, built-in functions and constants,
+/// no names of a model): what the command line gives for a quantity (`30kN/m`,
+/// `6.283rad/s`), evaluated by the language's own evaluator and unit table. `what` names
+/// the value in messages ("the value").
+pub fn eval_constant(expr: &ast::Expr, what: &str) -> Result<Quantity, Vec<Diagnostic>> {
+    let empty = ast::SourceFile { stmts: Vec::new() };
+    let flat = Flat::plain(&empty);
+    let mut cx = Compiler::new(&flat);
+    let value = cx.eval_scalar(expr, ROOT, what);
+    let diags = cx.diags.into_vec();
+    match value {
+        Some(q) if !diags.iter().any(Diagnostic::is_error) => Ok(q),
+        _ => Err(diags),
+    }
+}
+
 /// Compiles an elaborated model (see [`crate::elaborate`]).
 pub(crate) fn compile_flat<'a>(
     flat: &'a Flat<'a>,
