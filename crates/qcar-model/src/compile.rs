@@ -77,6 +77,16 @@ pub fn eval_constant(expr: &ast::Expr, what: &str) -> Result<Quantity, Vec<Diagn
     }
 }
 
+/// A frequency in Hz from a quantity where a frequency is expected (a sweep bound, a
+/// command-line `--from` or band): a bare number is Hz, a quantity of dimension 1/s is
+/// read as Hz. Anything else is refused with a sentence saying what it is.
+pub fn frequency_hz(q: &Quantity) -> Result<f64, String> {
+    if !q.dim.fits(Exps::FREQUENCY) {
+        return Err(format!("a frequency must be in Hz; this is in {}", q.dim));
+    }
+    Ok(q.value)
+}
+
 /// Compiles an elaborated model (see [`crate::elaborate`]).
 pub(crate) fn compile_flat<'a>(
     flat: &'a Flat<'a>,

@@ -16,7 +16,7 @@ pub mod units;
 pub use assembly::assemble;
 pub use compile::{
     CompileOptions, MAX_POINTS, Override, compile, compile_with_loader, eval_constant,
-    validate_sweep,
+    frequency_hz, validate_sweep,
 };
 pub use elaborate::SourceLoader;
 pub use eval::{Form, Quantity, Value};
