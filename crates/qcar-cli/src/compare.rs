@@ -2,7 +2,7 @@
 //! with band edges found by root finding on the exact responses.
 
 use crate::frf::{pick_channel, sweep_from_args};
-use crate::load::Project;
+use crate::load::{Project, Setting};
 use crate::text::num;
 use crate::{CompareArgs, Failure, TableFormat};
 use qcar::analysis::{Band, Comparison, RatioPoint, SingularPoint, compare_channels};
@@ -14,11 +14,14 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
             args.factor
         )));
     }
-    let open = |r: &str, own: &[String]| {
-        let set: Vec<String> = args.set.iter().chain(own).cloned().collect();
+    let both = Setting::parse_all("--set", &args.set)?;
+    let open = |r: &str, flag: &'static str, own: &[String]| -> Result<Project, Failure> {
+        let mut set = both.clone();
+        set.extend(Setting::parse_all(flag, own)?);
         Project::open(r, args.case.as_deref(), &set, args.diagnostic_format)
     };
-    let (pa, pb) = (open(&args.a, &args.set_a)?, open(&args.b, &args.set_b)?);
+    let pa = open(&args.a, "--set-a", &args.set_a)?;
+    let pb = open(&args.b, "--set-b", &args.set_b)?;
     let (la, lb) = (pa.load()?, pb.load()?);
     let (ma, mb) = (&la.model, &lb.model);
     let (oa, ia) = pick_channel(ma, &args.channel)?;

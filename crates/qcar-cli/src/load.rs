@@ -1,5 +1,13 @@
 //! Reading a model file and compiling it under the command line's case and overrides.
 //! Diagnostics (errors and warnings) are printed to stderr here.
+//!
+//! Every override remembers the flag that gave it (`--set`, `--set-a`, `--param`,
+//! `--range`) and its text there, and its expression's spans point at its own place in
+//! the command line's text, so an error the library reports at an override (at a span in
+//! `FileId::COMMAND_LINE`) is worded here, as a usage error naming that flag and value.
+//!
+//! Architecture invariant: the library's messages are never parsed for flag words; an
+//! error is tied to its override by its span (or, unspanned, by the name it quotes).
 
 use crate::diagnostics::{Sources, print_diagnostics};
 use crate::{DiagnosticFormat, Failure, ModelArgs};
@@ -15,13 +23,82 @@ pub struct Loaded {
 }
 
 pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
-    Project::open(
-        &args.model,
-        args.case.as_deref(),
-        &args.set,
-        args.diagnostic_format,
-    )?
-    .load()
+    Project::from_args(args)?.load()
+}
+
+/// A param override given on the command line.
+#[derive(Debug, Clone)]
+pub struct Setting {
+    /// The flag that gave it: `--set`, `--set-a`, `--set-b`, `--param`, `--range`.
+    pub flag: &'static str,
+    /// The flag's argument as typed: `ks=30kN/m`, `ks=15kN/m..30kN/m:4`, `0.1kg..2kg`.
+    pub arg: String,
+    /// The param it sets (`ks`, `tire.k`).
+    pub name: String,
+    /// The value's expression text.
+    pub value: String,
+    /// For one value of several (a study's), the value as shown in messages.
+    pub shown: Option<String>,
+}
+
+impl Setting {
+    /// `NAME=EXPR` of `--set` (or `--set-a`, `--set-b`).
+    pub fn parse(flag: &'static str, arg: &str) -> Result<Setting, Failure> {
+        let Some((name, value)) = arg.split_once('=') else {
+            return Err(Failure::Usage(format!(
+                "{flag} {arg}: expected NAME=EXPR, e.g. {flag} mis=0.5kg"
+            )));
+        };
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(Failure::Usage(format!(
+                "{flag} {arg}: no param name before `=` (expected NAME=EXPR)"
+            )));
+        }
+        Ok(Setting {
+            flag,
+            arg: arg.to_string(),
+            name: name.to_string(),
+            value: value.to_string(),
+            shown: None,
+        })
+    }
+
+    /// Each `NAME=EXPR` of a repeatable flag.
+    pub fn parse_all(flag: &'static str, args: &[String]) -> Result<Vec<Setting>, Failure> {
+        args.iter().map(|a| Setting::parse(flag, a)).collect()
+    }
+
+    /// One value of a study or search (`--param`, `--range`): `value` is its expression
+    /// text, `shown` how messages show it.
+    pub fn value_of(
+        flag: &'static str,
+        arg: &str,
+        name: &str,
+        value: String,
+        shown: String,
+    ) -> Self {
+        Setting {
+            flag,
+            arg: arg.to_string(),
+            name: name.to_string(),
+            value,
+            shown: Some(shown),
+        }
+    }
+
+    /// `--set ks=30`, or `--param ks=1..2kg:3 (value 1.5 kg)`: where a message starts.
+    fn origin(&self) -> String {
+        match &self.shown {
+            Some(shown) => format!("{} {} (value {shown})", self.flag, self.arg),
+            None => format!("{} {}", self.flag, self.arg),
+        }
+    }
+
+    /// A problem with this override as one usage line.
+    fn usage(&self, why: &str) -> Failure {
+        Failure::Usage(format!("{}: {why}", self.origin()))
+    }
 }
 
 /// `PATH@CASE` -> (PATH, CASE). A file whose name contains `@` is still found: the split
@@ -45,7 +122,7 @@ pub struct Project {
     pub path: PathBuf,
     pub case: Option<String>,
     text: String,
-    set: Vec<String>,
+    set: Vec<Setting>,
     format: DiagnosticFormat,
 }
 
@@ -55,7 +132,7 @@ impl Project {
         Project::open(
             &args.model,
             args.case.as_deref(),
-            &args.set,
+            &Setting::parse_all("--set", &args.set)?,
             args.diagnostic_format,
         )
     }
@@ -65,7 +142,7 @@ impl Project {
     pub fn open(
         model_ref: &str,
         case: Option<&str>,
-        set: &[String],
+        set: &[Setting],
         format: DiagnosticFormat,
     ) -> Result<Project, Failure> {
         let (path, ref_case) = split_model_ref(model_ref);
@@ -114,45 +191,48 @@ impl Project {
         self.compile(&[], true)
     }
 
-    /// Compiles with `extra` overrides (`NAME`, expression text) after the command line's;
-    /// an override of the same name on the command line gives way. Diagnostics are printed
-    /// when `report` is set; otherwise a failure carries the first error as one line.
-    pub fn compile(&self, extra: &[(String, String)], report: bool) -> Result<Loaded, Failure> {
+    /// Compiles with `extra` overrides after the command line's; an override of the same
+    /// name on the command line gives way. Diagnostics are printed when `report` is set;
+    /// otherwise a failure carries the first error as one line. An error at an override
+    /// is a usage error naming its flag, either way.
+    pub fn compile(&self, extra: &[Setting], report: bool) -> Result<Loaded, Failure> {
         let path = &self.path;
         let mut sources = Sources::new(path.display().to_string(), self.text.clone());
-        let mut overrides = Vec::new();
-        for set in &self.set {
-            let Some((name, value)) = set.split_once('=') else {
-                return Err(Failure::Usage(format!(
-                    "--set {set}: expected NAME=EXPR, e.g. --set mis=0.5kg"
-                )));
-            };
-            let name = name.trim();
-            let value_expr =
-                qcar::syntax::parse_expr(value, FileId::COMMAND_LINE).map_err(|d| {
-                    Failure::Usage(format!(
-                        "--set {set}: {} (in `{}`)",
-                        d.message,
-                        value.trim()
-                    ))
-                })?;
-            if extra.iter().any(|(n, _)| n == name) {
-                continue;
+        let given: Vec<&Setting> = self
+            .set
+            .iter()
+            .filter(|s| !extra.iter().any(|e| e.name == s.name))
+            .chain(extra)
+            .collect();
+        // The command line's text, `FLAG NAME=VALUE` each, and where each value starts.
+        let mut command_line = String::new();
+        let mut starts = Vec::with_capacity(given.len());
+        let mut overrides = Vec::with_capacity(given.len());
+        for setting in &given {
+            if !command_line.is_empty() {
+                command_line.push(' ');
             }
+            command_line.push_str(&format!("{} {}=", setting.flag, setting.name));
+            let start = command_line.len();
+            command_line.push_str(&setting.value);
+            starts.push(start);
+            // `parse_expr` spans its source from 0; the value, padded with the spaces
+            // before it, gets the spans of its place in the command line, which is what
+            // ties an error at a span there to this override.
+            let padded = format!("{:start$}{}", "", setting.value);
+            let value = qcar::syntax::parse_expr(&padded, FileId::COMMAND_LINE).map_err(|d| {
+                setting.usage(&format!(
+                    "{} (in `{}`)",
+                    crate::quantity::sentence(&d),
+                    setting.value.trim()
+                ))
+            })?;
             overrides.push(Override {
-                name: name.to_string(),
-                value: value_expr,
-            });
-        }
-        for (name, value) in extra {
-            let value = qcar::syntax::parse_expr(value, FileId::COMMAND_LINE)
-                .map_err(|d| Failure::Usage(format!("{name}={value}: {}", d.message)))?;
-            overrides.push(Override {
-                name: name.clone(),
+                name: setting.name.clone(),
                 value,
             });
         }
-        sources.set_command_line(self.set.join(" "));
+        sources.set_command_line(command_line);
         let options = CompileOptions {
             case: self.case.clone(),
             set: overrides,
@@ -174,7 +254,7 @@ impl Project {
             }
             Err(diagnostics) => {
                 // Problems with the command line itself are one-line usage errors.
-                if let Some(usage) = command_line_error(&diagnostics) {
+                if let Some(usage) = command_line_error(&diagnostics, &given, &starts) {
                     return Err(Failure::Usage(usage));
                 }
                 if report {
@@ -187,9 +267,18 @@ impl Project {
                     .map_or("the model does not compile".to_string(), |d| {
                         d.message.clone()
                     });
-                Err(Failure::Usage(first))
+                // Quiet compiles are a study's or a search's: say which value failed.
+                Err(match extra.last() {
+                    Some(setting) => setting.usage(&first),
+                    None => Failure::Usage(first),
+                })
             }
         }
+    }
+
+    /// Compiles once with `extra`, to refuse a bad value at its flag before any work.
+    pub fn check(&self, extra: &[Setting]) -> Result<(), Failure> {
+        self.compile(extra, false).map(|_| ())
     }
 }
 
@@ -226,14 +315,39 @@ impl qcar::model::SourceLoader for FileLoader<'_> {
     }
 }
 
-/// An unspanned error (unknown `--case`, `--set` name) as one line with its hint.
-fn command_line_error(diagnostics: &[Diagnostic]) -> Option<String> {
-    let d = diagnostics
+/// The errors that are the command line's, one line each: those at a span in the command
+/// line's text, worded with the flag and value of the override that span falls in, and
+/// unspanned ones (an unknown case, an unknown param), tied to the override whose name
+/// they quote when there is one.
+fn command_line_error(
+    diagnostics: &[Diagnostic],
+    given: &[&Setting],
+    starts: &[usize],
+) -> Option<String> {
+    let owner = |d: &Diagnostic| -> Option<&Setting> {
+        match d.span {
+            Some(span) => {
+                let at = span.start as usize;
+                let k = starts.partition_point(|&s| s <= at).checked_sub(1)?;
+                Some(given[k])
+            }
+            None => given
+                .iter()
+                .rev()
+                .find(|s| d.message.contains(&format!("`{}`", s.name)))
+                .copied(),
+        }
+    };
+    let lines: Vec<String> = diagnostics
         .iter()
-        .find(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))?;
-    let mut line = d.message.clone();
-    if let Some(hint) = d.hints.first() {
-        line.push_str(&format!(" ({hint})"));
-    }
-    Some(line)
+        .filter(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))
+        .map(|d| {
+            let why = crate::quantity::sentence(d);
+            match owner(d) {
+                Some(setting) => format!("{}: {why}", setting.origin()),
+                None => why,
+            }
+        })
+        .collect();
+    (!lines.is_empty()).then(|| lines.join("\nerror: "))
 }

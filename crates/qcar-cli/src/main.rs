@@ -8,13 +8,13 @@ mod check;
 mod compare;
 mod diagnostics;
 mod eigen;
-mod freq;
 mod frf;
 mod load;
 mod lowest;
 mod matrices;
 mod peaks;
 mod plot;
+mod quantity;
 mod study;
 mod text;
 mod tune;
@@ -74,10 +74,10 @@ enum Command {
 #[derive(Args, Debug, Clone, Default)]
 pub struct SweepArgs {
     /// Sweep start: Hz, or with a unit (`0.1`, `150Hz`, `0.15kHz`).
-    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    #[arg(long, value_name = "FREQ", value_parser = quantity::parse_hz)]
     pub from: Option<f64>,
     /// Sweep end: Hz, or with a unit.
-    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    #[arg(long, value_name = "FREQ", value_parser = quantity::parse_hz)]
     pub to: Option<f64>,
     /// Number of frequencies.
     #[arg(long)]
@@ -169,16 +169,16 @@ pub struct TuneArgs {
     #[arg(long)]
     pub param: String,
     /// Put a zero of the channel at this frequency (Hz, or with a unit).
-    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    #[arg(long, value_name = "FREQ", value_parser = quantity::parse_hz)]
     pub zero_at: Option<f64>,
     /// Put a pole of the model at this frequency (natural frequency |s|/2pi).
-    #[arg(long, value_name = "FREQ", value_parser = freq::parse_hz)]
+    #[arg(long, value_name = "FREQ", value_parser = quantity::parse_hz)]
     pub pole_at: Option<f64>,
     /// Make the largest |T| in --band equal this level: dB (`7`, `7dB`).
     #[arg(long, value_name = "DB", value_parser = parse_db, allow_hyphen_values = true)]
     pub peak_at: Option<f64>,
     /// The band of --peak-at (default: the whole sweep), e.g. 0..20Hz.
-    #[arg(long, value_name = "LO..HI", value_parser = freq::parse_band_hz)]
+    #[arg(long, value_name = "LO..HI", value_parser = quantity::parse_band_hz)]
     pub band: Option<(f64, f64)>,
     /// Search the param only in LO..HI (SI values); default: widen from its value by
     /// factors of 2.
@@ -206,10 +206,10 @@ pub struct StudyArgs {
     #[arg(long, value_delimiter = ',', value_enum)]
     pub metric: Vec<Metric>,
     /// The band of `max`, `peaks` and `notches` (default: the whole sweep), e.g. 100..250Hz.
-    #[arg(long, value_name = "LO..HI", value_parser = freq::parse_band_hz)]
+    #[arg(long, value_name = "LO..HI", value_parser = quantity::parse_band_hz)]
     pub band: Option<(f64, f64)>,
     /// The band of `low-peak`.
-    #[arg(long, value_name = "LO..HI", value_parser = freq::parse_band_hz, default_value = "0..20Hz")]
+    #[arg(long, value_name = "LO..HI", value_parser = quantity::parse_band_hz, default_value = "0..20Hz")]
     pub low_band: (f64, f64),
     /// Run only part K of N of the values (K = 1..N, contiguous blocks), e.g. one array
     /// job of a batch scheduler.

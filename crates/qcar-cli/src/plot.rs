@@ -4,7 +4,7 @@
 //! renders the same on a machine without fonts.
 
 use crate::frf::{pick_channel, sweep_from_args};
-use crate::load::Project;
+use crate::load::{Project, Setting};
 use crate::{Failure, PlotArgs, PlotKind, Scale, SweepArgs};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -41,7 +41,7 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         let project = Project::open(
             model_ref,
             args.case.as_deref(),
-            &args.set,
+            &Setting::parse_all("--set", &args.set)?,
             args.diagnostic_format,
         )?;
         let model = project.load()?.model;
@@ -52,23 +52,22 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
             Some(param) => Some(crate::study::parse_values(param)?),
             None => None,
         };
-        let Some((name, values)) = study.filter(|(name, _)| model.param(name).is_some()) else {
+        let Some(study) = study.filter(|study| model.param(&study.name).is_some()) else {
             let label = project.label(&model);
             curves.push(curve(&model, label, o, i, &args.sweep, args.kind)?);
             continue;
         };
         varied_any = true;
-        for value in values {
-            let varied = project
-                .compile(&[(name.clone(), value.clone())], false)
-                .map_err(|f| match f {
-                    Failure::Usage(m) => Failure::Usage(format!("{name}={value}: {m}")),
-                    other => other,
-                })?
-                .model;
-            let shown = varied
-                .param(&name)
-                .map_or(value.clone(), |p| crate::text::num(p.value, 4));
+        // A value the override refuses is a usage error at `--param`, before any drawing.
+        study.check(&project)?;
+        let name = &study.name;
+        for (k, value) in study.values.iter().enumerate() {
+            let varied = project.compile(&[study.setting(k)], false)?.model;
+            let shown = match (&value.shown, varied.param(name)) {
+                (Some(shown), _) => shown.clone(),
+                (None, Some(p)) => crate::text::quantity(p.value, p.dim),
+                (None, None) => value.text.clone(),
+            };
             let label = format!("{} {name}={shown}", project.label(&varied));
             curves.push(curve(&varied, label, o, i, &args.sweep, args.kind)?);
         }

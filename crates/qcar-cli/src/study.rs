@@ -5,14 +5,16 @@
 //! across the array jobs of a batch scheduler.
 
 use crate::frf::{pick_channel, sweep_from_args};
-use crate::load::Project;
-use crate::text::{num, table};
+use crate::load::{Project, Setting};
+use crate::quantity;
+use crate::text::{num, quantity as with_unit, table};
 use crate::{Failure, FrfFormat, Metric, StudyArgs};
 use qcar::analysis::{
     ChannelResponse, ChannelRoots, EigenError, Extremum, ExtremumKind, SEED_LIMIT,
     channel_extrema_seeded, oscillatory_hz, poles, zeros,
 };
 use qcar::model::Model;
+use qcar::model::units::Dim;
 use rayon::prelude::*;
 
 /// One value of the study and what it gave.
@@ -20,6 +22,8 @@ struct Row {
     index: usize,
     /// The param's SI value.
     value: f64,
+    /// The value as the table shows it, with its unit.
+    shown: String,
     low_peak: Option<Extremum>,
     max: Option<Extremum>,
     peaks: Vec<Extremum>,
@@ -33,12 +37,15 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     let project = Project::from_args(&args.model)?;
     let base = project.load()?.model;
     let (o, i) = pick_channel(&base, &args.channel)?;
-    let (name, values) = parse_values(&args.param)?;
-    let all = values.len();
+    let study = parse_values(&args.param)?;
+    let name = study.name.clone();
+    let all = study.values.len();
     let (first, last) = match &args.shard {
         Some(text) => shard_range(text, all)?,
         None => (0, all),
     };
+    // A value the override refuses is a usage error at `--param`, before any work.
+    study.check(&project)?;
     let sweep = sweep_from_args(base.sweep, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
@@ -61,23 +68,29 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     let rows: Vec<Row> = (first..last)
         .into_par_iter()
         .map(|index| -> Result<Row, Failure> {
-            let text = &values[index];
-            let model = project
-                .compile(&[(name.clone(), text.clone())], false)
-                .map_err(|f| match f {
-                    Failure::Usage(m) => Failure::Usage(format!("{name}={text}: {m}")),
-                    other => other,
-                })?
-                .model;
-            let value = model
-                .param(&name)
-                .map(|p| p.value)
-                .or_else(|| text.trim().parse().ok())
-                .unwrap_or(f64::NAN);
+            let given = &study.values[index];
+            let model = project.compile(&[study.setting(index)], false)?.model;
+            // The value the model took; a component's param (`tire.k`) is not in the
+            // model's list, and then the value is the range's or the list's constant.
+            let param = model.param(&name).map(|p| (p.value, p.dim));
+            let constant = || {
+                quantity::parse_quantity(&given.text)
+                    .ok()
+                    .map(|g| (g.quantity.value, g.quantity.dim))
+            };
+            let (value, dim) = param
+                .or_else(|| given.si.map(|v| (v, Dim::Free)))
+                .or_else(constant)
+                .unwrap_or((f64::NAN, Dim::Free));
+            let shown = match &given.shown {
+                Some(shown) => shown.clone(),
+                None if value.is_nan() => given.text.clone(),
+                None => with_unit(value, dim),
+            };
             let row = row(
                 &model,
                 index,
-                value,
+                (value, shown),
                 o,
                 i,
                 &grid,
@@ -127,7 +140,7 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
 fn row(
     model: &Model,
     index: usize,
-    value: f64,
+    (value, shown): (f64, String),
     o: usize,
     i: usize,
     grid: &[f64],
@@ -187,6 +200,7 @@ fn row(
     Ok(Row {
         index,
         value,
+        shown,
         low_peak: largest(low_band),
         max: largest(band),
         peaks: in_band(ExtremumKind::Peak),
@@ -226,8 +240,56 @@ pub fn band_max(
         .max_by(|a, b| (a.singular.cmp(&b.singular)).then(a.magnitude.total_cmp(&b.magnitude)))
 }
 
-/// `NAME=V1,V2,...` or `NAME=LO..HI:N[:log]` -> the name and each value's expression text.
-pub fn parse_values(text: &str) -> Result<(String, Vec<String>), Failure> {
+/// The values of `--param NAME=VALUES`.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub name: String,
+    /// The flag's argument as typed.
+    pub arg: String,
+    pub values: Vec<StudyValue>,
+    /// A range's values share one unit, so one of them checks them all.
+    pub is_range: bool,
+}
+
+/// One value of a study.
+#[derive(Debug, Clone)]
+pub struct StudyValue {
+    /// The override's expression: a list's value as typed, a range's SI value with its
+    /// SI unit (read back bit-exactly).
+    pub text: String,
+    /// A range's value, SI.
+    pub si: Option<f64>,
+    /// A range's value as tables show it, in the unit the range was written in.
+    pub shown: Option<String>,
+}
+
+impl Study {
+    /// The override of value `k`, with the flag it came from.
+    pub fn setting(&self, k: usize) -> Setting {
+        let v = &self.values[k];
+        let shown = v.shown.clone().unwrap_or_else(|| v.text.trim().to_string());
+        Setting::value_of("--param", &self.arg, &self.name, v.text.clone(), shown)
+    }
+
+    /// Compiles with the values that can fail at the override before any work: one value
+    /// of a range (a nonzero one: 0 is zero in every unit), every value of a list.
+    pub fn check(&self, project: &Project) -> Result<(), Failure> {
+        if self.is_range {
+            let k = self
+                .values
+                .iter()
+                .position(|v| v.si.is_some_and(|x| x != 0.0))
+                .unwrap_or(0);
+            return project.check(&[self.setting(k)]);
+        }
+        (0..self.values.len()).try_for_each(|k| project.check(&[self.setting(k)]))
+    }
+}
+
+/// `NAME=V1,V2,...` or `NAME=LO..HI:N[:log]`. Values are quantities of the language
+/// (`15kN/m,20kN/m`, `15kN/m..30kN/m:4`, `15..30kN/m:4`: a unit written only on `HI`
+/// applies to both ends); a range's values are computed in SI.
+pub fn parse_values(text: &str) -> Result<Study, Failure> {
     let usage = |why: &str| {
         Failure::Usage(format!(
             "--param {text}: {why} (expected NAME=V1,V2,... or NAME=LO..HI:N or NAME=LO..HI:N:log)"
@@ -239,61 +301,117 @@ pub fn parse_values(text: &str) -> Result<(String, Vec<String>), Failure> {
         return Err(usage("no param name"));
     }
     let spec = spec.trim();
-    if let Some((range, count)) = spec.split_once(':')
-        && range.contains("..")
-    {
-        let (count, log) = match count.split_once(':') {
-            Some((n, "log")) => (n, true),
-            Some((_, other)) => return Err(usage(&format!("unknown spacing `{other}`"))),
-            None => (count, false),
-        };
-        let (lo, hi) = range.split_once("..").expect("checked above");
-        let number = |s: &str| -> Result<f64, Failure> {
-            s.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    usage(&format!(
-                        "`{}` is not a number (ranges take SI values)",
-                        s.trim()
-                    ))
-                })
-        };
-        let (lo, hi) = (number(lo)?, number(hi)?);
-        let n: usize = count
-            .trim()
-            .parse()
-            .ok()
-            .filter(|&n| (1..=1_000_000).contains(&n))
-            .ok_or_else(|| usage("the count must be a whole number from 1 to 1000000"))?;
-        if log && !(lo > 0.0 && hi > 0.0) {
-            return Err(usage("a log range needs positive ends"));
+    let parts: Vec<&str> = spec.split(':').collect();
+    let range = quantity::split_range(parts[0]).is_some();
+    if range && parts.len() == 1 {
+        return Err(usage("a range needs a count, e.g. NAME=1..2:5"));
+    }
+    if !range || parts.len() > 3 {
+        if parts.len() > 1 {
+            return Err(usage("`:` follows a range LO..HI only"));
         }
-        let values = (0..n)
-            .map(|k| {
-                let t = if n == 1 {
-                    0.0
-                } else {
-                    k as f64 / (n - 1) as f64
-                };
-                let v = if k + 1 == n && n > 1 {
-                    hi
-                } else if log {
-                    lo * (hi / lo).powf(t)
-                } else {
-                    lo + t * (hi - lo)
-                };
-                format!("{v:e}")
+        let values: Vec<StudyValue> = quantity::split_list(spec)
+            .into_iter()
+            .map(|v| StudyValue {
+                text: v.trim().to_string(),
+                si: None,
+                shown: None,
             })
             .collect();
-        return Ok((name, values));
+        if values.iter().any(|v| v.text.is_empty()) {
+            return Err(usage("an empty value"));
+        }
+        return Ok(Study {
+            name,
+            arg: text.to_string(),
+            values,
+            is_range: false,
+        });
     }
-    let values: Vec<String> = spec.split(',').map(|v| v.trim().to_string()).collect();
-    if values.iter().any(String::is_empty) {
-        return Err(usage("an empty value"));
+    let log = match parts.get(2) {
+        None => false,
+        Some(&"log") => true,
+        Some(other) => return Err(usage(&format!("unknown spacing `{other}`"))),
+    };
+    let (lo, hi, dim, unit) = range_values(parts[0]).map_err(|why| usage(&why))?;
+    let n: usize = parts[1]
+        .trim()
+        .parse()
+        .ok()
+        .filter(|&n| (1..=1_000_000).contains(&n))
+        .ok_or_else(|| usage("the count must be a whole number from 1 to 1000000"))?;
+    if log && !(lo > 0.0 && hi > 0.0) {
+        return Err(usage("a log range needs positive ends"));
     }
-    Ok((name, values))
+    let values = (0..n)
+        .map(|k| {
+            let t = if n == 1 {
+                0.0
+            } else {
+                k as f64 / (n - 1) as f64
+            };
+            let v = if k + 1 == n && n > 1 {
+                hi
+            } else if log {
+                lo * (hi / lo).powf(t)
+            } else {
+                lo + t * (hi - lo)
+            };
+            let shown = match &unit {
+                Some((u, scale)) => format!("{} {u}", num(v / scale, 6)),
+                None => with_unit(v, dim),
+            };
+            StudyValue {
+                text: quantity::si_text(v, dim),
+                si: Some(v),
+                shown: Some(shown),
+            }
+        })
+        .collect();
+    Ok(Study {
+        name,
+        arg: text.to_string(),
+        values,
+        is_range: true,
+    })
+}
+
+/// `LO..HI` of constant quantities of one dimension -> (LO, HI) in SI, the dimension, and
+/// the unit it was written in with its scale.
+pub fn range_values(text: &str) -> Result<(f64, f64, Dim, Option<(String, f64)>), String> {
+    let range = quantity::parse_range(text).map_err(|e| match e {
+        quantity::RangeError::NotARange => "expected LO..HI".to_string(),
+        quantity::RangeError::Value(why) => why,
+    })?;
+    let (lo, hi) = (range.lo.quantity, range.hi.quantity);
+    let plain = |d: Dim| match d {
+        Dim::Known(e) if e.is_none() => Dim::Free,
+        d => d,
+    };
+    let dim = plain(lo.dim);
+    if dim != plain(hi.dim) {
+        let (a, b) = quantity::split_range(text).expect("a range was parsed");
+        return Err(format!(
+            "`{}` is {}, but `{}` is {}: give both ends the same unit (or write it on HI only)",
+            a.trim(),
+            in_words(lo.dim),
+            b.trim(),
+            in_words(hi.dim)
+        ));
+    }
+    if !(lo.value.is_finite() && hi.value.is_finite() && lo.value < hi.value) {
+        return Err("a range needs LO < HI".to_string());
+    }
+    Ok((lo.value, hi.value, dim, range.unit))
+}
+
+/// `in kg`, `a bare number`.
+fn in_words(dim: Dim) -> String {
+    match dim {
+        Dim::Free => "a bare number".to_string(),
+        Dim::Known(e) if e.is_none() => "a bare number".to_string(),
+        Dim::Known(_) => format!("in {dim}"),
+    }
 }
 
 /// `K/N` -> the half-open range of value indices of shard K (1-based) of N.
@@ -476,7 +594,7 @@ fn human(name: &str, rows: &[Row], wants: &impl Fn(Metric) -> bool) -> String {
     let body: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
-            let mut cells = vec![num(r.value, 6)];
+            let mut cells = vec![r.shown.clone()];
             if wants(Metric::LowPeak) {
                 cells.push(peak_cell(&r.low_peak));
             }
@@ -515,20 +633,52 @@ mod tests {
 
     #[test]
     fn value_lists_and_ranges() {
-        let (name, v) = parse_values("beta=4,10, 100").unwrap();
-        assert_eq!(name, "beta");
-        assert_eq!(v, ["4", "10", "100"]);
-        let (_, v) = parse_values("mis=0.05kg,0.5 kg").unwrap();
-        assert_eq!(v, ["0.05kg", "0.5 kg"]);
-        let (_, v) = parse_values("beta=1..3:5").unwrap();
-        let v: Vec<f64> = v.iter().map(|s| s.parse().unwrap()).collect();
+        let texts = |s: &Study| s.values.iter().map(|v| v.text.clone()).collect::<Vec<_>>();
+        let si = |s: &Study| s.values.iter().map(|v| v.si.unwrap()).collect::<Vec<_>>();
+        let study = parse_values("beta=4,10, 100").unwrap();
+        assert_eq!(study.name, "beta");
+        assert_eq!(texts(&study), ["4", "10", "100"]);
+        let study = parse_values("mis=0.05kg,0.5 kg").unwrap();
+        assert_eq!(texts(&study), ["0.05kg", "0.5 kg"]);
+        let v = si(&parse_values("beta=1..3:5").unwrap());
         assert_eq!(v, [1.0, 1.5, 2.0, 2.5, 3.0]);
-        let (_, v) = parse_values("beta=1..100:3:log").unwrap();
-        let v: Vec<f64> = v.iter().map(|s| s.parse().unwrap()).collect();
+        let v = si(&parse_values("beta=1..100:3:log").unwrap());
         assert!((v[1] - 10.0).abs() < 1e-12 && v[2] == 100.0, "{v:?}");
         assert!(parse_values("beta").is_err());
         assert!(parse_values("beta=1..2:0").is_err());
         assert!(parse_values("beta=0..2:3:log").is_err());
+        assert!(parse_values("beta=1..2").is_err());
+    }
+
+    #[test]
+    fn ranges_take_units_and_keep_si_values_exact() {
+        let study = parse_values("ks=15kN/m..30kN/m:4").unwrap();
+        let shown: Vec<_> = study
+            .values
+            .iter()
+            .map(|v| v.shown.clone().unwrap())
+            .collect();
+        assert_eq!(shown, ["15 kN/m", "20 kN/m", "25 kN/m", "30 kN/m"]);
+        for v in &study.values {
+            let back = quantity::parse_quantity(&v.text).unwrap().quantity;
+            assert_eq!(back.value.to_bits(), v.si.unwrap().to_bits(), "{}", v.text);
+            assert_eq!(back.dim, Dim::Known(qcar::model::units::Exps([1, 0, -2])));
+        }
+        let same = parse_values("ks=15..30kN/m:4").unwrap();
+        let texts: Vec<_> = same.values.iter().map(|v| &v.text).collect();
+        let first: Vec<_> = study.values.iter().map(|v| &v.text).collect();
+        assert_eq!(texts, first);
+        let err = |t: &str| match parse_values(t) {
+            Err(Failure::Usage(m)) => m,
+            other => panic!("{t}: {other:?}"),
+        };
+        let e = err("ks=15kN/m..3kg:4");
+        assert!(
+            e.starts_with("--param ks=15kN/m..3kg:4: `15kN/m` is in N/m, but `3kg` is in kg"),
+            "{e}"
+        );
+        assert!(err("ks=15kN/m..30:4").contains("is a bare number"));
+        assert!(err("ks=1..2 Hzz:4").contains("unknown unit `Hzz`"));
     }
 
     #[test]

@@ -2,10 +2,11 @@
 //! model) at a target frequency, with the channel's peaks before and after.
 
 use crate::frf::{pick_channel, sweep_from_args};
-use crate::load::Project;
+use crate::load::{Project, Setting};
 use crate::peaks::{extrema_json, extrema_table};
+use crate::quantity;
 use crate::study::band_max;
-use crate::text::{num, quantity};
+use crate::text::{num, quantity as with_unit};
 use crate::{Failure, TableFormat, TuneArgs};
 use qcar::analysis::{
     ChannelResponse, Extremum, ExtremumKind, TuneError, TuneTarget, channel_extrema, tune,
@@ -31,9 +32,10 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
         (None, Some(f)) => (f, TuneTarget::Pole, "pole"),
     };
     let name = args.param.as_str();
-    let range = args.range.as_deref().map(parse_range).transpose()?;
-    let (start, dim) = start_value(args, &base, range)?;
-    let build = builder(&project, name);
+    let range = search_range(args, &project)?;
+    let (start, dim) = start_value(args, &base, range.as_ref())?;
+    let range = range.map(|r| (r.lo, r.hi));
+    let build = builder(&project, name, dim);
     let tuned = tune(&build, start, range, target_hz, target)
         .map_err(|e| Failure::Numerical(format!("cannot put a {noun} at {target_hz} Hz: {e}")))?;
     let after = build(tuned.value).map_err(Failure::Numerical)?;
@@ -71,7 +73,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             out.push_str(&format!(
                 "  {name} = {}   (was {})\n",
                 quantity_precise(tuned.value, dim),
-                quantity(start, dim)
+                with_unit(start, dim)
             ));
             // Below 1e-12 the error is rounding, and differs between machines.
             let error = (tuned.achieved_hz / target_hz - 1.0).abs();
@@ -110,9 +112,10 @@ fn run_peak(
 ) -> Result<(), Failure> {
     let target_db = args.peak_at.expect("clap requires one target");
     let name = args.param.as_str();
-    let range = args.range.as_deref().map(parse_range).transpose()?;
-    let (start, dim) = start_value(args, base, range)?;
-    let build = builder(project, name);
+    let range = search_range(args, project)?;
+    let (start, dim) = start_value(args, base, range.as_ref())?;
+    let range = range.map(|r| (r.lo, r.hi));
+    let build = builder(project, name, dim);
     let sweep = sweep_from_args(base.sweep, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
@@ -177,7 +180,7 @@ fn run_peak(
             out.push_str(&format!(
                 "  {name} = {}   (was {})\n",
                 quantity_precise(value, dim),
-                quantity(start, dim)
+                with_unit(start, dim)
             ));
             out.push_str(&format!(
                 "  peak {:.6} dB at {} Hz, {evaluations} models solved\n",
@@ -211,24 +214,34 @@ fn before_after_table(
     before: &[Extremum],
     after: &[Extremum],
 ) -> String {
-    let mut out = format!("\nbefore ({name} = {}), {channel}\n", quantity(start, dim));
+    let mut out = format!("\nbefore ({name} = {}), {channel}\n", with_unit(start, dim));
     out.push_str(&extrema_table(before, 2));
     out.push_str(&format!(
         "\nafter ({name} = {}), {channel}\n",
-        quantity(value, dim)
+        with_unit(value, dim)
     ));
     out.push_str(&extrema_table(after, 2));
     out
 }
 
-/// Compiles the model with the param at a value, quietly; a failure as one line.
+/// Compiles the model with the param at a value, quietly; a failure as one line. The
+/// value is passed as its SI value with the SI unit of `dim`, which the language reads
+/// back bit-exactly.
 fn builder<'p>(
     project: &'p Project,
     name: &'p str,
+    dim: Dim,
 ) -> impl Fn(f64) -> Result<qcar::Model, String> + 'p {
     move |value: f64| {
+        let setting = Setting::value_of(
+            "--param",
+            name,
+            name,
+            quantity::si_text(value, dim),
+            with_unit(value, dim),
+        );
         project
-            .compile(&[(name.to_string(), format!("{value:e}"))], false)
+            .compile(&[setting], false)
             .map(|l| l.model)
             .map_err(|f| match f {
                 Failure::Usage(m) | Failure::Numerical(m) => m,
@@ -237,11 +250,43 @@ fn builder<'p>(
     }
 }
 
+/// `--range LO..HI` (quantities: `0.1kg..2kg`, `0.1..2kg`) in SI, with its dimension.
+/// Both ends are tried as overrides before the search, so a value the param refuses
+/// (a bare number for a param in kg, a length for a mass) is a usage error at `--range`.
+struct SearchRange {
+    lo: f64,
+    hi: f64,
+    dim: Dim,
+}
+
+fn search_range(args: &TuneArgs, project: &Project) -> Result<Option<SearchRange>, Failure> {
+    let Some(text) = args.range.as_deref() else {
+        return Ok(None);
+    };
+    let (lo, hi, dim, _) = crate::study::range_values(text).map_err(|why| {
+        Failure::Usage(format!(
+            "--range {text}: {why} (expected LO..HI, e.g. --range 0.1kg..2kg)"
+        ))
+    })?;
+    let name = args.param.as_str();
+    for v in [lo, hi] {
+        let setting = Setting::value_of(
+            "--range",
+            text,
+            name,
+            quantity::si_text(v, dim),
+            with_unit(v, dim),
+        );
+        project.check(&[setting])?;
+    }
+    Ok(Some(SearchRange { lo, hi, dim }))
+}
+
 /// The param's value in the model (the search's start) and its dimension.
 fn start_value(
     args: &TuneArgs,
     base: &qcar::Model,
-    range: Option<(f64, f64)>,
+    range: Option<&SearchRange>,
 ) -> Result<(f64, Dim), Failure> {
     let name = args.param.as_str();
     let (start, dim) = match base.param(name) {
@@ -259,8 +304,8 @@ fn start_value(
                 };
                 return Err(Failure::Usage(format!("unknown param `{name}` ({hint})")));
             }
-            let (lo, hi) = range.expect("checked above");
-            (0.5 * (lo + hi), Dim::Free)
+            let r = range.expect("checked above");
+            (0.5 * (r.lo + r.hi), r.dim)
         }
     };
     if start == 0.0 && range.is_none() {
@@ -273,26 +318,10 @@ fn start_value(
 
 /// A value with ten significant digits, and its unit.
 fn quantity_precise(value: f64, dim: Dim) -> String {
-    let short = quantity(value, dim);
+    let short = with_unit(value, dim);
     let unit = short.split_once(' ').map(|(_, u)| u);
     match unit {
         Some(u) => format!("{} {u}", num(value, 10)),
         None => num(value, 10),
     }
-}
-
-/// `LO..HI` in SI values.
-fn parse_range(text: &str) -> Result<(f64, f64), Failure> {
-    let bad = || {
-        Failure::Usage(format!(
-            "--range {text}: expected LO..HI with numbers (SI values), e.g. --range 1.5..5"
-        ))
-    };
-    let (lo, hi) = text.split_once("..").ok_or_else(bad)?;
-    let lo: f64 = lo.trim().parse().map_err(|_| bad())?;
-    let hi: f64 = hi.trim().parse().map_err(|_| bad())?;
-    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-        return Err(bad());
-    }
-    Ok((lo, hi))
 }
