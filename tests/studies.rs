@@ -77,14 +77,14 @@ fn frequencies_take_units_or_bare_hz() {
     for (from, to) in [
         ("150Hz", "200 Hz"),
         ("0.15kHz", "0.2kHz"),
-        ("9000rpm", "200hz"),
+        ("9000rpm", "200Hz"),
     ] {
         let with_units = ok(&["frf", LEVER, "--from", from, "--to", to, "--points", "3"]);
         assert_eq!(bare, with_units, "{from} .. {to}");
     }
     let out = qcar(&["frf", LEVER, "--from", "150N"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown frequency unit `N`"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`150N`: a frequency must be in Hz"));
 }
 
 #[test]
@@ -174,7 +174,7 @@ fn sweep_rows_follow_the_closed_form_and_shards_add_up() {
             "sweep",
             "models/paper/antiresonant_5dof.qcar@fig8",
             "--param",
-            "mis=0.1..1:7:log",
+            "mis=0.1..1kg:7:log",
             "--metric",
             "zeros,notches,low-peak",
             "--format",
@@ -221,7 +221,7 @@ fn sweep_rows_follow_the_closed_form_and_shards_add_up() {
     assert_eq!(lines.len(), 2, "{csv}");
     assert!(lines[1].starts_with("1,5e-1,121.78"), "{csv}");
     usage_error(
-        &["sweep", FIVE, "--param", "mis=1..2:3", "--shard", "4/3"],
+        &["sweep", FIVE, "--param", "mis=1..2kg:3", "--shard", "4/3"],
         "--shard 4/3",
     );
     usage_error(&["sweep", FIVE, "--param", "mis"], "expected NAME=V1,V2");
@@ -622,7 +622,7 @@ fn tune_sees_a_notch_on_a_grid_sample_and_an_unbounded_band_peak() {
         "--band",
         "0.5..1.5Hz",
         "--range",
-        "0.8..1.2",
+        "0.8..1.2Hz",
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
@@ -663,7 +663,7 @@ fn sweep_band_max_is_unbounded_with_an_undamped_pole_inside() {
         "sweep",
         PLAIN,
         "--param",
-        "f0=1,2",
+        "f0=1Hz,2Hz",
         "--metric",
         "max",
         "--band",
