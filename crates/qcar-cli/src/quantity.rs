@@ -121,6 +121,59 @@ pub fn parse_range(text: &str) -> Result<Range, RangeError> {
     Ok(Range { lo, hi, unit })
 }
 
+/// A range of one dimension, in SI.
+#[derive(Debug, Clone)]
+pub struct SiRange {
+    pub lo: f64,
+    pub hi: f64,
+    /// The dimension of both ends (`Dim::Free` for bare numbers and dimensionless ones).
+    pub dim: Dim,
+    /// The unit it was written in, with its scale (see [`Range::unit`]).
+    pub unit: Option<(String, f64)>,
+}
+
+/// `LO..HI` of constant quantities of one dimension, `LO < HI`, in SI.
+pub fn si_range(text: &str) -> Result<SiRange, String> {
+    let range = parse_range(text).map_err(|e| match e {
+        RangeError::NotARange => "expected LO..HI".to_string(),
+        RangeError::Value(why) => why,
+    })?;
+    let (lo, hi) = (range.lo.quantity, range.hi.quantity);
+    let plain = |d: Dim| match d {
+        Dim::Known(e) if e.is_none() => Dim::Free,
+        d => d,
+    };
+    let dim = plain(lo.dim);
+    if dim != plain(hi.dim) {
+        let (a, b) = split_range(text).expect("a range was parsed");
+        return Err(format!(
+            "`{}` is {}, but `{}` is {}: give both ends the same unit (or write it on HI only)",
+            a.trim(),
+            in_words(lo.dim),
+            b.trim(),
+            in_words(hi.dim)
+        ));
+    }
+    if !(lo.value.is_finite() && hi.value.is_finite() && lo.value < hi.value) {
+        return Err("a range needs LO < HI".to_string());
+    }
+    Ok(SiRange {
+        lo: lo.value,
+        hi: hi.value,
+        dim,
+        unit: range.unit,
+    })
+}
+
+/// `in kg`, `a bare number`.
+fn in_words(dim: Dim) -> String {
+    match dim {
+        Dim::Free => "a bare number".to_string(),
+        Dim::Known(e) if e.is_none() => "a bare number".to_string(),
+        Dim::Known(_) => format!("in {dim}"),
+    }
+}
+
 /// Gives a bare number (with its sign) the unit of the range's other end.
 fn give_unit(expr: &mut Expr, unit: &qcar::syntax::Spanned<qcar::syntax::ast::Unit>) {
     match &mut expr.kind {

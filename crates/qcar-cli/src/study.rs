@@ -333,7 +333,8 @@ pub fn parse_values(text: &str) -> Result<Study, Failure> {
         Some(&"log") => true,
         Some(other) => return Err(usage(&format!("unknown spacing `{other}`"))),
     };
-    let (lo, hi, dim, unit) = range_values(parts[0]).map_err(|why| usage(&why))?;
+    let quantity::SiRange { lo, hi, dim, unit } =
+        quantity::si_range(parts[0]).map_err(|why| usage(&why))?;
     let n: usize = parts[1]
         .trim()
         .parse()
@@ -374,44 +375,6 @@ pub fn parse_values(text: &str) -> Result<Study, Failure> {
         values,
         is_range: true,
     })
-}
-
-/// `LO..HI` of constant quantities of one dimension -> (LO, HI) in SI, the dimension, and
-/// the unit it was written in with its scale.
-pub fn range_values(text: &str) -> Result<(f64, f64, Dim, Option<(String, f64)>), String> {
-    let range = quantity::parse_range(text).map_err(|e| match e {
-        quantity::RangeError::NotARange => "expected LO..HI".to_string(),
-        quantity::RangeError::Value(why) => why,
-    })?;
-    let (lo, hi) = (range.lo.quantity, range.hi.quantity);
-    let plain = |d: Dim| match d {
-        Dim::Known(e) if e.is_none() => Dim::Free,
-        d => d,
-    };
-    let dim = plain(lo.dim);
-    if dim != plain(hi.dim) {
-        let (a, b) = quantity::split_range(text).expect("a range was parsed");
-        return Err(format!(
-            "`{}` is {}, but `{}` is {}: give both ends the same unit (or write it on HI only)",
-            a.trim(),
-            in_words(lo.dim),
-            b.trim(),
-            in_words(hi.dim)
-        ));
-    }
-    if !(lo.value.is_finite() && hi.value.is_finite() && lo.value < hi.value) {
-        return Err("a range needs LO < HI".to_string());
-    }
-    Ok((lo.value, hi.value, dim, range.unit))
-}
-
-/// `in kg`, `a bare number`.
-fn in_words(dim: Dim) -> String {
-    match dim {
-        Dim::Free => "a bare number".to_string(),
-        Dim::Known(e) if e.is_none() => "a bare number".to_string(),
-        Dim::Known(_) => format!("in {dim}"),
-    }
 }
 
 /// `K/N` -> the half-open range of value indices of shard K (1-based) of N.

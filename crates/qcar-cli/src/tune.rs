@@ -4,7 +4,7 @@
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::peaks::{extrema_json, extrema_table};
-use crate::quantity;
+use crate::quantity::{self, SiRange};
 use crate::study::band_max;
 use crate::text::{num, quantity as with_unit};
 use crate::{Failure, TableFormat, TuneArgs};
@@ -253,40 +253,34 @@ fn builder<'p>(
 /// `--range LO..HI` (quantities: `0.1kg..2kg`, `0.1..2kg`) in SI, with its dimension.
 /// Both ends are tried as overrides before the search, so a value the param refuses
 /// (a bare number for a param in kg, a length for a mass) is a usage error at `--range`.
-struct SearchRange {
-    lo: f64,
-    hi: f64,
-    dim: Dim,
-}
-
-fn search_range(args: &TuneArgs, project: &Project) -> Result<Option<SearchRange>, Failure> {
+fn search_range(args: &TuneArgs, project: &Project) -> Result<Option<SiRange>, Failure> {
     let Some(text) = args.range.as_deref() else {
         return Ok(None);
     };
-    let (lo, hi, dim, _) = crate::study::range_values(text).map_err(|why| {
+    let range = quantity::si_range(text).map_err(|why| {
         Failure::Usage(format!(
             "--range {text}: {why} (expected LO..HI, e.g. --range 0.1kg..2kg)"
         ))
     })?;
     let name = args.param.as_str();
-    for v in [lo, hi] {
+    for v in [range.lo, range.hi] {
         let setting = Setting::value_of(
             "--range",
             text,
             name,
-            quantity::si_text(v, dim),
-            with_unit(v, dim),
+            quantity::si_text(v, range.dim),
+            with_unit(v, range.dim),
         );
         project.check(&[setting])?;
     }
-    Ok(Some(SearchRange { lo, hi, dim }))
+    Ok(Some(range))
 }
 
 /// The param's value in the model (the search's start) and its dimension.
 fn start_value(
     args: &TuneArgs,
     base: &qcar::Model,
-    range: Option<&SearchRange>,
+    range: Option<&SiRange>,
 ) -> Result<(f64, Dim), Failure> {
     let name = args.param.as_str();
     let (start, dim) = match base.param(name) {
