@@ -73,7 +73,7 @@ enum Command {
 /// The frequency grid, overriding the model's `sweep`.
 #[derive(Args, Debug, Clone, Default)]
 pub struct SweepArgs {
-    /// Sweep start: Hz, or with a unit (`0.1`, `150Hz`, `0.15kHz`).
+    /// Sweep start: Hz, or with a unit (`0.1`, `150Hz`, `0.15kHz`, `942.5rad/s`).
     #[arg(long, value_name = "FREQ", value_parser = quantity::parse_hz)]
     pub from: Option<f64>,
     /// Sweep end: Hz, or with a unit.
@@ -180,8 +180,8 @@ pub struct TuneArgs {
     /// The band of --peak-at (default: the whole sweep), e.g. 0..20Hz.
     #[arg(long, value_name = "LO..HI", value_parser = quantity::parse_band_hz)]
     pub band: Option<(f64, f64)>,
-    /// Search the param only in LO..HI (SI values); default: widen from its value by
-    /// factors of 2.
+    /// Search the param only in LO..HI, with units (`0.1kg..2kg`); default: widen from
+    /// its value by factors of 2.
     #[arg(long, value_name = "LO..HI")]
     pub range: Option<String>,
     #[command(flatten)]
@@ -197,8 +197,8 @@ pub struct TuneArgs {
 pub struct StudyArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// NAME=V1,V2,... (expressions, units allowed) or NAME=LO..HI:N (N values, linear;
-    /// NAME=LO..HI:N:log for geometric spacing; SI values).
+    /// NAME=V1,V2,... (expressions with units: `ks=15kN/m,20kN/m`) or NAME=LO..HI:N (N
+    /// values, linear; NAME=LO..HI:N:log for geometric spacing): `ks=15kN/m..30kN/m:4`.
     #[arg(long, value_name = "NAME=VALUES")]
     pub param: String,
     /// What to report per value (comma-separated): low-peak, max, peaks, notches, zeros,
@@ -336,7 +336,8 @@ pub struct ModelArgs {
     /// Evaluate the parameters under this `case` of the file.
     #[arg(long)]
     pub case: Option<String>,
-    /// Override a param: NAME=EXPR, e.g. `--set mis=0.05kg`, `--set beta=4` (repeatable).
+    /// Override a param: NAME=EXPR, e.g. `--set mis=0.05kg`, `--set beta=4` (repeatable);
+    /// a param with a dimension needs a unit.
     #[arg(long = "set", value_name = "NAME=EXPR")]
     pub set: Vec<String>,
     /// How to print diagnostics.
