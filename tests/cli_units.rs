@@ -380,3 +380,36 @@ fn every_frequency_form_of_today_still_works() {
     let e = stderr(&out);
     assert!(e.contains("`150kg`") && e.contains("frequency"), "{e}");
 }
+
+#[test]
+fn a_component_param_takes_units_in_a_study_and_its_errors_name_the_flag() {
+    const CHAIN: &str = "models/tire/quarter_car_chain_tire.qcar";
+    let doc = json(&[
+        "sweep",
+        CHAIN,
+        "--param",
+        "tire.k_total=100kN/m..200kN/m:2",
+        "--metric",
+        "poles",
+        "--format",
+        "json",
+    ]);
+    let rows = doc["rows"].as_array().unwrap();
+    for (row, ktr) in rows.iter().zip(["100kN/m", "200kN/m"]) {
+        let mut hz: Vec<f64> = row["poles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| f(&p["natural_frequency_hz"]))
+            .collect();
+        hz.sort_by(f64::total_cmp);
+        let set = format!("tire.k_total={ktr}");
+        assert_eq!(hz, poles_hz(&[CHAIN, "--set", &set]), "{ktr}");
+    }
+    let values: Vec<f64> = rows.iter().map(|r| f(&r["value"])).collect();
+    assert_eq!(values, [1e5, 2e5]);
+    let e = refused(&["sweep", CHAIN, "--param", "tire.kk=1,2"]);
+    assert!(e.starts_with("--param tire.kk=1,2 (value 1): "), "{e}");
+    let e = refused(&["poles", CHAIN, "--set", "N=4", "--set", "tire.nn=3"]);
+    assert!(e.starts_with("--set tire.nn=3: "), "{e}");
+}

@@ -318,7 +318,7 @@ impl qcar::model::SourceLoader for FileLoader<'_> {
 /// The errors that are the command line's, one line each: those at a span in the command
 /// line's text, worded with the flag and value of the override that span falls in, and
 /// unspanned ones (an unknown case, an unknown param), tied to the override whose name
-/// they quote when there is one.
+/// they quote (or whose dotted component name they contain) when there is one.
 fn command_line_error(
     diagnostics: &[Diagnostic],
     given: &[&Setting],
@@ -331,10 +331,18 @@ fn command_line_error(
                 let k = starts.partition_point(|&s| s <= at).checked_sub(1)?;
                 Some(given[k])
             }
+            // The name quoted (`ks`), or a component param's dotted name (`tire.n`),
+            // which no other word of a message can be.
             None => given
                 .iter()
                 .rev()
                 .find(|s| d.message.contains(&format!("`{}`", s.name)))
+                .or_else(|| {
+                    given
+                        .iter()
+                        .rev()
+                        .find(|s| s.name.contains('.') && d.message.contains(&s.name))
+                })
                 .copied(),
         }
     };
