@@ -204,32 +204,12 @@ impl Project {
             .filter(|s| !extra.iter().any(|e| e.name == s.name))
             .chain(extra)
             .collect();
-        // The command line's text, `FLAG NAME=VALUE` each, and where each value starts.
-        let mut command_line = String::new();
-        let mut starts = Vec::with_capacity(given.len());
+        let (command_line, starts) = command_line(&given);
         let mut overrides = Vec::with_capacity(given.len());
-        for setting in &given {
-            if !command_line.is_empty() {
-                command_line.push(' ');
-            }
-            command_line.push_str(&format!("{} {}=", setting.flag, setting.name));
-            let start = command_line.len();
-            command_line.push_str(&setting.value);
-            starts.push(start);
-            // `parse_expr` spans its source from 0; the value, padded with the spaces
-            // before it, gets the spans of its place in the command line, which is what
-            // ties an error at a span there to this override.
-            let padded = format!("{:start$}{}", "", setting.value);
-            let value = qcar::syntax::parse_expr(&padded, FileId::COMMAND_LINE).map_err(|d| {
-                setting.usage(&format!(
-                    "{} (in `{}`)",
-                    crate::quantity::sentence(&d),
-                    setting.value.trim()
-                ))
-            })?;
+        for (setting, &start) in given.iter().zip(&starts) {
             overrides.push(Override {
                 name: setting.name.clone(),
-                value,
+                value: parse_at(setting, start)?,
             });
         }
         sources.set_command_line(command_line);
@@ -280,6 +260,37 @@ impl Project {
     pub fn check(&self, extra: &[Setting]) -> Result<(), Failure> {
         self.compile(extra, false).map(|_| ())
     }
+}
+
+/// The command line's text, `FLAG NAME=VALUE` for each override, and where each value
+/// starts in it.
+fn command_line(given: &[&Setting]) -> (String, Vec<usize>) {
+    let mut text = String::new();
+    let mut starts = Vec::with_capacity(given.len());
+    for setting in given {
+        if !text.is_empty() {
+            text.push(' ');
+        }
+        text.push_str(&format!("{} {}=", setting.flag, setting.name));
+        starts.push(text.len());
+        text.push_str(&setting.value);
+    }
+    (text, starts)
+}
+
+/// An override's value parsed with the spans of its place in the command line. Written by
+/// hand because `parse_expr` spans its source from 0 and takes no offset: the value,
+/// padded with as many spaces as come before it, gets the spans of its place, which is
+/// what ties an error the library reports at a span there to this override.
+fn parse_at(setting: &Setting, start: usize) -> Result<qcar::syntax::ast::Expr, Failure> {
+    let padded = format!("{:start$}{}", "", setting.value);
+    qcar::syntax::parse_expr(&padded, FileId::COMMAND_LINE).map_err(|d| {
+        setting.usage(&format!(
+            "{} (in `{}`)",
+            crate::quantity::sentence(&d),
+            setting.value.trim()
+        ))
+    })
 }
 
 /// Reads imported files relative to the file that imports them, each once.
@@ -358,4 +369,67 @@ fn command_line_error(
         })
         .collect();
     (!lines.is_empty()).then(|| lines.join("\nerror: "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use qcar::syntax::Span;
+
+    fn set(flag: &'static str, arg: &str) -> Setting {
+        Setting::parse(flag, arg).unwrap()
+    }
+
+    #[test]
+    fn an_error_at_an_override_names_its_flag_and_value() {
+        let a = set("--set", "ms=400kg");
+        let b = set("--set-b", "ks=30");
+        let c = Setting::value_of("--param", "ks=1..2:3", "cs", "1.5e0".into(), "1.5".into());
+        let given = [&a, &b, &c];
+        let (text, starts) = command_line(&given);
+        assert_eq!(text, "--set ms=400kg --set-b ks=30 --param cs=1.5e0");
+        // Each value's span is its place in that text.
+        let spans: Vec<Span> = given
+            .iter()
+            .zip(&starts)
+            .map(|(s, &at)| parse_at(s, at).unwrap().span)
+            .collect();
+        for (span, s) in spans.iter().zip(&given) {
+            let (lo, hi) = (span.start as usize, span.end as usize);
+            assert_eq!(&text[lo..hi], s.value, "{span:?}");
+        }
+        // The library's messages name no flag; the CLI adds the one that gave the value.
+        let at = |k: usize, m: &str| {
+            vec![Diagnostic::error(spans[k], m).with_hint("write 30kN/m or 30N/m")]
+        };
+        let line = |d: Vec<Diagnostic>| command_line_error(&d, &given, &starts).unwrap();
+        assert_eq!(
+            line(at(
+                1,
+                "`ks` is a stiffness (N/m): a bare number needs a unit"
+            )),
+            "--set-b ks=30: `ks` is a stiffness (N/m): a bare number needs a unit \
+             (write 30kN/m or 30N/m)"
+        );
+        assert!(line(at(0, "x")).starts_with("--set ms=400kg: x"));
+        assert!(line(at(2, "x")).starts_with("--param ks=1..2:3 (value 1.5): x"));
+        // Unspanned: by the name it quotes; else as it is.
+        let quoted = vec![Diagnostic::error_unspanned("`cs` is not a param")];
+        assert!(line(quoted).starts_with("--param ks=1..2:3 (value 1.5): `cs`"));
+        let other = vec![Diagnostic::error_unspanned("unknown case `fig12`")];
+        assert_eq!(line(other), "unknown case `fig12`");
+        // An error in the file is not the command line's.
+        let file = vec![Diagnostic::error(Span::new(FileId::MAIN, 0, 1), "x")];
+        assert!(command_line_error(&file, &given, &starts).is_none());
+    }
+
+    #[test]
+    fn a_set_needs_a_name_and_an_equals_sign() {
+        for bad in ["ks", "=3"] {
+            match Setting::parse("--set-a", bad) {
+                Err(Failure::Usage(m)) => assert!(m.starts_with(&format!("--set-a {bad}: "))),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
 }
