@@ -137,8 +137,21 @@ fn a_wrong_dimension_is_refused_at_the_flag_that_gave_it() {
         "poles",
     ]);
     assert!(e.starts_with("--param ks=20kN/m,3kg (value 3kg): "), "{e}");
-    let e = refused(&["plot", FOUR, "--param", "ks=3kg,4kg", "-o", "/dev/null"]);
-    assert!(e.starts_with("--param ks=3kg,4kg (value 3kg): "), "{e}");
+    // plot: every model's values are checked before the first curve is computed.
+    let dir = std::env::temp_dir().join(format!("qcar-cli-units-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("refused.svg");
+    let e = refused(&[
+        "plot",
+        LEVER,
+        FOUR,
+        "--param",
+        "ks=20kN/m,3kg",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(e.starts_with("--param ks=20kN/m,3kg (value 3kg): "), "{e}");
+    assert!(!svg.exists(), "no figure is written");
     // tune: the range the search would run over.
     let e = refused(&[
         "tune",

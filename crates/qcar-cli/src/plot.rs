@@ -34,32 +34,43 @@ pub struct Figure {
 
 pub fn run(args: &PlotArgs) -> Result<(), Failure> {
     let size = parse_size(&args.size)?;
-    let mut curves = Vec::new();
-    let mut channel_name = String::new();
-    let mut varied_any = false;
+    let set = Setting::parse_all("--set", &args.set)?;
+    let study = match &args.param {
+        Some(param) => Some(crate::study::parse_values(param)?),
+        None => None,
+    };
+    // Every model is read and every value checked before any curve is computed, so a
+    // value an override refuses is a usage error at its flag before any work.
+    let mut loaded = Vec::with_capacity(args.models.len());
     for model_ref in &args.models {
         let project = Project::open(
             model_ref,
             args.case.as_deref(),
-            &Setting::parse_all("--set", &args.set)?,
+            &set,
             args.diagnostic_format,
         )?;
         let model = project.load()?.model;
         let (o, i) = pick_channel(&model, &args.channel)?;
-        channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
         // One curve per value of the param, for the models that have it.
-        let study = match &args.param {
-            Some(param) => Some(crate::study::parse_values(param)?),
-            None => None,
-        };
-        let Some(study) = study.filter(|study| model.param(&study.name).is_some()) else {
-            let label = project.label(&model);
-            curves.push(curve(&model, label, o, i, &args.sweep, args.kind)?);
+        let varied = study
+            .as_ref()
+            .filter(|study| model.param(&study.name).is_some());
+        if let Some(study) = varied {
+            study.check(&project)?;
+        }
+        loaded.push((project, model, (o, i), varied));
+    }
+    let varied_any = loaded.iter().any(|l| l.3.is_some());
+    let mut curves = Vec::new();
+    let mut channel_name = String::new();
+    for (project, model, (o, i), varied) in &loaded {
+        let (o, i) = (*o, *i);
+        channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
+        let Some(study) = varied else {
+            let label = project.label(model);
+            curves.push(curve(model, label, o, i, &args.sweep, args.kind)?);
             continue;
         };
-        varied_any = true;
-        // A value the override refuses is a usage error at `--param`, before any drawing.
-        study.check(&project)?;
         let name = &study.name;
         for (k, value) in study.values.iter().enumerate() {
             let varied = project.compile(&[study.setting(k)], false)?.model;
