@@ -1,5 +1,13 @@
 //! Reading a model file and compiling it under the command line's case and overrides.
 //! Diagnostics (errors and warnings) are printed to stderr here.
+//!
+//! Every override remembers the flag that gave it (`--set`, `--set-a`, `--param`,
+//! `--range`) and its text there, and its expression's spans point at its own place in
+//! the command line's text, so an error the library reports at an override (at a span in
+//! `FileId::COMMAND_LINE`) is worded here, as a usage error naming that flag and value.
+//!
+//! Architecture invariant: the library's messages are never parsed for flag words; an
+//! error is tied to its override by its span (or, unspanned, by the name it quotes).
 
 use crate::diagnostics::{Sources, print_diagnostics};
 use crate::{DiagnosticFormat, Failure, ModelArgs};
@@ -15,13 +23,82 @@ pub struct Loaded {
 }
 
 pub fn load(args: &ModelArgs) -> Result<Loaded, Failure> {
-    Project::open(
-        &args.model,
-        args.case.as_deref(),
-        &args.set,
-        args.diagnostic_format,
-    )?
-    .load()
+    Project::from_args(args)?.load()
+}
+
+/// A param override given on the command line.
+#[derive(Debug, Clone)]
+pub struct Setting {
+    /// The flag that gave it: `--set`, `--set-a`, `--set-b`, `--param`, `--range`.
+    pub flag: &'static str,
+    /// The flag's argument as typed: `ks=30kN/m`, `ks=15kN/m..30kN/m:4`, `0.1kg..2kg`.
+    pub arg: String,
+    /// The param it sets (`ks`, `tire.k`).
+    pub name: String,
+    /// The value's expression text.
+    pub value: String,
+    /// For one value of several (a study's), the value as shown in messages.
+    pub shown: Option<String>,
+}
+
+impl Setting {
+    /// `NAME=EXPR` of `--set` (or `--set-a`, `--set-b`).
+    pub fn parse(flag: &'static str, arg: &str) -> Result<Setting, Failure> {
+        let Some((name, value)) = arg.split_once('=') else {
+            return Err(Failure::Usage(format!(
+                "{flag} {arg}: expected NAME=EXPR, e.g. {flag} mis=0.5kg"
+            )));
+        };
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(Failure::Usage(format!(
+                "{flag} {arg}: no param name before `=` (expected NAME=EXPR)"
+            )));
+        }
+        Ok(Setting {
+            flag,
+            arg: arg.to_string(),
+            name: name.to_string(),
+            value: value.to_string(),
+            shown: None,
+        })
+    }
+
+    /// Each `NAME=EXPR` of a repeatable flag.
+    pub fn parse_all(flag: &'static str, args: &[String]) -> Result<Vec<Setting>, Failure> {
+        args.iter().map(|a| Setting::parse(flag, a)).collect()
+    }
+
+    /// One value of a study or search (`--param`, `--range`): `value` is its expression
+    /// text, `shown` how messages show it.
+    pub fn value_of(
+        flag: &'static str,
+        arg: &str,
+        name: &str,
+        value: String,
+        shown: String,
+    ) -> Self {
+        Setting {
+            flag,
+            arg: arg.to_string(),
+            name: name.to_string(),
+            value,
+            shown: Some(shown),
+        }
+    }
+
+    /// `--set ks=30`, or `--param ks=1..2kg:3 (value 1.5 kg)`: where a message starts.
+    fn origin(&self) -> String {
+        match &self.shown {
+            Some(shown) => format!("{} {} (value {shown})", self.flag, self.arg),
+            None => format!("{} {}", self.flag, self.arg),
+        }
+    }
+
+    /// A problem with this override as one usage line.
+    fn usage(&self, why: &str) -> Failure {
+        Failure::Usage(format!("{}: {why}", self.origin()))
+    }
 }
 
 /// `PATH@CASE` -> (PATH, CASE). A file whose name contains `@` is still found: the split
@@ -45,7 +122,7 @@ pub struct Project {
     pub path: PathBuf,
     pub case: Option<String>,
     text: String,
-    set: Vec<String>,
+    set: Vec<Setting>,
     format: DiagnosticFormat,
 }
 
@@ -55,7 +132,7 @@ impl Project {
         Project::open(
             &args.model,
             args.case.as_deref(),
-            &args.set,
+            &Setting::parse_all("--set", &args.set)?,
             args.diagnostic_format,
         )
     }
@@ -65,7 +142,7 @@ impl Project {
     pub fn open(
         model_ref: &str,
         case: Option<&str>,
-        set: &[String],
+        set: &[Setting],
         format: DiagnosticFormat,
     ) -> Result<Project, Failure> {
         let (path, ref_case) = split_model_ref(model_ref);
@@ -114,45 +191,28 @@ impl Project {
         self.compile(&[], true)
     }
 
-    /// Compiles with `extra` overrides (`NAME`, expression text) after the command line's;
-    /// an override of the same name on the command line gives way. Diagnostics are printed
-    /// when `report` is set; otherwise a failure carries the first error as one line.
-    pub fn compile(&self, extra: &[(String, String)], report: bool) -> Result<Loaded, Failure> {
+    /// Compiles with `extra` overrides after the command line's; an override of the same
+    /// name on the command line gives way. Diagnostics are printed when `report` is set;
+    /// otherwise a failure carries the first error as one line. An error at an override
+    /// is a usage error naming its flag, either way.
+    pub fn compile(&self, extra: &[Setting], report: bool) -> Result<Loaded, Failure> {
         let path = &self.path;
         let mut sources = Sources::new(path.display().to_string(), self.text.clone());
-        let mut overrides = Vec::new();
-        for set in &self.set {
-            let Some((name, value)) = set.split_once('=') else {
-                return Err(Failure::Usage(format!(
-                    "--set {set}: expected NAME=EXPR, e.g. --set mis=0.5kg"
-                )));
-            };
-            let name = name.trim();
-            let value_expr =
-                qcar::syntax::parse_expr(value, FileId::COMMAND_LINE).map_err(|d| {
-                    Failure::Usage(format!(
-                        "--set {set}: {} (in `{}`)",
-                        d.message,
-                        value.trim()
-                    ))
-                })?;
-            if extra.iter().any(|(n, _)| n == name) {
-                continue;
-            }
+        let given: Vec<&Setting> = self
+            .set
+            .iter()
+            .filter(|s| !extra.iter().any(|e| e.name == s.name))
+            .chain(extra)
+            .collect();
+        let (command_line, starts) = command_line(&given);
+        let mut overrides = Vec::with_capacity(given.len());
+        for (setting, &start) in given.iter().zip(&starts) {
             overrides.push(Override {
-                name: name.to_string(),
-                value: value_expr,
+                name: setting.name.clone(),
+                value: parse_at(setting, start)?,
             });
         }
-        for (name, value) in extra {
-            let value = qcar::syntax::parse_expr(value, FileId::COMMAND_LINE)
-                .map_err(|d| Failure::Usage(format!("{name}={value}: {}", d.message)))?;
-            overrides.push(Override {
-                name: name.clone(),
-                value,
-            });
-        }
-        sources.set_command_line(self.set.join(" "));
+        sources.set_command_line(command_line);
         let options = CompileOptions {
             case: self.case.clone(),
             set: overrides,
@@ -174,7 +234,7 @@ impl Project {
             }
             Err(diagnostics) => {
                 // Problems with the command line itself are one-line usage errors.
-                if let Some(usage) = command_line_error(&diagnostics) {
+                if let Some(usage) = command_line_error(&diagnostics, &given, &starts) {
                     return Err(Failure::Usage(usage));
                 }
                 if report {
@@ -187,10 +247,50 @@ impl Project {
                     .map_or("the model does not compile".to_string(), |d| {
                         d.message.clone()
                     });
-                Err(Failure::Usage(first))
+                // Quiet compiles are a study's or a search's: say which value failed.
+                Err(match extra.last() {
+                    Some(setting) => setting.usage(&first),
+                    None => Failure::Usage(first),
+                })
             }
         }
     }
+
+    /// Compiles once with `extra`, to refuse a bad value at its flag before any work.
+    pub fn check(&self, extra: &[Setting]) -> Result<(), Failure> {
+        self.compile(extra, false).map(|_| ())
+    }
+}
+
+/// The command line's text, `FLAG NAME=VALUE` for each override, and where each value
+/// starts in it.
+fn command_line(given: &[&Setting]) -> (String, Vec<usize>) {
+    let mut text = String::new();
+    let mut starts = Vec::with_capacity(given.len());
+    for setting in given {
+        if !text.is_empty() {
+            text.push(' ');
+        }
+        text.push_str(&format!("{} {}=", setting.flag, setting.name));
+        starts.push(text.len());
+        text.push_str(&setting.value);
+    }
+    (text, starts)
+}
+
+/// An override's value parsed with the spans of its place in the command line. Written by
+/// hand because `parse_expr` spans its source from 0 and takes no offset: the value,
+/// padded with as many spaces as come before it, gets the spans of its place, which is
+/// what ties an error the library reports at a span there to this override.
+fn parse_at(setting: &Setting, start: usize) -> Result<qcar::syntax::ast::Expr, Failure> {
+    let padded = format!("{:start$}{}", "", setting.value);
+    qcar::syntax::parse_expr(&padded, FileId::COMMAND_LINE).map_err(|d| {
+        setting.usage(&format!(
+            "{} (in `{}`)",
+            crate::quantity::sentence(&d),
+            setting.value.trim()
+        ))
+    })
 }
 
 /// Reads imported files relative to the file that imports them, each once.
@@ -226,14 +326,110 @@ impl qcar::model::SourceLoader for FileLoader<'_> {
     }
 }
 
-/// An unspanned error (unknown `--case`, `--set` name) as one line with its hint.
-fn command_line_error(diagnostics: &[Diagnostic]) -> Option<String> {
-    let d = diagnostics
+/// The errors that are the command line's, one line each: those at a span in the command
+/// line's text, worded with the flag and value of the override that span falls in, and
+/// unspanned ones (an unknown case, an unknown param), tied to the override whose name
+/// they quote (or whose dotted component name they contain) when there is one.
+fn command_line_error(
+    diagnostics: &[Diagnostic],
+    given: &[&Setting],
+    starts: &[usize],
+) -> Option<String> {
+    let owner = |d: &Diagnostic| -> Option<&Setting> {
+        match d.span {
+            Some(span) => {
+                let at = span.start as usize;
+                let k = starts.partition_point(|&s| s <= at).checked_sub(1)?;
+                Some(given[k])
+            }
+            // The name quoted (`ks`), or a component param's dotted name (`tire.n`),
+            // which no other word of a message can be.
+            None => given
+                .iter()
+                .rev()
+                .find(|s| d.message.contains(&format!("`{}`", s.name)))
+                .or_else(|| {
+                    given
+                        .iter()
+                        .rev()
+                        .find(|s| s.name.contains('.') && d.message.contains(&s.name))
+                })
+                .copied(),
+        }
+    };
+    let lines: Vec<String> = diagnostics
         .iter()
-        .find(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))?;
-    let mut line = d.message.clone();
-    if let Some(hint) = d.hints.first() {
-        line.push_str(&format!(" ({hint})"));
+        .filter(|d| d.is_error() && d.span.is_none_or(|s| s.file == FileId::COMMAND_LINE))
+        .map(|d| {
+            let why = crate::quantity::sentence(d);
+            match owner(d) {
+                Some(setting) => format!("{}: {why}", setting.origin()),
+                None => why,
+            }
+        })
+        .collect();
+    (!lines.is_empty()).then(|| lines.join("\nerror: "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use qcar::syntax::Span;
+
+    fn set(flag: &'static str, arg: &str) -> Setting {
+        Setting::parse(flag, arg).unwrap()
     }
-    Some(line)
+
+    #[test]
+    fn an_error_at_an_override_names_its_flag_and_value() {
+        let a = set("--set", "ms=400kg");
+        let b = set("--set-b", "ks=30");
+        let c = Setting::value_of("--param", "ks=1..2:3", "cs", "1.5e0".into(), "1.5".into());
+        let given = [&a, &b, &c];
+        let (text, starts) = command_line(&given);
+        assert_eq!(text, "--set ms=400kg --set-b ks=30 --param cs=1.5e0");
+        // Each value's span is its place in that text.
+        let spans: Vec<Span> = given
+            .iter()
+            .zip(&starts)
+            .map(|(s, &at)| parse_at(s, at).unwrap().span)
+            .collect();
+        for (span, s) in spans.iter().zip(&given) {
+            let (lo, hi) = (span.start as usize, span.end as usize);
+            assert_eq!(&text[lo..hi], s.value, "{span:?}");
+        }
+        // The library's messages name no flag; the CLI adds the one that gave the value.
+        let at = |k: usize, m: &str| {
+            vec![Diagnostic::error(spans[k], m).with_hint("write 30kN/m or 30N/m")]
+        };
+        let line = |d: Vec<Diagnostic>| command_line_error(&d, &given, &starts).unwrap();
+        assert_eq!(
+            line(at(
+                1,
+                "`ks` is a stiffness (N/m): a bare number needs a unit"
+            )),
+            "--set-b ks=30: `ks` is a stiffness (N/m): a bare number needs a unit \
+             (write 30kN/m or 30N/m)"
+        );
+        assert!(line(at(0, "x")).starts_with("--set ms=400kg: x"));
+        assert!(line(at(2, "x")).starts_with("--param ks=1..2:3 (value 1.5): x"));
+        // Unspanned: by the name it quotes; else as it is.
+        let quoted = vec![Diagnostic::error_unspanned("`cs` is not a param")];
+        assert!(line(quoted).starts_with("--param ks=1..2:3 (value 1.5): `cs`"));
+        let other = vec![Diagnostic::error_unspanned("unknown case `fig12`")];
+        assert_eq!(line(other), "unknown case `fig12`");
+        // An error in the file is not the command line's.
+        let file = vec![Diagnostic::error(Span::new(FileId::MAIN, 0, 1), "x")];
+        assert!(command_line_error(&file, &given, &starts).is_none());
+    }
+
+    #[test]
+    fn a_set_needs_a_name_and_an_equals_sign() {
+        for bad in ["ks", "=3"] {
+            match Setting::parse("--set-a", bad) {
+                Err(Failure::Usage(m)) => assert!(m.starts_with(&format!("--set-a {bad}: "))),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
 }
