@@ -1,7 +1,16 @@
 //! The abstract syntax tree of a `.qcar` file. Every node keeps the byte span it was
-//! parsed from, so later phases can point back at the text.
+//! parsed from (exactly its tokens: no trailing space or comment), so later phases can
+//! point back at the text.
+//!
+//! The tree is compact, because a generated flat file has a million statements: a name is
+//! a [`Name`] (inline up to 24 bytes, no allocation), a one-segment path keeps its segment
+//! inline, a unit sits behind one box (most numbers have none) and a call's arguments in
+//! a boxed slice.
 
 use crate::span::{Span, Spanned};
+
+/// The text of a name: a string that stores up to 24 bytes inline. Derefs to `&str`.
+pub type Name = compact_str::CompactString;
 
 /// A parsed file: its statements in source order.
 #[derive(Clone, Debug, PartialEq)]
@@ -11,8 +20,21 @@ pub struct SourceFile {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
-    pub text: String,
+    pub text: Name,
     pub span: Span,
+}
+
+impl Ident {
+    pub fn new(text: impl Into<Name>, span: Span) -> Ident {
+        Ident {
+            text: text.into(),
+            span,
+        }
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.text
+    }
 }
 
 /// A declared name, optionally indexed (`m[i]`). Derefs to its identifier; after
@@ -160,15 +182,12 @@ pub enum ExprKind {
     /// A numeric literal with an optional unit: `454 kg`, `2.2 kN*s/m`, `0.1`.
     Number {
         value: f64,
-        unit: Option<Spanned<Unit>>,
+        unit: Option<Box<Spanned<Unit>>>,
     },
     /// A reference to a name: `body`, `car.z`, `tire.m[1]`.
     Path(Path),
     /// `f(args)`: functions (`sqrt`, ...) and output wrappers (`vel`, `acc`, `force`).
-    Call {
-        func: Ident,
-        args: Vec<Expr>,
-    },
+    Call { func: Ident, args: Box<[Expr]> },
     Unary {
         op: UnaryOp,
         operand: Box<Expr>,
@@ -210,7 +229,8 @@ impl BinaryOp {
 /// A dotted, optionally indexed name: `a`, `car.z`, `tire.m[1]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Path {
-    pub segments: Vec<Segment>,
+    /// One segment is stored inline (most paths are one name).
+    pub segments: smallvec::SmallVec<[Segment; 1]>,
 }
 
 impl Path {

@@ -1,14 +1,24 @@
 //! The `.qcar` language's syntax: a pure function from source text to an AST whose nodes
-//! carry byte spans, plus the [`Diagnostic`] type that every later phase reports with.
+//! carry exact byte spans and to every syntax error, plus the [`Diagnostic`] type that
+//! every later phase reports with.
 //!
 //! This crate does no IO and knows nothing about units, coordinates or matrices.
 
 pub mod ast;
 mod diagnostic;
-mod fast;
+mod errors;
+pub mod keywords;
+mod lexer;
+#[cfg(test)]
+mod oracle;
 mod parser;
 mod span;
 
 pub use diagnostic::{Diagnostic, Diagnostics, Label, Severity, suggest};
-pub use parser::{MAX_NESTING, parse, parse_expr};
+pub use errors::{Expected, SyntaxError};
+pub use keywords::is_keyword;
+pub use parser::{
+    MAX_BLOCK_DEPTH, MAX_NESTING, MAX_OPERATORS, MAX_SYNTAX_ERRORS, MAX_UNIT_POWER, Parsed, parse,
+    parse_expr,
+};
 pub use span::{FileId, Span, Spanned, line_col};

@@ -1,687 +1,481 @@
-//! `&str -> SourceFile`: the pest grammar in `qcar.pest`, and the lowering of its parse
-//! tree into the AST. A syntax error comes back as a [`Diagnostic`] with the span and
-//! the expected tokens in words.
+//! `&str -> Parsed`: a recursive-descent parser for statements and a Pratt loop for
+//! expressions, over the [`Lexer`]. It never fails: it returns the statements that parsed
+//! and every syntax error, recovering at statement boundaries.
+//!
+//! Hand-written (no parser generator) for three things a generator did not give us: an
+//! exact message at the exact place for each mistake, recovery that keeps parsing after
+//! one, and speed on generated files of a million statements.
+//!
+//! Spans are exact: a node's span runs from its first token to the end of its last one,
+//! never over the trivia (spaces, comments, continuations) after it.
+//!
+//! Recovery: a statement that fails is dropped and reported; the parser skips to the next
+//! statement boundary (a line break or `;` outside braces; a `}` that closes the enclosing
+//! block; a `case` block it had opened is skipped whole) and goes on. Deep nesting is a
+//! located error, never a deep recursion: expressions deeper than [`MAX_NESTING`] and
+//! blocks deeper than [`MAX_BLOCK_DEPTH`] are refused where they pass the limit, and the
+//! skipping that follows is a loop.
 
 use crate::ast::*;
 use crate::diagnostic::Diagnostic;
+use crate::errors::{Expected, SyntaxError};
+use crate::keywords::{StmtKeyword, is_reserved_after_number, statement_keyword};
+use crate::lexer::{Lexer, Tok, Token, is_ident_start};
 use crate::span::{FileId, Span, Spanned};
-use pest::Parser as _;
-use pest::iterators::Pair;
-use pest::pratt_parser::{Assoc, Op, PrattParser};
-use std::sync::OnceLock;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "qcar.pest"]
-struct QcarParser;
-
-/// Nesting deeper than this (parentheses, brackets, braces, unary signs) is refused before
-/// parsing, so that no input can overflow the parser's stack.
+/// Parentheses, brackets, calls, signs and `^` nested deeper than this in one expression
+/// are refused (the parser's recursion stays bounded).
 pub const MAX_NESTING: usize = 256;
 
-/// More operators than this on one line are refused (each deepens the expression tree).
+/// An expression with more binary operators than this is refused: its tree would be as
+/// deep as its length for the phases that walk it.
 pub const MAX_OPERATORS: usize = 4096;
 
-/// Parses a whole `.qcar` file.
-///
-/// On a syntax error the file is parsed again statement by statement, so that every
-/// statement with a syntax error gets its own diagnostic, not just the first one.
-pub fn parse(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
-    check_nesting(source, file).map_err(|d| vec![d])?;
-    // The hand-written parser handles the common valid files, exactly as pest would
-    // (a large one in parts, on several threads); anything else (and every syntax error)
-    // goes on to pest.
-    let fast_part = |start, end| crate::fast::parse_fast_range(source, file, start, end);
-    if let Some(stmts) = parse_in_parts(source, PARALLEL_PARSE_BYTES, fast_part)
-        .or_else(|| crate::fast::parse_fast(source, file))
-    {
-        return Ok(SourceFile { stmts });
-    }
-    // pest's detailed error tracking (the expected tokens at the farthest position) costs
-    // about half the parse, so a file is parsed without it, and parsed again with it only
-    // when there is a syntax error to explain.
-    pest::set_error_detail(false);
-    let pest = |start, end| pest_part(source, file, start, end);
-    if let Some(stmts) = parse_in_parts(source, PARALLEL_PARSE_BYTES, pest) {
-        return Ok(SourceFile { stmts });
-    }
-    parse_whole(source, file)
-}
-
-/// Parses the file in one piece (and explains its syntax errors).
-pub(crate) fn parse_whole(source: &str, file: FileId) -> Result<SourceFile, Vec<Diagnostic>> {
-    let mut pairs = match QcarParser::parse(Rule::file, source) {
-        Ok(pairs) => pairs,
-        Err(_) => {
-            pest::set_error_detail(true);
-            let e = QcarParser::parse(Rule::file, source)
-                .expect_err("the same text fails the same way");
-            let first = syntax_error(e, source, file);
-            return Err(recover_errors(source, file).unwrap_or_else(|| vec![first]));
-        }
-    };
-    let file_pair = pairs.next().expect("the file rule always yields one pair");
-    let lower = Lower { file, offset: 0 };
-    let stmts = file_pair
-        .into_inner()
-        .filter(|p| p.as_rule() != Rule::EOI)
-        .map(|p| lower.stmt(p))
-        .collect::<Result<_, _>>()
-        .map_err(|d| vec![d])?;
-    Ok(SourceFile { stmts })
-}
-
-/// The statements as pest parses and lowers them, or `None` on a syntax error (not
-/// explained): the reference that the fast path's tests compare it with.
-#[cfg(test)]
-pub(crate) fn parse_with_pest(source: &str, file: FileId) -> Option<Vec<Stmt>> {
-    let mut pairs = QcarParser::parse(Rule::file, source).ok()?;
-    let lower = Lower { file, offset: 0 };
-    pairs
-        .next()?
-        .into_inner()
-        .filter(|p| p.as_rule() != Rule::EOI)
-        .map(|p| lower.stmt(p).ok())
-        .collect()
-}
-
-/// Files at least this long are parsed in parts, one thread each.
-const PARALLEL_PARSE_BYTES: usize = 1 << 20;
-
-/// A file of at least `min_bytes` parsed as consecutive runs of whole statements on
-/// several threads by `part(start, end)` (a run of statements is itself a file, and the
-/// file is their concatenation at line breaks), with spans in the whole file. `None` for
-/// a small file, and whenever any part fails: the caller then parses the whole file.
-fn parse_in_parts(
-    source: &str,
-    min_bytes: usize,
-    part: impl Fn(usize, usize) -> Option<Vec<Stmt>> + Sync,
-) -> Option<Vec<Stmt>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8);
-    if source.len() < min_bytes || threads < 2 {
-        return None;
-    }
-    // Cut after a statement's line break near each multiple of len / threads.
-    let chunks = statement_chunks(source);
-    let target = source.len().div_ceil(threads);
-    let mut cuts = vec![0];
-    for &(_, end) in &chunks {
-        if end < source.len() && end + 1 - cuts[cuts.len() - 1] >= target {
-            cuts.push(end + 1);
-        }
-    }
-    cuts.push(source.len());
-    let parts: Vec<(usize, usize)> = cuts.windows(2).map(|w| (w[0], w[1])).collect();
-    let part = &part;
-    let results: Vec<Option<Vec<Stmt>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = parts
-            .iter()
-            .map(|&(start, end)| scope.spawn(move || part(start, end)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().ok().flatten())
-            .collect()
-    });
-    let mut stmts = Vec::with_capacity(results.iter().flatten().map(Vec::len).sum());
-    for part in results {
-        stmts.extend(part?);
-    }
-    Some(stmts)
-}
-
-/// A part of a file parsed by pest, its spans shifted to the whole file.
-fn pest_part(source: &str, file: FileId, start: usize, end: usize) -> Option<Vec<Stmt>> {
-    let text = &source[start..end];
-    let mut pairs = QcarParser::parse(Rule::file, text).ok()?;
-    let lower = Lower {
-        file,
-        offset: start,
-    };
-    pairs
-        .next()?
-        .into_inner()
-        .filter(|p| p.as_rule() != Rule::EOI)
-        .map(|p| lower.stmt(p).ok())
-        .collect::<Option<Vec<_>>>()
-}
+/// `for`, `case` and `component` blocks nested deeper than this are refused.
+pub const MAX_BLOCK_DEPTH: usize = 64;
 
 /// At most this many syntax errors are reported for one file.
-const MAX_SYNTAX_ERRORS: usize = 50;
+pub const MAX_SYNTAX_ERRORS: usize = 50;
 
-/// Parses each statement on its own and collects the syntax errors, with spans in the
-/// whole file. `None` if every statement parses alone (the error is between them).
-fn recover_errors(source: &str, file: FileId) -> Option<Vec<Diagnostic>> {
-    let mut errors = Vec::new();
-    for (start, end) in statement_chunks(source) {
-        let chunk = &source[start..end];
-        if let Err(e) = QcarParser::parse(Rule::file, chunk) {
-            let mut d = syntax_error(e, chunk, file);
-            if let Some(span) = &mut d.span {
-                span.start += start as u32;
-                span.end += start as u32;
-            }
-            errors.push(d);
-            if errors.len() == MAX_SYNTAX_ERRORS {
-                break;
-            }
-        }
-    }
-    (!errors.is_empty()).then_some(errors)
+/// A unit's written power is at most this in magnitude (`m^2`, `s^-1`).
+pub const MAX_UNIT_POWER: i32 = 1000;
+
+/// What [`parse`] returns: the statements that parsed, and the syntax errors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Parsed {
+    pub file: SourceFile,
+    pub errors: Vec<Diagnostic>,
 }
 
-/// Byte ranges of the statements: lines, joined where a `\` continues them or a
-/// bracket or brace is still open (a `case` block spans lines).
-fn statement_chunks(source: &str) -> Vec<(usize, usize)> {
-    let bytes = source.as_bytes();
-    let mut chunks = Vec::new();
-    let (mut start, mut depth, mut in_comment, mut in_string) = (0, 0i64, false, false);
-    for (i, &b) in bytes.iter().enumerate() {
-        match b {
-            b'\n' => {
-                in_comment = false;
-                in_string = false;
-                let continued = i > 0 && bytes[i - 1] == b'\\'
-                    || (i > 1 && bytes[i - 1] == b'\r' && bytes[i - 2] == b'\\');
-                if depth <= 0 && !continued {
-                    chunks.push((start, i));
-                    start = i + 1;
-                    depth = 0;
-                }
-            }
-            _ if in_comment => {}
-            b'"' => in_string = !in_string,
-            _ if in_string => {}
-            b'#' => in_comment = true,
-            b'{' => depth += 1,
-            b'}' => depth -= 1,
-            _ => {}
+impl Parsed {
+    /// The tree if the file has no syntax error, or every syntax error.
+    pub fn into_result(self) -> Result<SourceFile, Vec<Diagnostic>> {
+        if self.errors.is_empty() {
+            Ok(self.file)
+        } else {
+            Err(self.errors)
         }
     }
-    chunks.push((start, source.len()));
-    chunks
 }
 
-/// Parses a lone expression, as given to `--set NAME=EXPR` on the command line.
+/// Parses a whole `.qcar` file (a leading UTF-8 byte order mark is skipped; spans stay
+/// offsets into `source`).
+pub fn parse(source: &str, file: FileId) -> Parsed {
+    let mut p = Parser::new(source, file);
+    if source.starts_with('\u{feff}') {
+        p.pos = '\u{feff}'.len_utf8();
+    }
+    let stmts = p.statements(None);
+    Parsed {
+        file: SourceFile { stmts },
+        errors: p.errors,
+    }
+}
+
+/// Parses a lone expression, as given to `--set NAME=EXPR` on the command line, with the
+/// file's expression grammar; spans are offsets into `source`.
 pub fn parse_expr(source: &str, file: FileId) -> Result<Expr, Diagnostic> {
-    check_nesting(source, file)?;
-    pest::set_error_detail(true);
-    // Parse `param _ = EXPR` so the expression grammar is exactly the file's.
-    let wrapped = format!("param _ = {source}");
-    let offset = "param _ = ".len();
-    let shift = |d: Diagnostic| shift_diagnostic(d, offset);
-    let mut pairs = QcarParser::parse(Rule::file, &wrapped)
-        .map_err(|e| shift(syntax_error(e, &wrapped, file)))?;
-    let file_pair = pairs.next().expect("the file rule always yields one pair");
-    let stmts: Vec<_> = file_pair
-        .into_inner()
-        .filter(|p| p.as_rule() != Rule::EOI)
-        .collect();
-    if stmts.len() != 1 {
-        return Err(Diagnostic::error(
-            Span::new(file, 0, source.len()),
-            "expected one expression",
-        ));
+    let mut p = Parser::new(source, file);
+    let expr = p.expr().map_err(|f| f.diagnostic())?;
+    let mut i = p.lx.skip_trivia(p.pos);
+    while let Some(end) = p.lx.newline_end(i) {
+        i = p.lx.skip_trivia(end);
     }
-    let lower = Lower { file, offset: 0 };
-    let stmt = lower
-        .stmt(stmts.into_iter().next().unwrap())
-        .map_err(shift)?;
-    match stmt.kind {
-        StmtKind::Param { mut value, .. } => {
-            shift_expr(&mut value, offset);
-            Ok(value)
-        }
-        _ => unreachable!("a param statement was parsed"),
+    let t = p.lx.token(i);
+    if t.kind != Tok::Eof {
+        return Err(p.fail_at(t, Expected::EndOfStatement).diagnostic());
     }
+    Ok(expr)
 }
 
-fn shift_diagnostic(mut d: Diagnostic, offset: usize) -> Diagnostic {
-    if let Some(span) = &mut d.span {
-        span.start = span.start.saturating_sub(offset as u32);
-        span.end = span.end.saturating_sub(offset as u32);
-    }
-    d
+/// A syntax error on its way out of a statement.
+struct Fail {
+    error: SyntaxError,
+    span: Span,
+    label: Option<(Span, &'static str)>,
 }
 
-fn shift_span(span: &mut Span, offset: usize) {
-    span.start -= offset as u32;
-    span.end -= offset as u32;
-}
-
-fn shift_expr(expr: &mut Expr, offset: usize) {
-    shift_span(&mut expr.span, offset);
-    match &mut expr.kind {
-        ExprKind::Number { unit, .. } => {
-            if let Some(unit) = unit {
-                shift_span(&mut unit.span, offset);
-                for f in &mut unit.node.factors {
-                    shift_span(&mut f.name.span, offset);
-                }
-            }
-        }
-        ExprKind::Path(path) => {
-            for seg in &mut path.segments {
-                shift_span(&mut seg.name.span, offset);
-                if let Some(index) = &mut seg.index {
-                    shift_expr(index, offset);
-                }
-            }
-        }
-        ExprKind::Call { func, args } => {
-            shift_span(&mut func.span, offset);
-            args.iter_mut().for_each(|a| shift_expr(a, offset));
-        }
-        ExprKind::Unary { operand, .. } => shift_expr(operand, offset),
-        ExprKind::Binary { lhs, rhs, .. } => {
-            shift_expr(lhs, offset);
-            shift_expr(rhs, offset);
+impl Fail {
+    fn diagnostic(self) -> Diagnostic {
+        let d = self.error.diagnostic(self.span);
+        match self.label {
+            Some((span, text)) => d.with_label(span, text),
+            None => d,
         }
     }
 }
 
-/// Refuses inputs nested deeper than [`MAX_NESTING`], with the span of the first opener
-/// past the limit.
-pub(crate) fn check_nesting(source: &str, file: FileId) -> Result<(), Diagnostic> {
-    let mut depth = 0usize;
-    let mut signs = 0usize;
-    // Operators on one line: a chain `1 + 1 + ...` is as deep a tree as its length.
-    let mut operators = 0usize;
-    let mut in_comment = false;
-    let bytes = source.as_bytes();
-    for (i, &b) in bytes.iter().enumerate() {
-        if b == b'\n' && !(i > 0 && bytes[i - 1] == b'\\') {
-            operators = 0;
-        }
-        if in_comment {
-            in_comment = b != b'\n';
-            continue;
-        }
-        if matches!(b, b'+' | b'-' | b'*' | b'/' | b'^') {
-            operators += 1;
-            if operators > MAX_OPERATORS {
-                return Err(Diagnostic::error(
-                    Span::new(file, i, i + 1),
-                    format!("more than {MAX_OPERATORS} operators on one line"),
-                )
-                .with_hint("split the expression with `let` statements"));
-            }
-        }
-        match b {
-            b'#' => in_comment = true,
-            b'(' | b'[' | b'{' => depth += 1,
-            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
-            _ => {}
-        }
-        signs = match b {
-            b'-' | b'+' => signs + 1,
-            b' ' | b'\t' => signs,
-            _ => 0,
-        };
-        if depth > MAX_NESTING || signs > MAX_NESTING {
-            return Err(Diagnostic::error(
-                Span::new(file, i, i + 1),
-                format!("expression nested more than {MAX_NESTING} levels deep"),
-            )
-            .with_hint("split the expression with `let` statements"));
-        }
-    }
-    Ok(())
-}
+type PResult<T> = Result<T, Fail>;
 
-/// The statement keywords, for "unknown statement" suggestions.
-const STATEMENTS: &[&str] = &[
-    "model",
-    "param",
-    "let",
-    "input",
-    "force",
-    "node",
-    "mass",
-    "point",
-    "spring",
-    "damper",
-    "inerter",
-    "lever",
-    "output",
-    "sweep",
-    "case",
-    "import",
-    "component",
-    "use",
-    "for",
-];
-
-fn syntax_error(error: pest::error::Error<Rule>, source: &str, file: FileId) -> Diagnostic {
-    use pest::error::{ErrorVariant, InputLocation};
-    let (start, end) = match error.location {
-        InputLocation::Pos(p) => (p, p),
-        InputLocation::Span((s, e)) => (s, e),
-    };
-    // An opening quote with no closing one on its line.
-    let line_start = source[..start.min(source.len())]
-        .rfind('\n')
-        .map_or(0, |i| i + 1);
-    let line_end = source[line_start..]
-        .find('\n')
-        .map_or(source.len(), |i| line_start + i);
-    let line = &source[line_start..line_end];
-    let code = line.split('#').next().unwrap_or("");
-    if code.matches('"').count() % 2 == 1 {
-        let quote = line_start + code.rfind('"').unwrap_or(0);
-        return Diagnostic::error(Span::new(file, quote, line_end), "unterminated string")
-            .with_hint("close the string with `\"` on the same line");
-    }
-    // A line that starts with a word that is no statement keyword.
-    let rest = &source[start.min(source.len())..];
-    let word_len = rest
-        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-        .unwrap_or(rest.len());
-    let at_line_start = source[..start.min(source.len())]
-        .trim_end_matches([' ', '\t'])
-        .ends_with('\n')
-        || source[..start.min(source.len())].trim().is_empty();
-    if word_len > 0
-        && at_line_start
-        && rest.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
-    {
-        let word = &rest[..word_len];
-        if !STATEMENTS.contains(&word) {
-            let d = Diagnostic::error(
-                Span::new(file, start, start + word_len),
-                format!("unknown statement `{word}`"),
-            );
-            return match crate::suggest(word, STATEMENTS.iter().copied()) {
-                Some(s) => d.with_hint(format!("did you mean `{s}`?")),
-                None => d.with_hint(format!(
-                    "a statement starts with one of: {}",
-                    STATEMENTS.join(", ")
-                )),
-            };
-        }
-    }
-    // pest's detailed attempts know the farthest position reached and the literal tokens
-    // expected there (`=`, `)`, `..`), which its rule-level error does not.
-    if let Some(attempts) = error.parse_attempts()
-        && attempts.max_position >= start
-    {
-        let mut words: Vec<String> = attempts
-            .expected_tokens()
-            .iter()
-            .map(|t| t.to_string())
-            .filter(|t| !t.trim().is_empty() && !t.starts_with('[') && !t.starts_with('^'))
-            .map(|t| format!("`{t}`"))
-            .collect();
-        for stack in &attempts.call_stacks {
-            let rule = stack.deepest.get_rule().copied().or(stack.parent);
-            if let Some(w) = rule.and_then(rule_words) {
-                words.push(w.to_string());
-            }
-        }
-        words.sort_unstable();
-        words.dedup();
-        // The words a newline or a comment could continue with are noise here.
-        words.retain(|w| {
-            !matches!(
-                w.as_str(),
-                "`\\n`" | "`\\r\\n`" | "`\r`" | "`#`" | "`\\`" | "`;`"
-            )
-        });
-        // Character ranges are the insides of names and numbers; signs, `(` and `.` the
-        // start of an expression; arithmetic symbols are "an operator".
-        words.retain(|w| !(w.len() == 6 && w[1..].contains("..")));
-        let has_expression = words.iter().any(|w| w == "an expression");
-        for w in &mut words {
-            if matches!(w.as_str(), "`*`" | "`/`" | "`^`")
-                || (!has_expression && matches!(w.as_str(), "`+`" | "`-`"))
-            {
-                *w = "an operator".into();
-            }
-        }
-        if has_expression {
-            words.retain(|w| !matches!(w.as_str(), "`(`" | "`+`" | "`-`" | "`.`"));
-        }
-        words.retain(|w| w != "`.`" && w != "`_`");
-        words.sort_unstable();
-        words.dedup();
-        if words.len() > 1 {
-            words.retain(|w| w != "a statement" && w != "end of file");
-        }
-        if !words.is_empty() {
-            let at = attempts.max_position;
-            return Diagnostic::error(Span::new(file, at, at), expected(&words));
-        }
-    }
-    let message = match &error.variant {
-        ErrorVariant::ParsingError { positives, .. } => {
-            let mut words: Vec<String> = positives
-                .iter()
-                .filter_map(|r| rule_words(*r))
-                .map(str::to_string)
-                .collect();
-            words.sort_unstable();
-            words.dedup();
-            expected(&words)
-        }
-        ErrorVariant::CustomError { message } => message.clone(),
-    };
-    Diagnostic::error(Span::new(file, start, end.max(start)), message)
-}
-
-fn expected(words: &[String]) -> String {
-    match words {
-        [] => "syntax error".to_string(),
-        [one] => format!("expected {one}"),
-        many => {
-            let (last, rest) = many.split_last().unwrap();
-            format!("expected {} or {}", rest.join(", "), last)
-        }
-    }
-}
-
-/// Pest rule names in words, for "expected ..." messages.
-fn rule_words(rule: Rule) -> Option<&'static str> {
-    Some(match rule {
-        Rule::EOI => "end of file",
-        Rule::ident | Rule::path | Rule::segment => "a name",
-        Rule::string | Rule::string_body => "a string",
-        Rule::expr | Rule::quantity | Rule::number | Rule::call | Rule::neg | Rule::pos => {
-            "an expression"
-        }
-        Rule::unit | Rule::unit_factor => "a unit",
-        Rule::unit_op => "`*` or `/`",
-        Rule::unit_power => "a power",
-        Rule::add | Rule::sub | Rule::mul | Rule::div | Rule::pow => "an operator",
-        Rule::element_kind | Rule::spring | Rule::damper | Rule::inerter | Rule::lever => {
-            "a statement"
-        }
-        Rule::model_stmt
-        | Rule::param_stmt
-        | Rule::let_stmt
-        | Rule::input_stmt
-        | Rule::force_stmt
-        | Rule::node_stmt
-        | Rule::mass_stmt
-        | Rule::point_stmt
-        | Rule::element_stmt
-        | Rule::output_stmt
-        | Rule::sweep_stmt
-        | Rule::case_stmt
-        | Rule::kw_model
-        | Rule::kw_param
-        | Rule::kw_let
-        | Rule::kw_input
-        | Rule::kw_force
-        | Rule::kw_node
-        | Rule::kw_mass
-        | Rule::kw_point
-        | Rule::kw_output
-        | Rule::kw_sweep
-        | Rule::kw_case
-        | Rule::import_stmt
-        | Rule::component_stmt
-        | Rule::use_stmt
-        | Rule::for_stmt
-        | Rule::kw_import
-        | Rule::kw_component
-        | Rule::kw_use
-        | Rule::kw_for => "a statement",
-        Rule::kw_in => "`in`",
-        Rule::decl_name => "a name",
-        Rule::block => "`{`",
-        Rule::kw_at => "`at`",
-        Rule::kw_points => "`points`",
-        Rule::spacing | Rule::log | Rule::lin => "`log` or `lin`",
-        Rule::terminals => "`(` and the element's terminals",
-        Rule::args | Rule::arg => "an argument `name = value`",
-        _ => return None,
-    })
-}
-
-struct Lower {
+struct Parser<'s> {
+    lx: Lexer<'s>,
+    /// The end of the last token consumed (trivia after it is not consumed, so a node's
+    /// span ends at `pos`).
+    pos: usize,
     file: FileId,
-    /// Where the parsed text starts in the file (a part of a large file).
-    offset: usize,
+    /// Expression nesting levels entered.
+    depth: usize,
+    /// Binary operators in the top-level expression being parsed.
+    operators: usize,
+    /// Blocks entered.
+    blocks: usize,
+    /// Braces opened and not closed (blocks and `case` bodies), for recovery.
+    braces: usize,
+    errors: Vec<Diagnostic>,
+    /// The error limit was reached: the rest of the file is not parsed.
+    stopped: bool,
+    /// The file ended inside a block, and that was reported.
+    eof_in_block_reported: bool,
 }
 
-type Result<T, E = Diagnostic> = std::result::Result<T, E>;
-
-fn pratt() -> &'static PrattParser<Rule> {
-    static PRATT: OnceLock<PrattParser<Rule>> = OnceLock::new();
-    PRATT.get_or_init(|| {
-        PrattParser::new()
-            .op(Op::infix(Rule::add, Assoc::Left) | Op::infix(Rule::sub, Assoc::Left))
-            .op(Op::infix(Rule::mul, Assoc::Left) | Op::infix(Rule::div, Assoc::Left))
-            .op(Op::prefix(Rule::neg) | Op::prefix(Rule::pos))
-            .op(Op::infix(Rule::pow, Assoc::Right))
-    })
-}
-
-impl Lower {
-    fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        let s = pair.as_span();
-        Span::new(self.file, self.offset + s.start(), self.offset + s.end())
-    }
-
-    fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
-        debug_assert_eq!(pair.as_rule(), Rule::ident);
-        Ident {
-            text: pair.as_str().to_string(),
-            span: self.span(&pair),
+impl<'s> Parser<'s> {
+    fn new(source: &'s str, file: FileId) -> Self {
+        Parser {
+            lx: Lexer::new(source),
+            pos: 0,
+            file,
+            depth: 0,
+            operators: 0,
+            blocks: 0,
+            braces: 0,
+            errors: Vec::new(),
+            stopped: false,
+            eof_in_block_reported: false,
         }
     }
 
-    fn stmt(&self, pair: Pair<'_, Rule>) -> Result<Stmt> {
-        let span = self.span(&pair);
-        let rule = pair.as_rule();
-        // Keyword pairs are kept in the tree; skip them.
-        let mut inner = pair.into_inner().filter(|p| {
-            !matches!(
-                p.as_rule(),
-                Rule::kw_model
-                    | Rule::kw_param
-                    | Rule::kw_let
-                    | Rule::kw_input
-                    | Rule::kw_force
-                    | Rule::kw_node
-                    | Rule::kw_mass
-                    | Rule::kw_point
-                    | Rule::kw_output
-                    | Rule::kw_sweep
-                    | Rule::kw_case
-                    | Rule::kw_at
-                    | Rule::kw_points
-                    | Rule::kw_import
-                    | Rule::kw_component
-                    | Rule::kw_use
-                    | Rule::kw_for
-                    | Rule::kw_in
-            )
-        });
-        let mut next = || inner.next().expect("grammar guarantees this child");
-        let kind = match rule {
-            Rule::model_stmt => {
-                let name = self.ident(next());
-                let description = inner.next().map(|s| {
-                    let span = self.span(&s);
-                    let body = s.into_inner().next().map_or("", |b| b.as_str());
-                    Spanned::new(body.to_string(), span)
-                });
+    fn span(&self, start: usize, end: usize) -> Span {
+        Span::new(self.file, start, end)
+    }
+
+    /// The next token, after trivia; nothing is consumed.
+    fn peek(&self) -> Token {
+        self.lx.token(self.lx.skip_trivia(self.pos))
+    }
+
+    fn is_punct(&self, t: Token, p: &str) -> bool {
+        t.kind == Tok::Punct && &self.lx.src[t.start..t.end] == p
+    }
+
+    fn is_word(&self, t: Token, w: &str) -> bool {
+        t.kind == Tok::Ident && &self.lx.src[t.start..t.end] == w
+    }
+
+    /// Consumes the punctuation `p` if it comes next.
+    fn eat(&mut self, p: &str) -> Option<Token> {
+        let t = self.peek();
+        self.is_punct(t, p).then(|| {
+            self.pos = t.end;
+            t
+        })
+    }
+
+    fn expect(&mut self, p: &str, expected: Expected) -> PResult<Token> {
+        let t = self.peek();
+        if self.is_punct(t, p) {
+            self.pos = t.end;
+            Ok(t)
+        } else {
+            Err(self.fail_at(t, expected))
+        }
+    }
+
+    fn expect_word(&mut self, w: &str, expected: Expected) -> PResult<Token> {
+        let t = self.peek();
+        if self.is_word(t, w) {
+            self.pos = t.end;
+            Ok(t)
+        } else {
+            Err(self.fail_at(t, expected))
+        }
+    }
+
+    /// The error for finding `t` where `expected` should be. A token that is itself a
+    /// mistake (a non-ASCII name, an unterminated string, a stray character) is reported
+    /// as that mistake.
+    fn fail_at(&self, t: Token, expected: Expected) -> Fail {
+        let (error, span) = match t.kind {
+            Tok::BadName { ch, at } => (
+                SyntaxError::NonAsciiName { ch },
+                self.span(at, at + ch.len_utf8()),
+            ),
+            Tok::OpenString => (SyntaxError::UnterminatedString, self.span(t.start, t.end)),
+            Tok::Unknown('\u{feff}') => (
+                SyntaxError::MisplacedByteOrderMark,
+                self.span(t.start, t.end),
+            ),
+            Tok::Unknown(ch) => (
+                SyntaxError::UnexpectedCharacter { ch },
+                self.span(t.start, t.end),
+            ),
+            Tok::Newline | Tok::Eof => (
+                SyntaxError::Expected {
+                    expected,
+                    found: Some(self.lx.describe(t)),
+                },
+                self.span(t.start, t.start),
+            ),
+            _ => (
+                SyntaxError::Expected {
+                    expected,
+                    found: Some(self.lx.describe(t)),
+                },
+                self.span(t.start, t.end),
+            ),
+        };
+        Fail {
+            error,
+            span,
+            label: None,
+        }
+    }
+
+    fn fail(&self, error: SyntaxError, start: usize, end: usize) -> Fail {
+        Fail {
+            error,
+            span: self.span(start, end),
+            label: None,
+        }
+    }
+
+    fn report(&mut self, fail: Fail) {
+        if self.errors.len() == MAX_SYNTAX_ERRORS {
+            self.errors
+                .push(SyntaxError::TooManyErrors.diagnostic(fail.span));
+            self.stopped = true;
+        } else {
+            self.errors.push(fail.diagnostic());
+        }
+    }
+
+    fn ident(&mut self) -> PResult<Ident> {
+        let t = self.peek();
+        if t.kind != Tok::Ident {
+            return Err(self.fail_at(t, Expected::Name));
+        }
+        self.pos = t.end;
+        Ok(Ident::new(&self.lx.src[t.start..t.end], self.span(t.start, t.end)))
+    }
+
+    // ---- statements ---------------------------------------------------------------------
+
+    /// Statements up to the end of the file (`open` is `None`) or up to the `}` closing
+    /// the block opened by `open`.
+    fn statements(&mut self, open: Option<Token>) -> Vec<Stmt> {
+        let mut stmts = Vec::new();
+        loop {
+            let mut i = self.lx.skip_trivia(self.pos);
+            while let Some(end) = self.lx.sep_end(i) {
+                i = self.lx.skip_trivia(end);
+            }
+            self.pos = i;
+            let t = self.lx.token(i);
+            if t.kind == Tok::Eof || self.stopped {
+                if let Some(open) = open
+                    && !self.eof_in_block_reported
+                    && !self.stopped
+                {
+                    self.eof_in_block_reported = true;
+                    let mut fail = self.fail_at(t, Expected::CloseBrace);
+                    fail.label = Some((self.span(open.start, open.end), "the block opened here"));
+                    self.report(fail);
+                }
+                self.pos = self.lx.b.len();
+                return stmts;
+            }
+            if open.is_some() && self.is_punct(t, "}") {
+                self.pos = t.end;
+                self.braces -= 1;
+                return stmts;
+            }
+            let braces = self.braces;
+            match self.stmt() {
+                Ok(stmt) => {
+                    stmts.push(stmt);
+                    let t = self.peek();
+                    let ends = matches!(t.kind, Tok::Newline | Tok::Eof)
+                        || self.is_punct(t, ";")
+                        || (open.is_some() && self.is_punct(t, "}"));
+                    if !ends {
+                        let fail = self.fail_at(t, Expected::EndOfStatement);
+                        self.report(fail);
+                        self.recover(braces);
+                    }
+                }
+                Err(fail) => {
+                    self.report(fail);
+                    self.recover(braces);
+                }
+            }
+        }
+    }
+
+    /// Skips to the next statement boundary after an error: a line break or `;` outside
+    /// braces, or a `}` that closes the enclosing block (not consumed). Braces the failed
+    /// statement opened (a `case` body) are skipped to their `}`.
+    fn recover(&mut self, braces: usize) {
+        let mut depth = self.braces - braces;
+        self.braces = braces;
+        loop {
+            let i = self.lx.skip_trivia(self.pos);
+            let t = self.lx.token(i);
+            match t.kind {
+                Tok::Eof => {
+                    self.pos = i;
+                    return;
+                }
+                Tok::Newline if depth == 0 => {
+                    self.pos = i;
+                    return;
+                }
+                Tok::Punct => match &self.lx.src[t.start..t.end] {
+                    ";" if depth == 0 => {
+                        self.pos = i;
+                        return;
+                    }
+                    "{" => depth += 1,
+                    "}" if depth == 0 => {
+                        self.pos = i;
+                        return;
+                    }
+                    "}" => depth -= 1,
+                    _ => {}
+                },
+                _ => {}
+            }
+            self.pos = t.end;
+        }
+    }
+
+    fn stmt(&mut self) -> PResult<Stmt> {
+        let t = self.peek();
+        let start = t.start;
+        if t.kind != Tok::Ident {
+            return Err(match t.kind {
+                Tok::BadName { .. } | Tok::OpenString | Tok::Unknown(_) => {
+                    self.fail_at(t, Expected::Name)
+                }
+                _ => self.fail(SyntaxError::ExpectedStatement, t.start, t.end),
+            });
+        }
+        let word = &self.lx.src[t.start..t.end];
+        let Some(keyword) = statement_keyword(word) else {
+            return Err(self.fail(
+                SyntaxError::UnknownStatement {
+                    word: word.to_string(),
+                },
+                t.start,
+                t.end,
+            ));
+        };
+        self.pos = t.end;
+        let kind = match keyword {
+            StmtKeyword::Model => {
+                let name = self.ident()?;
+                let next = self.peek();
+                let description = match next.kind {
+                    Tok::String => {
+                        self.pos = next.end;
+                        Some(self.string_body(next))
+                    }
+                    Tok::OpenString => return Err(self.fail_at(next, Expected::String)),
+                    _ => None,
+                };
                 StmtKind::Model { name, description }
             }
-            Rule::param_stmt => StmtKind::Param {
-                name: self.ident(next()),
-                value: self.expr(next())?,
+            StmtKeyword::Param => {
+                let (name, value) = self.name_equals_expr()?;
+                StmtKind::Param { name, value }
+            }
+            StmtKeyword::Let => {
+                let (name, value) = self.name_equals_expr()?;
+                StmtKind::Let { name, value }
+            }
+            StmtKeyword::Input => StmtKind::Input {
+                name: self.decl_name()?,
             },
-            Rule::let_stmt => StmtKind::Let {
-                name: self.ident(next()),
-                value: self.expr(next())?,
+            StmtKeyword::Node => StmtKind::Node {
+                name: self.decl_name()?,
             },
-            Rule::input_stmt => StmtKind::Input {
-                name: self.decl_name(next())?,
-            },
-            Rule::force_stmt => StmtKind::Force {
-                name: self.decl_name(next())?,
-                at: self.expr(next())?,
-            },
-            Rule::node_stmt => StmtKind::Node {
-                name: self.decl_name(next())?,
-            },
-            Rule::mass_stmt => {
-                let name = self.decl_name(next())?;
-                let value = self.expr(next())?;
-                let at = inner.next().map(|p| self.expr(p)).transpose()?;
+            StmtKeyword::Force => {
+                let name = self.decl_name()?;
+                self.expect_word("at", Expected::At)?;
+                let at = self.expr()?;
+                StmtKind::Force { name, at }
+            }
+            StmtKeyword::Mass => {
+                let name = self.decl_name()?;
+                self.expect("=", Expected::Equals)?;
+                let value = self.expr()?;
+                let at = if self.is_word(self.peek(), "at") {
+                    self.pos = self.peek().end;
+                    Some(self.expr()?)
+                } else {
+                    None
+                };
                 StmtKind::Mass { name, value, at }
             }
-            Rule::point_stmt => StmtKind::Point {
-                name: self.decl_name(next())?,
-                form: self.expr(next())?,
-            },
-            Rule::element_stmt => {
-                let kind_pair = next();
-                let kind_span = self.span(&kind_pair);
-                let kind = match kind_pair.into_inner().next().map(|p| p.as_rule()) {
-                    Some(Rule::spring) => ElementKind::Spring,
-                    Some(Rule::damper) => ElementKind::Damper,
-                    Some(Rule::inerter) => ElementKind::Inerter,
-                    _ => ElementKind::Lever,
-                };
-                let name = self.decl_name(next())?;
-                let terminals = next()
-                    .into_inner()
-                    .map(|p| self.expr(p))
-                    .collect::<Result<_>>()?;
-                let args = match inner.next() {
-                    Some(args) => args
-                        .into_inner()
-                        .map(|a| self.arg(a))
-                        .collect::<Result<_>>()?,
-                    None => Vec::new(),
-                };
+            StmtKeyword::Point => {
+                let name = self.decl_name()?;
+                self.expect("=", Expected::Equals)?;
+                StmtKind::Point {
+                    name,
+                    form: self.expr()?,
+                }
+            }
+            StmtKeyword::Output => {
+                let name = self.decl_name()?;
+                self.expect("=", Expected::Equals)?;
+                StmtKind::Output {
+                    name,
+                    value: self.expr()?,
+                }
+            }
+            StmtKeyword::Element(kind) => {
+                let kind = Spanned::new(kind, self.span(t.start, t.end));
+                let name = self.decl_name()?;
+                let terminals = self.list(false, Self::expr)?;
+                let mut args = Vec::new();
+                if self.peek().kind == Tok::Ident {
+                    args.push(self.arg()?);
+                    loop {
+                        if self.eat(",").is_some() {
+                            args.push(self.arg()?);
+                        } else if self.peek().kind == Tok::Ident {
+                            args.push(self.arg()?);
+                        } else {
+                            break;
+                        }
+                    }
+                }
                 StmtKind::Element {
-                    kind: Spanned::new(kind, kind_span),
+                    kind,
                     name,
                     terminals,
                     args,
                 }
             }
-            Rule::output_stmt => StmtKind::Output {
-                name: self.decl_name(next())?,
-                value: self.expr(next())?,
-            },
-            Rule::sweep_stmt => {
-                let from = self.expr(next())?;
-                let to = self.expr(next())?;
-                let points = self.expr(next())?;
-                let spacing = inner.next().map(|s| {
-                    let span = self.span(&s);
-                    let spacing = match s.into_inner().next().map(|p| p.as_rule()) {
-                        Some(Rule::lin) => Spacing::Lin,
-                        _ => Spacing::Log,
+            StmtKeyword::Sweep => {
+                let from = self.expr()?;
+                self.expect("..", Expected::Range)?;
+                let to = self.expr()?;
+                self.expect(",", Expected::Comma)?;
+                let points = self.expr()?;
+                self.expect_word("points", Expected::Points)?;
+                let spacing = if self.eat(",").is_some() {
+                    let t = self.peek();
+                    let spacing = if self.is_word(t, "log") {
+                        Spacing::Log
+                    } else if self.is_word(t, "lin") {
+                        Spacing::Lin
+                    } else {
+                        return Err(self.fail_at(t, Expected::Spacing));
                     };
-                    Spanned::new(spacing, span)
-                });
+                    self.pos = t.end;
+                    Some(Spanned::new(spacing, self.span(t.start, t.end)))
+                } else {
+                    None
+                };
                 StmtKind::Sweep {
                     from,
                     to,
@@ -689,32 +483,33 @@ impl Lower {
                     spacing,
                 }
             }
-            Rule::case_stmt => {
-                let name = self.ident(next());
-                let overrides = inner.map(|a| self.arg(a)).collect::<Result<_>>()?;
+            StmtKeyword::Case => {
+                let name = self.ident()?;
+                let overrides = self.case_body()?;
                 StmtKind::Case { name, overrides }
             }
-            Rule::import_stmt => {
-                let s = next();
-                let span = self.span(&s);
-                let body = s.into_inner().next().map_or("", |b| b.as_str());
+            StmtKeyword::Import => {
+                let t = self.peek();
+                if t.kind != Tok::String {
+                    return Err(self.fail_at(t, Expected::String));
+                }
+                self.pos = t.end;
                 StmtKind::Import {
-                    path: Spanned::new(body.to_string(), span),
+                    path: self.string_body(t),
                 }
             }
-            Rule::component_stmt => {
-                let name = self.ident(next());
-                let params = next()
-                    .into_inner()
-                    .map(|p| {
-                        let mut inner = p.into_inner();
-                        let name = self.ident(inner.next().unwrap());
-                        let default = inner.next().map(|e| self.expr(e)).transpose()?;
-                        Ok(ComponentParam { name, default })
-                    })
-                    .collect::<Result<_>>()?;
-                let ports = next().into_inner().map(|p| self.ident(p)).collect();
-                let body = self.block(next())?;
+            StmtKeyword::Component => {
+                let name = self.ident()?;
+                let params = self.list(true, |p| {
+                    let name = p.ident()?;
+                    let default = match p.eat("=") {
+                        Some(_) => Some(p.expr()?),
+                        None => None,
+                    };
+                    Ok(ComponentParam { name, default })
+                })?;
+                let ports = self.list(true, Self::ident)?;
+                let body = self.block()?;
                 StmtKind::Component {
                     name,
                     params,
@@ -722,17 +517,11 @@ impl Lower {
                     body,
                 }
             }
-            Rule::use_stmt => {
-                let component = self.ident(next());
-                let name = self.decl_name(next())?;
-                let args = next()
-                    .into_inner()
-                    .map(|a| self.arg(a))
-                    .collect::<Result<_>>()?;
-                let ports = next()
-                    .into_inner()
-                    .map(|e| self.expr(e))
-                    .collect::<Result<_>>()?;
+            StmtKeyword::Use => {
+                let component = self.ident()?;
+                let name = self.decl_name()?;
+                let args = self.list(true, Self::arg)?;
+                let ports = self.list(true, Self::expr)?;
                 StmtKind::Use {
                     component,
                     name,
@@ -740,11 +529,13 @@ impl Lower {
                     ports,
                 }
             }
-            Rule::for_stmt => {
-                let var = self.ident(next());
-                let from = self.expr(next())?;
-                let to = self.expr(next())?;
-                let body = self.block(next())?;
+            StmtKeyword::For => {
+                let var = self.ident()?;
+                self.expect_word("in", Expected::In)?;
+                let from = self.expr()?;
+                self.expect("..", Expected::Range)?;
+                let to = self.expr()?;
+                let body = self.block()?;
                 StmtKind::For {
                     var,
                     from,
@@ -752,288 +543,361 @@ impl Lower {
                     body,
                 }
             }
-            other => unreachable!("not a statement rule: {other:?}"),
         };
-        Ok(Stmt { kind, span })
-    }
-
-    fn block(&self, pair: Pair<'_, Rule>) -> Result<Vec<Stmt>> {
-        pair.into_inner().map(|p| self.stmt(p)).collect()
-    }
-
-    fn decl_name(&self, pair: Pair<'_, Rule>) -> Result<DeclName> {
-        let mut inner = pair.into_inner();
-        let ident = self.ident(inner.next().unwrap());
-        let index = inner.next().map(|e| self.expr(e)).transpose()?;
-        Ok(DeclName {
-            ident,
-            index: index.map(Box::new),
+        Ok(Stmt {
+            kind,
+            span: self.span(start, self.pos),
         })
     }
 
-    fn arg(&self, pair: Pair<'_, Rule>) -> Result<Arg> {
-        let mut inner = pair.into_inner();
-        let name = self.ident(inner.next().unwrap());
-        let value = self.expr(inner.next().unwrap())?;
+    fn name_equals_expr(&mut self) -> PResult<(Ident, Expr)> {
+        let name = self.ident()?;
+        self.expect("=", Expected::Equals)?;
+        Ok((name, self.expr()?))
+    }
+
+    /// `name = value`.
+    fn arg(&mut self) -> PResult<Arg> {
+        let (name, value) = self.name_equals_expr()?;
         Ok(Arg { name, value })
     }
 
-    fn expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
-        debug_assert_eq!(pair.as_rule(), Rule::expr);
-        pratt()
-            .map_primary(|p| self.primary(p))
-            .map_prefix(|op, operand| {
-                let operand = operand?;
-                let span = self.span(&op).to(operand.span);
-                let op = match op.as_rule() {
-                    Rule::neg => UnaryOp::Neg,
-                    _ => UnaryOp::Plus,
-                };
-                Ok(Expr {
-                    kind: ExprKind::Unary {
-                        op,
-                        operand: Box::new(operand),
-                    },
-                    span,
-                })
-            })
-            .map_infix(|lhs, op, rhs| {
-                let (lhs, rhs) = (lhs?, rhs?);
-                let op = match op.as_rule() {
-                    Rule::add => BinaryOp::Add,
-                    Rule::sub => BinaryOp::Sub,
-                    Rule::mul => BinaryOp::Mul,
-                    Rule::div => BinaryOp::Div,
-                    _ => BinaryOp::Pow,
-                };
-                Ok(Expr {
-                    span: lhs.span.to(rhs.span),
-                    kind: ExprKind::Binary {
-                        op,
-                        lhs: Box::new(lhs),
-                        rhs: Box::new(rhs),
-                    },
-                })
-            })
-            .parse(pair.into_inner())
+    /// A string token's text without its quotes, spanned with them.
+    fn string_body(&self, t: Token) -> Spanned<String> {
+        Spanned::new(
+            self.lx.src[t.start + 1..t.end - 1].to_string(),
+            self.span(t.start, t.end),
+        )
     }
 
-    fn primary(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
-        let span = self.span(&pair);
-        let kind = match pair.as_rule() {
-            Rule::expr => {
-                // A parenthesised expression: keep the span of the parentheses' content.
-                return self.expr(pair);
-            }
-            Rule::quantity => {
-                let mut inner = pair.into_inner();
-                let number = inner.next().unwrap();
-                let value: f64 = number
-                    .as_str()
-                    .parse()
-                    .map_err(|_| Diagnostic::error(self.span(&number), "malformed number"))?;
-                let unit = inner.next().map(|u| self.unit(u));
-                ExprKind::Number { value, unit }
-            }
-            Rule::call => {
-                let mut inner = pair.into_inner();
-                let func = self.ident(inner.next().unwrap());
-                let args = inner.map(|a| self.expr(a)).collect::<Result<_>>()?;
-                ExprKind::Call { func, args }
-            }
-            Rule::path => {
-                let segments = pair
-                    .into_inner()
-                    .map(|seg| {
-                        let mut inner = seg.into_inner();
-                        let name = self.ident(inner.next().unwrap());
-                        let index = inner.next().map(|e| self.expr(e)).transpose()?;
-                        Ok(Segment {
-                            name,
-                            index: index.map(Box::new),
-                        })
-                    })
-                    .collect::<Result<_>>()?;
-                ExprKind::Path(Path { segments })
-            }
-            other => unreachable!("not a primary rule: {other:?}"),
-        };
-        Ok(Expr { kind, span })
-    }
-
-    fn unit(&self, pair: Pair<'_, Rule>) -> Spanned<Unit> {
-        let span = self.span(&pair);
-        let mut factors = Vec::new();
-        let mut sign = 1;
-        for p in pair.into_inner() {
-            match p.as_rule() {
-                Rule::unit_op => sign = if p.as_str() == "/" { -1 } else { 1 },
-                Rule::unit_factor => {
-                    let mut inner = p.into_inner();
-                    let name = self.ident(inner.next().unwrap());
-                    let power: i32 = inner
-                        .next()
-                        .and_then(|pw| pw.as_str().parse().ok())
-                        .unwrap_or(1);
-                    factors.push(UnitFactor {
-                        name,
-                        power: sign * power,
-                    });
+    /// `{ ARG (SEP+ ARG)* }` where a separator is `,` or a line break.
+    fn case_body(&mut self) -> PResult<Vec<Arg>> {
+        let open = self.expect("{", Expected::OpenBrace)?;
+        self.braces += 1;
+        let mut overrides = Vec::new();
+        loop {
+            let mut separated = false;
+            loop {
+                let t = self.peek();
+                if t.kind == Tok::Newline || self.is_punct(t, ",") {
+                    self.pos = t.end;
+                    separated = true;
+                } else {
+                    break;
                 }
-                _ => {}
+            }
+            let t = self.peek();
+            if self.is_punct(t, "}") {
+                self.pos = t.end;
+                self.braces -= 1;
+                return Ok(overrides);
+            }
+            if t.kind == Tok::Eof {
+                let mut fail = self.fail_at(t, Expected::CloseBrace);
+                fail.label = Some((self.span(open.start, open.end), "the block opened here"));
+                return Err(fail);
+            }
+            if !overrides.is_empty() && !separated {
+                return Err(self.fail_at(t, Expected::CaseSeparator));
+            }
+            if t.kind != Tok::Ident {
+                return Err(self.fail_at(t, Expected::Argument));
+            }
+            overrides.push(self.arg()?);
+        }
+    }
+
+    /// `{ STMTS }`: a `for` or `component` body.
+    fn block(&mut self) -> PResult<Vec<Stmt>> {
+        let t = self.peek();
+        if !self.is_punct(t, "{") {
+            return Err(self.fail_at(t, Expected::OpenBrace));
+        }
+        if self.blocks >= MAX_BLOCK_DEPTH {
+            return Err(self.fail(SyntaxError::BlocksTooDeep, t.start, t.end));
+        }
+        self.pos = t.end;
+        self.blocks += 1;
+        self.braces += 1;
+        let body = self.statements(Some(t));
+        self.blocks -= 1;
+        Ok(body)
+    }
+
+    /// `( ITEM (, ITEM)* )`, empty only if `allow_empty`.
+    fn list<T>(
+        &mut self,
+        allow_empty: bool,
+        mut item: impl FnMut(&mut Self) -> PResult<T>,
+    ) -> PResult<Vec<T>> {
+        self.expect("(", Expected::OpenParen)?;
+        let mut items = Vec::new();
+        if allow_empty && self.eat(")").is_some() {
+            return Ok(items);
+        }
+        loop {
+            items.push(item(self)?);
+            let t = self.peek();
+            if self.is_punct(t, ",") {
+                self.pos = t.end;
+            } else if self.is_punct(t, ")") {
+                self.pos = t.end;
+                return Ok(items);
+            } else {
+                return Err(self.fail_at(t, Expected::CommaOrClose));
             }
         }
-        Spanned::new(Unit { factors }, span)
+    }
+
+    /// `NAME` or `NAME[EXPR]`.
+    fn decl_name(&mut self) -> PResult<DeclName> {
+        let ident = self.ident()?;
+        let index = self.index()?;
+        Ok(DeclName { ident, index })
+    }
+
+    /// An optional `[EXPR]` after a name.
+    fn index(&mut self) -> PResult<Option<Box<Expr>>> {
+        let t = self.peek();
+        if !self.is_punct(t, "[") {
+            return Ok(None);
+        }
+        self.nested(t, |p| {
+            p.pos = t.end;
+            let index = p.pratt(0)?;
+            p.expect("]", Expected::CloseBracket)?;
+            Ok(Some(Box::new(index)))
+        })
+    }
+
+    // ---- expressions --------------------------------------------------------------------
+
+    /// A whole expression (its operators are counted against [`MAX_OPERATORS`]).
+    fn expr(&mut self) -> PResult<Expr> {
+        if self.depth == 0 {
+            self.operators = 0;
+        }
+        self.pratt(0)
+    }
+
+    /// One nesting level (opened by the token `opener`), refused past [`MAX_NESTING`].
+    fn nested<T>(&mut self, opener: Token, f: impl FnOnce(&mut Self) -> PResult<T>) -> PResult<T> {
+        if self.depth >= MAX_NESTING {
+            return Err(self.fail(SyntaxError::ExpressionTooDeep, opener.start, opener.end));
+        }
+        self.depth += 1;
+        let result = f(self);
+        self.depth -= 1;
+        result
+    }
+
+    /// Operators and their binding powers: `+ -` 10 (left), `* /` 20 (left), prefix
+    /// `- +` 30, `^` 40 (right), so `-a^2` is `-(a^2)` and `2^-1` is `2^(-1)`.
+    fn pratt(&mut self, min: u32) -> PResult<Expr> {
+        let mut lhs = self.prefix()?;
+        loop {
+            let t = self.peek();
+            if t.kind != Tok::Punct {
+                break;
+            }
+            let (op, power) = match self.lx.b[t.start] {
+                b'+' => (BinaryOp::Add, 10),
+                b'-' => (BinaryOp::Sub, 10),
+                b'*' => (BinaryOp::Mul, 20),
+                b'/' => (BinaryOp::Div, 20),
+                b'^' => (BinaryOp::Pow, 40),
+                _ => break,
+            };
+            if min >= power {
+                break;
+            }
+            self.operators += 1;
+            if self.operators > MAX_OPERATORS {
+                return Err(self.fail(SyntaxError::TooManyOperators, t.start, t.end));
+            }
+            self.pos = t.end;
+            let rhs = if op == BinaryOp::Pow {
+                self.nested(t, |p| p.pratt(power - 1))?
+            } else {
+                self.pratt(power)?
+            };
+            lhs = Expr {
+                span: lhs.span.to(rhs.span),
+                kind: ExprKind::Binary {
+                    op,
+                    lhs: Box::new(lhs),
+                    rhs: Box::new(rhs),
+                },
+            };
+        }
+        Ok(lhs)
+    }
+
+    /// A prefix sign and its operand, or a primary.
+    fn prefix(&mut self) -> PResult<Expr> {
+        let t = self.peek();
+        let op = if self.is_punct(t, "-") {
+            UnaryOp::Neg
+        } else if self.is_punct(t, "+") {
+            UnaryOp::Plus
+        } else {
+            return self.primary();
+        };
+        self.nested(t, |p| {
+            p.pos = t.end;
+            let operand = p.pratt(29)?;
+            Ok(Expr {
+                span: p.span(t.start, t.end).to(operand.span),
+                kind: ExprKind::Unary {
+                    op,
+                    operand: Box::new(operand),
+                },
+            })
+        })
+    }
+
+    /// A number (with its unit), a call, a path or a parenthesised expression (whose span
+    /// is its content's).
+    fn primary(&mut self) -> PResult<Expr> {
+        let t = self.peek();
+        match t.kind {
+            Tok::Number => self.quantity(t),
+            Tok::Ident => self.call_or_path(t),
+            Tok::Punct if self.is_punct(t, "(") => self.nested(t, |p| {
+                p.pos = t.end;
+                let inner = p.pratt(0)?;
+                p.expect(")", Expected::CloseParen)?;
+                Ok(inner)
+            }),
+            _ => Err(self.fail_at(t, Expected::Expression)),
+        }
+    }
+
+    /// `NUMBER [UNIT]`, the unit after optional trivia and without spaces inside.
+    fn quantity(&mut self, t: Token) -> PResult<Expr> {
+        let value: f64 = self.lx.src[t.start..t.end]
+            .parse()
+            .map_err(|_| self.fail(SyntaxError::NumberOutOfRange, t.start, t.end))?;
+        if !value.is_finite() {
+            return Err(self.fail(SyntaxError::NumberOutOfRange, t.start, t.end));
+        }
+        self.pos = t.end;
+        let unit = self.unit(self.lx.skip_trivia(t.end))?;
+        if let Some(unit) = &unit {
+            self.pos = unit.span.end as usize;
+        }
+        Ok(Expr {
+            kind: ExprKind::Number { value, unit },
+            span: self.span(t.start, self.pos),
+        })
+    }
+
+    /// `FACTOR ((* | /) FACTOR)*` at `start`, no trivia inside; an operator not followed by
+    /// a factor is left out (`2 kg*(x)` multiplies by `x`).
+    fn unit(&mut self, start: usize) -> PResult<Option<Box<Spanned<Unit>>>> {
+        let Some((first, mut end)) = self.unit_factor(start, 1)? else {
+            return Ok(None);
+        };
+        let mut factors = vec![first];
+        loop {
+            let sign = match self.lx.at(end) {
+                b'*' => 1,
+                b'/' => -1,
+                _ => break,
+            };
+            match self.unit_factor(end + 1, sign)? {
+                Some((factor, factor_end)) => {
+                    factors.push(factor);
+                    end = factor_end;
+                }
+                None => break,
+            }
+        }
+        Ok(Some(Box::new(Spanned::new(
+            Unit { factors },
+            self.span(start, end),
+        ))))
+    }
+
+    /// `NAME [^ [-]DIGITS]` at `start` (not a word reserved after numbers), its power
+    /// negated after `/`, and its end.
+    fn unit_factor(&mut self, start: usize, sign: i32) -> PResult<Option<(UnitFactor, usize)>> {
+        let Some(name_end) = self.lx.ident_end(start) else {
+            return Ok(None);
+        };
+        if is_reserved_after_number(&self.lx.src[start..name_end]) {
+            return Ok(None);
+        }
+        let mut end = name_end;
+        let mut power = 1;
+        if self.lx.at(end) == b'^' {
+            // Without digits, `^` is an operator (`1 m^x`).
+            let digits_start = end + 1 + usize::from(self.lx.at(end + 1) == b'-');
+            let mut digits_end = digits_start;
+            while self.lx.at(digits_end).is_ascii_digit() {
+                digits_end += 1;
+            }
+            if digits_end > digits_start {
+                power = self.lx.src[end + 1..digits_end]
+                    .parse::<i32>()
+                    .ok()
+                    .filter(|p| p.abs() <= MAX_UNIT_POWER)
+                    .ok_or_else(|| {
+                        self.fail(SyntaxError::UnitPowerOutOfRange, end + 1, digits_end)
+                    })?;
+                end = digits_end;
+            }
+        }
+        let name = Ident::new(&self.lx.src[start..name_end], self.span(start, name_end));
+        Ok(Some((
+            UnitFactor {
+                name,
+                power: sign * power,
+            },
+            end,
+        )))
+    }
+
+    /// `NAME(ARGS)`, or a path `a`, `car.z`, `tire.m[1]`. A segment without an index may
+    /// be followed by trivia before its `.` (the grammar always allowed `m .n`); after a
+    /// `.` the next name follows at once.
+    fn call_or_path(&mut self, t: Token) -> PResult<Expr> {
+        let start = t.start;
+        let after = self.lx.skip_trivia(t.end);
+        let next = self.lx.token(after);
+        if self.is_punct(next, "(") {
+            let func = self.ident()?;
+            let args = self.nested(next, |p| p.list(true, Self::expr))?;
+            return Ok(Expr {
+                kind: ExprKind::Call {
+                    func,
+                    args: args.into_boxed_slice(),
+                },
+                span: self.span(start, self.pos),
+            });
+        }
+        let mut segments = smallvec::SmallVec::new();
+        loop {
+            let name = self.ident()?;
+            let index = self.index()?;
+            let dot = if index.is_some() {
+                self.pos
+            } else {
+                self.lx.skip_trivia(self.pos)
+            };
+            segments.push(Segment { name, index });
+            if self.lx.at(dot) == b'.' && is_ident_start(self.lx.at(dot + 1)) {
+                self.pos = dot + 1;
+            } else {
+                break;
+            }
+        }
+        Ok(Expr {
+            kind: ExprKind::Path(Path { segments }),
+            span: self.span(start, self.pos),
+        })
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_large_file_parsed_in_parts_is_the_file_parsed_whole() {
-        let mut text = String::from("model big \"in parts\"\ninput road # the base\n");
-        let mut k = 0;
-        while text.len() < 20_000 {
-            text.push_str(&format!(
-                "mass m{k} = 0.01 kg; spring s{k} (road, m{k}) k = 2 kN/m, \\\n  loss = 0.1\n\
-                 case c{k} {{\n  k0 = 1\n}}\n"
-            ));
-            k += 1;
-        }
-        pest::set_error_detail(false);
-        let whole = parse_whole(&text, FileId::MAIN).unwrap();
-        let (file, text_ref) = (FileId::MAIN, &text);
-        let pest = |start, end| pest_part(text_ref, file, start, end);
-        let fast = |start, end| crate::fast::parse_fast_range(text_ref, file, start, end);
-        let Some(by_pest) = parse_in_parts(&text, 0, pest) else {
-            // One core: nothing to compare.
-            return;
-        };
-        let by_fast = parse_in_parts(&text, 0, fast).expect("the fast path takes every part");
-        assert_eq!(by_pest, whole.stmts);
-        assert_eq!(by_fast, whole.stmts);
-        // A syntax error in a part sends the caller to the whole-file parse.
-        text.push_str("spring broken (road m0) k = 1\n");
-        let text_ref = &text;
-        let pest = |start, end| pest_part(text_ref, file, start, end);
-        let fast = |start, end| crate::fast::parse_fast_range(text_ref, file, start, end);
-        assert!(parse_in_parts(&text, 0, pest).is_none());
-        assert!(parse_in_parts(&text, 0, fast).is_none());
-    }
-
-    fn parse_ok(src: &str) -> SourceFile {
-        parse(src, FileId::MAIN).unwrap_or_else(|d| panic!("{src}: {d:?}"))
-    }
-
-    #[test]
-    fn units_bind_to_numbers_without_spaces_inside() {
-        let file = parse_ok("let x = 2.2 kN*s/m\nlet y = 1.2 m * z\nlet w = 2100 kg*m^2");
-        let unit = |i: usize| match &file.stmts[i].kind {
-            StmtKind::Let { value, .. } => value.clone(),
-            _ => unreachable!(),
-        };
-        let ExprKind::Number {
-            value,
-            unit: Some(u),
-        } = unit(0).kind
-        else {
-            panic!()
-        };
-        assert_eq!(value, 2.2);
-        let factors: Vec<(&str, i32)> = u
-            .node
-            .factors
-            .iter()
-            .map(|f| (f.name.text.as_str(), f.power))
-            .collect();
-        assert_eq!(factors, [("kN", 1), ("s", 1), ("m", -1)]);
-        // `1.2 m * z` is (1.2 m) * z.
-        let ExprKind::Binary {
-            op: BinaryOp::Mul,
-            lhs,
-            ..
-        } = unit(1).kind
-        else {
-            panic!()
-        };
-        assert!(matches!(lhs.kind, ExprKind::Number { unit: Some(_), .. }));
-        let ExprKind::Number { unit: Some(u), .. } = unit(2).kind else {
-            panic!()
-        };
-        assert_eq!(u.node.factors[1].power, 2);
-    }
-
-    #[test]
-    fn the_languages_statement_forms_parse() {
-        let src = "model m \"desc\"\nparam a = 1\nlet b = -a^2 + 3*(a - 1)\ninput y\nforce F at x\nnode n\n\
-                   mass x = 2 kg\nmass e = 1 kg at 2*x - n\npoint p = x - y\nspring s (x, y) k = 1, loss = 0.1\n\
-                   damper d (x) c = 1\ninerter i (x, ground) b = 1\nlever l (y, x) ratio = 3, mass = 1 g\n\
-                   output o = vel(x)\nsweep 0.1 Hz .. 1 kHz, 200 points, lin\ncase c { a = 2,\n  b = 3 }\n";
-        let file = parse_ok(src);
-        assert_eq!(file.stmts.len(), 16);
-        let StmtKind::Sweep { spacing, .. } = &file.stmts[14].kind else {
-            panic!()
-        };
-        assert_eq!(spacing.as_ref().unwrap().node, Spacing::Lin);
-        let StmtKind::Case { overrides, .. } = &file.stmts[15].kind else {
-            panic!()
-        };
-        assert_eq!(overrides.len(), 2);
-    }
-
-    #[test]
-    fn power_binds_tighter_than_unary_minus() {
-        let file = parse_ok("let b = -a^2");
-        let StmtKind::Let { value, .. } = &file.stmts[0].kind else {
-            panic!()
-        };
-        assert!(matches!(
-            value.kind,
-            ExprKind::Unary {
-                op: UnaryOp::Neg,
-                ..
-            }
-        ));
-    }
-
-    #[test]
-    fn syntax_errors_say_what_was_expected_and_where() {
-        let err = &parse("param a 1", FileId::MAIN).unwrap_err()[0];
-        assert_eq!(err.span.unwrap().start, 8);
-        assert!(err.message.contains("expected"), "{}", err.message);
-        let err = &parse("model m \"unterminated\n", FileId::MAIN).unwrap_err()[0];
-        assert_eq!(err.message, "unterminated string");
-        assert_eq!(err.span.unwrap().start, 8);
-    }
-
-    #[test]
-    fn every_statement_with_a_syntax_error_is_reported() {
-        let src =
-            "param a 1\nmass x = 2 kg\nspring s (x k = 1\ncase c {\n  a = 2,\n  b = \n}\nfoo bar\n";
-        let errors = parse(src, FileId::MAIN).unwrap_err();
-        let lines: Vec<usize> = errors
-            .iter()
-            .map(|d| crate::line_col(src, d.span.unwrap().start as usize).0)
-            .collect();
-        assert_eq!(lines, [1, 3, 6, 8], "{errors:?}");
-    }
-
-    #[test]
-    fn deep_nesting_is_refused_not_overflowed() {
-        let src = format!("let a = {}1{}", "(".repeat(100_000), ")".repeat(100_000));
-        let err = &parse(&src, FileId::MAIN).unwrap_err()[0];
-        assert!(err.message.contains("nested"), "{}", err.message);
-        let src = format!("let a = {}1", "-".repeat(100_000));
-        assert!(parse(&src, FileId::MAIN).is_err());
-    }
-
-    #[test]
-    fn command_line_expressions_keep_their_own_offsets() {
-        let e = parse_expr("0.5 kg", FileId::COMMAND_LINE).unwrap();
-        assert_eq!((e.span.start, e.span.end), (0, 6));
-        assert!(parse_expr("1 +", FileId::COMMAND_LINE).is_err());
-        assert!(parse_expr("1\nmass x = 1", FileId::COMMAND_LINE).is_err());
-    }
-}
+mod tests;

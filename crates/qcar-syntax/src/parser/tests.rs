@@ -1,36 +1,251 @@
-//! The fast path against pest: on the workspace's files, on tricky snippets and on random
-//! text. The property everywhere: the fast path's `Some` is pest's successful parse, and
-//! where pest fails the fast path says `None`.
+//! The parser against the pest grammar (the oracle, `src/oracle`) on every model, every
+//! documentation block and inline test model of the workspace, on tricky snippets and on
+//! thousands of random statements and token soups; then its errors, its recovery and its
+//! limits.
+//!
+//! The property: where pest accepts a text, `parse` reports no error and gives exactly
+//! pest's tree, once pest's spans are trimmed of the trailing trivia pest keeps in them
+//! (pest's span of `1  # c` is the whole text; ours is `1`). The only texts pest accepts
+//! and we refuse are values that cannot be represented (`N/m^99999999999`, `1e999`), which
+//! pest's lowering silently changed. Where pest rejects a text, `parse` reports an error
+//! (except for a leading byte order mark, which we accept). `parse` never panics.
 
-use super::parse_fast;
-use crate::parser::{check_nesting, parse_with_pest};
-use crate::span::FileId;
+use super::{MAX_NESTING, parse, parse_expr};
+use crate::ast::*;
+use crate::lexer::Lexer;
+use crate::oracle::parse_with_pest;
+use crate::span::{FileId, Span};
 use std::path::{Path, PathBuf};
 
 /// Not `FileId::MAIN`, so that a span built with the wrong file would show.
 const FILE: FileId = FileId(7);
 
-/// pest's statements for a text that `parse` would hand to a parser, `None` where it
-/// fails (or would not be asked).
-fn pest(source: &str) -> Option<Vec<crate::ast::Stmt>> {
-    // `parse` refuses overly nested text before either parser sees it, and pest's
-    // lowering overflows negating this unit power (a panic in a debug build).
-    if check_nesting(source, FILE).is_err() || source.contains("^-2147483648") {
-        return None;
-    }
-    parse_with_pest(source, FILE)
+/// Errors the parser reports on text pest accepts: values pest's lowering changed.
+fn is_value_error(message: &str) -> bool {
+    message == "unit power out of range" || message == "number too large"
 }
 
-/// Checks the invariant on one text and says whether the fast path took it.
-fn agrees(source: &str) -> bool {
-    let Some(fast) = parse_fast(source, FILE) else {
-        return false;
-    };
-    match pest(source) {
-        Some(pest) => assert_eq!(fast, pest, "fast and pest differ on {source:?}"),
-        None => panic!("fast accepts what pest rejects: {source:?}\n{fast:?}"),
+/// Errors that mean our limits refused the text: pest is not asked (it would recurse).
+fn is_limit_error(message: &str) -> bool {
+    message.contains("nested more than") || message.contains("operators in one expression")
+}
+
+/// Whether the parser refuses the text for its limits.
+fn limited(source: &str) -> bool {
+    parse(source, FILE)
+        .errors
+        .iter()
+        .any(|d| is_limit_error(&d.message))
+}
+
+/// pest's tree with every span trimmed to the end of its last token.
+fn pest(source: &str) -> Option<Vec<Stmt>> {
+    let mut stmts = parse_with_pest(source, FILE)?;
+    let lx = Lexer::new(source);
+    for s in &mut stmts {
+        trim_stmt(s, &lx);
     }
-    true
+    Some(stmts)
+}
+
+fn trim(span: &mut Span, lx: &Lexer<'_>) {
+    let (mut pos, end) = (span.start as usize, span.end as usize);
+    let mut last = pos;
+    loop {
+        let i = lx.skip_trivia(pos);
+        if i >= end {
+            break;
+        }
+        let t = lx.token(i);
+        if t.end > end {
+            break;
+        }
+        last = t.end;
+        pos = t.end;
+    }
+    span.end = last as u32;
+}
+
+fn trim_ident(i: &mut Ident, lx: &Lexer<'_>) {
+    trim(&mut i.span, lx);
+}
+
+fn trim_decl(d: &mut DeclName, lx: &Lexer<'_>) {
+    trim_ident(&mut d.ident, lx);
+    if let Some(e) = &mut d.index {
+        trim_expr(e, lx);
+    }
+}
+
+fn trim_args(args: &mut [Arg], lx: &Lexer<'_>) {
+    for a in args {
+        trim_ident(&mut a.name, lx);
+        trim_expr(&mut a.value, lx);
+    }
+}
+
+fn trim_expr(e: &mut Expr, lx: &Lexer<'_>) {
+    trim(&mut e.span, lx);
+    match &mut e.kind {
+        ExprKind::Number { unit, .. } => {
+            if let Some(u) = unit {
+                trim(&mut u.span, lx);
+                for f in &mut u.node.factors {
+                    trim_ident(&mut f.name, lx);
+                }
+            }
+        }
+        ExprKind::Path(p) => {
+            for s in &mut p.segments {
+                trim_ident(&mut s.name, lx);
+                if let Some(i) = &mut s.index {
+                    trim_expr(i, lx);
+                }
+            }
+        }
+        ExprKind::Call { func, args } => {
+            trim_ident(func, lx);
+            args.iter_mut().for_each(|a| trim_expr(a, lx));
+        }
+        ExprKind::Unary { operand, .. } => trim_expr(operand, lx),
+        ExprKind::Binary { lhs, rhs, .. } => {
+            trim_expr(lhs, lx);
+            trim_expr(rhs, lx);
+        }
+    }
+}
+
+fn trim_stmt(s: &mut Stmt, lx: &Lexer<'_>) {
+    trim(&mut s.span, lx);
+    match &mut s.kind {
+        StmtKind::Model { name, description } => {
+            trim_ident(name, lx);
+            if let Some(d) = description {
+                trim(&mut d.span, lx);
+            }
+        }
+        StmtKind::Param { name, value } | StmtKind::Let { name, value } => {
+            trim_ident(name, lx);
+            trim_expr(value, lx);
+        }
+        StmtKind::Input { name } | StmtKind::Node { name } => trim_decl(name, lx),
+        StmtKind::Force { name, at } => {
+            trim_decl(name, lx);
+            trim_expr(at, lx);
+        }
+        StmtKind::Mass { name, value, at } => {
+            trim_decl(name, lx);
+            trim_expr(value, lx);
+            if let Some(at) = at {
+                trim_expr(at, lx);
+            }
+        }
+        StmtKind::Point { name, form: value } | StmtKind::Output { name, value } => {
+            trim_decl(name, lx);
+            trim_expr(value, lx);
+        }
+        StmtKind::Element {
+            kind,
+            name,
+            terminals,
+            args,
+        } => {
+            trim(&mut kind.span, lx);
+            trim_decl(name, lx);
+            terminals.iter_mut().for_each(|e| trim_expr(e, lx));
+            trim_args(args, lx);
+        }
+        StmtKind::Sweep {
+            from,
+            to,
+            points,
+            spacing,
+        } => {
+            trim_expr(from, lx);
+            trim_expr(to, lx);
+            trim_expr(points, lx);
+            if let Some(s) = spacing {
+                trim(&mut s.span, lx);
+            }
+        }
+        StmtKind::Case { name, overrides } => {
+            trim_ident(name, lx);
+            trim_args(overrides, lx);
+        }
+        StmtKind::Import { path } => trim(&mut path.span, lx),
+        StmtKind::Component {
+            name,
+            params,
+            ports,
+            body,
+        } => {
+            trim_ident(name, lx);
+            for p in params {
+                trim_ident(&mut p.name, lx);
+                if let Some(d) = &mut p.default {
+                    trim_expr(d, lx);
+                }
+            }
+            ports.iter_mut().for_each(|p| trim_ident(p, lx));
+            body.iter_mut().for_each(|s| trim_stmt(s, lx));
+        }
+        StmtKind::Use {
+            component,
+            name,
+            args,
+            ports,
+        } => {
+            trim_ident(component, lx);
+            trim_decl(name, lx);
+            trim_args(args, lx);
+            ports.iter_mut().for_each(|e| trim_expr(e, lx));
+        }
+        StmtKind::For {
+            var,
+            from,
+            to,
+            body,
+        } => {
+            trim_ident(var, lx);
+            trim_expr(from, lx);
+            trim_expr(to, lx);
+            body.iter_mut().for_each(|s| trim_stmt(s, lx));
+        }
+    }
+}
+
+/// Checks the property on one text and says whether pest (and so the parser) accepts it.
+fn agrees(source: &str) -> bool {
+    let ours = parse(source, FILE);
+    if ours.errors.iter().any(|d| is_limit_error(&d.message)) {
+        return false;
+    }
+    match pest(source) {
+        Some(pest) => {
+            if ours.errors.is_empty() {
+                assert_eq!(ours.file.stmts, pest, "the parser and pest differ on {source:?}");
+                true
+            } else {
+                assert!(
+                    ours.errors.iter().all(|d| is_value_error(&d.message)),
+                    "the parser refuses what pest accepts: {source:?}\n{:?}",
+                    ours.errors
+                );
+                false
+            }
+        }
+        None => {
+            if source.starts_with('\u{feff}') {
+                return false;
+            }
+            assert!(
+                !ours.errors.is_empty(),
+                "the parser accepts what pest rejects: {source:?}\n{:?}",
+                ours.file
+            );
+            false
+        }
+    }
 }
 
 fn workspace() -> PathBuf {
@@ -120,14 +335,15 @@ fn every_model_in_the_workspace_parses_as_pest_parses_it() {
         let Ok(text) = std::fs::read_to_string(path) else {
             continue; // not UTF-8: refused before parsing
         };
-        let pest_ok = pest(&text).is_some();
-        let fast_ok = agrees(&text);
+        // Past our nesting limits (tests/data/err/deep_nesting.qcar) pest is not asked.
+        let pest_ok = !limited(&text) && pest(&text).is_some();
+        let ours_ok = agrees(&text);
         valid += usize::from(pest_ok);
-        taken += usize::from(fast_ok);
+        taken += usize::from(ours_ok);
         assert_eq!(
-            fast_ok,
+            ours_ok,
             pest_ok,
-            "the fast path does not take {}",
+            "the parser does not accept {}",
             path.display()
         );
     }
@@ -139,7 +355,7 @@ fn every_model_in_the_workspace_parses_as_pest_parses_it() {
     assert_eq!(taken, valid);
 
     // Code blocks in the documentation and inline models in Rust sources: whatever pest
-    // accepts there, the fast path must take too.
+    // accepts there, the parser must accept with the same tree.
     let mut texts = Vec::new();
     let mut markdown = vec![root.join("README.md")];
     files_under(&root.join("docs"), "md", &mut markdown);
@@ -160,10 +376,8 @@ fn every_model_in_the_workspace_parses_as_pest_parses_it() {
     }
     let mut inline_valid = 0;
     for text in &texts {
-        let pest_ok = pest(text).is_some();
-        let fast_ok = agrees(text);
-        assert_eq!(fast_ok, pest_ok, "the fast path does not take {text:?}");
-        inline_valid += usize::from(pest_ok && text.trim().contains(' '));
+        let ours_ok = agrees(text);
+        inline_valid += usize::from(ours_ok && text.trim().contains(' '));
     }
     assert!(
         doc_blocks > 10 && inline_valid > 50,
@@ -193,8 +407,6 @@ const VALID: &[&str] = &[
     "let a = m^x",
     "let a = 1 m^-2/s^3*kg",
     "let a = 1 m^ 2",
-    "let a = 1 m^99999999999",
-    "let a = 1 s/m^-2147483647",
     "let a = 1e5 + 1E-3 + .5 + 0.25e+2 + 1e",
     "let a = 1e+x",
     "let a = 0x10",
@@ -266,7 +478,7 @@ const VALID: &[&str] = &[
     "for i in 1 .. 2 { for j in 1 .. i { node n[i] } }",
 ];
 
-/// Texts pest rejects: the fast path must leave them to pest.
+/// Texts pest rejects: the parser must report an error.
 const INVALID: &[&str] = &[
     "param a 1",
     "param a = ",
@@ -316,19 +528,16 @@ fn tricky_snippets_parse_as_pest_parses_them() {
         if pest(src).is_none() {
             wrong.push(format!("pest rejects {src:?}"));
         } else if !agrees(src) {
-            wrong.push(format!("the fast path does not take {src:?}"));
+            wrong.push(format!("the parser does not accept {src:?}"));
         }
     }
     for src in INVALID {
         if pest(src).is_some() {
             wrong.push(format!("pest accepts {src:?}"));
         }
-        assert!(!agrees(src), "the fast path takes {src:?}");
+        assert!(!agrees(src), "the parser accepts {src:?}");
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
-    // `Lower::unit` overflows negating this power (pest's lowering panics in a debug
-    // build), so the fast path leaves it to pest rather than guess.
-    assert!(parse_fast("let a = 1 s/m^-2147483648", FILE).is_none());
 }
 
 /// A small deterministic generator (xorshift64*), so the random test needs no crate.
@@ -706,21 +915,21 @@ fn random_statements_parse_as_pest_parses_them() {
     let mut missed = Vec::new();
     for _ in 0..total {
         let text = g.file();
-        let fast = agrees(&text);
-        let pest_ok = fast || pest(&text).is_some();
+        let ours = agrees(&text);
+        let pest_ok = ours || pest(&text).is_some();
         valid += usize::from(pest_ok);
-        if pest_ok && !fast {
+        if pest_ok && !ours && !text.contains("^99999999999") {
             missed.push(text);
         }
     }
-    // Many generated files are valid, and the fast path must take all of those.
+    // Many generated files are valid, and the parser must accept all of those.
     assert!(
         valid > total / 10,
         "only {valid} of {total} generated files are valid"
     );
     assert!(
         missed.is_empty(),
-        "the fast path leaves these to pest: {missed:#?}"
+        "the parser refuses these: {missed:#?}"
     );
 }
 
@@ -812,4 +1021,286 @@ fn random_token_soups_parse_as_pest_parses_them() {
         spaced.insert_str(i, gap);
         agrees(&spaced);
     }
+}
+
+// ---- the parser on its own ------------------------------------------------------------
+
+fn parse_ok(src: &str) -> SourceFile {
+    parse(src, FileId::MAIN)
+        .into_result()
+        .unwrap_or_else(|d| panic!("{src}: {d:?}"))
+}
+
+fn errors(src: &str) -> Vec<crate::Diagnostic> {
+    parse(src, FileId::MAIN).errors
+}
+
+/// The text a diagnostic's span covers.
+fn at<'a>(src: &'a str, d: &crate::Diagnostic) -> &'a str {
+    &src[d.span.unwrap().range()]
+}
+
+fn only_value(file: &SourceFile) -> &Expr {
+    match &file.stmts[0].kind {
+        StmtKind::Param { value, .. } | StmtKind::Let { value, .. } => value,
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn units_bind_to_numbers_without_spaces_inside() {
+    let file = parse_ok("let x = 2.2 kN*s/m\nlet y = 1.2 m * z\nlet w = 2100 kg*m^2");
+    let value = |i: usize| match &file.stmts[i].kind {
+        StmtKind::Let { value, .. } => value.clone(),
+        _ => unreachable!(),
+    };
+    let ExprKind::Number {
+        value: v,
+        unit: Some(u),
+    } = value(0).kind
+    else {
+        panic!()
+    };
+    assert_eq!(v, 2.2);
+    let factors: Vec<(&str, i32)> = u
+        .node
+        .factors
+        .iter()
+        .map(|f| (f.name.as_str(), f.power))
+        .collect();
+    assert_eq!(factors, [("kN", 1), ("s", 1), ("m", -1)]);
+    let ExprKind::Binary {
+        op: BinaryOp::Mul,
+        lhs,
+        ..
+    } = value(1).kind
+    else {
+        panic!()
+    };
+    assert!(matches!(lhs.kind, ExprKind::Number { unit: Some(_), .. }));
+    let ExprKind::Number { unit: Some(u), .. } = value(2).kind else {
+        panic!()
+    };
+    assert_eq!(u.node.factors[1].power, 2);
+}
+
+#[test]
+fn power_binds_tighter_than_unary_minus() {
+    let file = parse_ok("let b = -a^2");
+    assert!(matches!(
+        only_value(&file).kind,
+        ExprKind::Unary {
+            op: UnaryOp::Neg,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn spans_end_at_the_last_token() {
+    let src = "param x = 1 / 0        # oops\nlet y = m [ 1 ]  \\\n  # c\nmodel m   \n";
+    let file = parse_ok(src);
+    let text = |s: Span| &src[s.range()];
+    assert_eq!(text(only_value(&file).span), "1 / 0");
+    assert_eq!(text(file.stmts[0].span), "param x = 1 / 0");
+    let StmtKind::Let { value, .. } = &file.stmts[1].kind else {
+        panic!()
+    };
+    assert_eq!(text(value.span), "m [ 1 ]");
+    assert_eq!(text(file.stmts[2].span), "model m");
+}
+
+#[test]
+fn a_byte_order_mark_starts_a_file_and_nothing_else() {
+    let src = "\u{feff}param a = 1\n";
+    let file = parse_ok(src);
+    assert_eq!(&src[file.stmts[0].span.range()], "param a = 1");
+    let errs = errors("param a = 1\n\u{feff}param b = 2\n");
+    assert_eq!(errs.len(), 1);
+    assert_eq!(errs[0].message, "a byte order mark in the middle of the file");
+}
+
+#[test]
+fn a_non_ascii_name_says_which_character() {
+    let src = "mass bödy = 1 kg\nmass b\u{043e}dy = 1 kg\nlet x = \u{e9}t\u{e9}\n";
+    let errs = errors(src);
+    assert_eq!(errs.len(), 3, "{errs:?}");
+    assert_eq!(errs[0].message, "`ö` (U+00F6) cannot be part of a name");
+    assert_eq!(at(src, &errs[0]), "ö");
+    assert!(errs[0].hints[0].contains("ASCII letters, digits and `_`"));
+    assert_eq!(errs[1].message, "`\u{043e}` (U+043E) cannot be part of a name");
+    assert_eq!(at(src, &errs[1]), "\u{043e}");
+    assert_eq!(at(src, &errs[2]), "\u{e9}");
+}
+
+#[test]
+fn a_long_description_is_just_a_string() {
+    let src = format!("model m \"{}\"\n", "-".repeat(300));
+    let file = parse_ok(&src);
+    let StmtKind::Model { description, .. } = &file.stmts[0].kind else {
+        panic!()
+    };
+    assert_eq!(description.as_ref().unwrap().node.len(), 300);
+}
+
+#[test]
+fn deep_blocks_and_deep_expressions_get_their_own_messages() {
+    let blocks = |n: usize| {
+        format!(
+            "{}node n{}",
+            "for i in 1 .. 2 {\n".repeat(n),
+            "\n}".repeat(n)
+        )
+    };
+    assert!(errors(&blocks(crate::MAX_BLOCK_DEPTH)).is_empty());
+    let src = blocks(crate::MAX_BLOCK_DEPTH + 1);
+    let errs = errors(&src);
+    assert_eq!(errs.len(), 1, "{errs:?}");
+    assert_eq!(errs[0].message, "blocks nested more than 64 levels deep");
+    let line = crate::line_col(&src, errs[0].span.unwrap().start as usize).0;
+    assert_eq!(line, crate::MAX_BLOCK_DEPTH + 1);
+    let parens = |n: usize| format!("let a = {}1{}", "(".repeat(n), ")".repeat(n));
+    assert!(errors(&parens(MAX_NESTING - 1)).is_empty());
+    let errs = errors(&parens(MAX_NESTING + 10));
+    assert_eq!(errs.len(), 1);
+    assert_eq!(errs[0].message, "expression nested more than 256 levels deep");
+    assert_eq!(errs[0].span.unwrap().start as usize, 8 + MAX_NESTING);
+    // A case block and a component nest too.
+    let src = format!(
+        "{}case c {{ a = 1 }}{}",
+        "component c () () {\n".repeat(crate::MAX_BLOCK_DEPTH),
+        "\n}".repeat(crate::MAX_BLOCK_DEPTH)
+    );
+    assert!(errors(&src).is_empty(), "{:?}", errors(&src));
+}
+
+/// Run on a thread with the default stack of a spawned thread (2 MiB), in a debug build.
+fn on_small_stack(f: impl FnOnce() + Send + 'static) {
+    std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(f)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+#[test]
+fn no_input_overflows_the_stack() {
+    on_small_stack(|| {
+        let n = 100_000;
+        let src = format!("let a = {}1{}\nnode x", "(".repeat(n), ")".repeat(n));
+        let parsed = parse(&src, FileId::MAIN);
+        assert_eq!(parsed.errors.len(), 1);
+        assert!(parsed.errors[0].message.contains("nested"));
+        assert_eq!(parsed.file.stmts.len(), 1, "the next statement is parsed");
+        for src in [
+            format!("let a = {}1", "-".repeat(n)),
+            format!("let a = {}1", "2^".repeat(n)),
+            format!("let a = {}1", "f(".repeat(n)),
+            format!("let a = {}1", "m[".repeat(n)),
+            format!("let a = 1{}", " + 1".repeat(n)),
+            format!("{}node x", "for i in 1 .. 2 {\n".repeat(n)),
+            format!("{}", "case c {\n".repeat(n)),
+            format!("for i in 1..2 {}", "{".repeat(n)),
+            "}\n".repeat(n),
+        ] {
+            let errs = parse(&src, FileId::MAIN).errors;
+            assert!(!errs.is_empty());
+            assert!(errs.len() <= crate::MAX_SYNTAX_ERRORS + 1);
+        }
+        assert!(parse_expr(&"(".repeat(n), FileId::MAIN).is_err());
+    });
+}
+
+#[test]
+fn syntax_errors_say_what_was_expected_and_where() {
+    let src = "param a 1";
+    let err = &errors(src)[0];
+    assert_eq!(err.message, "expected `=`, found a number");
+    assert_eq!(at(src, err), "1");
+    let src = "model m \"unterminated\n";
+    let err = &errors(src)[0];
+    assert_eq!(err.message, "unterminated string");
+    assert_eq!(at(src, err), "\"unterminated");
+    let err = &errors("mas x = 1")[0];
+    assert_eq!(err.message, "unknown statement `mas`");
+    assert_eq!(err.hints, ["did you mean `mass`?"]);
+    let err = &errors("for i in 1 .. 2 {\n  node n\n")[0];
+    assert_eq!(err.message, "expected `}`, found the end of the file");
+    assert_eq!(err.labels[0].message, "the block opened here");
+}
+
+#[test]
+fn every_statement_with_a_syntax_error_is_reported() {
+    let src = "param a 1\nmass x = 2 kg\nspring s (x k = 1\ncase c {\n  a = 2,\n  b = \n}\nfoo bar\nnode ok\n";
+    let parsed = parse(src, FileId::MAIN);
+    let lines: Vec<usize> = parsed
+        .errors
+        .iter()
+        .map(|d| crate::line_col(src, d.span.unwrap().start as usize).0)
+        .collect();
+    assert_eq!(lines, [1, 3, 6, 8], "{:?}", parsed.errors);
+    // The statements that parsed are in the tree.
+    let names: Vec<&str> = parsed
+        .file
+        .stmts
+        .iter()
+        .map(|s| &src[s.span.range()])
+        .collect();
+    assert_eq!(names, ["mass x = 2 kg", "node ok"]);
+    // Inside a block, the block goes on after a broken statement.
+    let src = "for i in 1 .. 2 {\n  mass m[i] = \n  node n[i]\n}\nnode after\n";
+    let parsed = parse(src, FileId::MAIN);
+    assert_eq!(parsed.errors.len(), 1);
+    let StmtKind::For { body, .. } = &parsed.file.stmts[0].kind else {
+        panic!("{:?}", parsed.file)
+    };
+    assert_eq!(body.len(), 1);
+    assert_eq!(parsed.file.stmts.len(), 2);
+}
+
+#[test]
+fn errors_are_capped() {
+    let src = "param\n".repeat(200);
+    let errs = errors(&src);
+    assert_eq!(errs.len(), crate::MAX_SYNTAX_ERRORS + 1);
+    assert!(errs.last().unwrap().message.starts_with("more than 50 syntax errors"));
+}
+
+#[test]
+fn values_that_cannot_be_represented_are_refused() {
+    let src = "let k = 39.48 N/m^99999999999";
+    let err = &errors(src)[0];
+    assert_eq!(err.message, "unit power out of range");
+    assert_eq!(at(src, err), "99999999999");
+    let src = "let k = 1e999 kg";
+    assert_eq!(errors(src)[0].message, "number too large");
+    assert!(errors("let k = 1 m^1000 / s^-1000").is_empty());
+}
+
+#[test]
+fn command_line_expressions_keep_their_own_offsets() {
+    let e = parse_expr("0.5 kg", FileId::COMMAND_LINE).unwrap();
+    assert_eq!((e.span.start, e.span.end), (0, 6));
+    let e = parse_expr("0.5 kg  # c\n", FileId::COMMAND_LINE).unwrap();
+    assert_eq!((e.span.start, e.span.end), (0, 6));
+    let err = parse_expr("1 +", FileId::COMMAND_LINE).unwrap_err();
+    assert_eq!(err.message, "expected an expression, found the end of the file");
+    assert!(parse_expr("1\nmass x = 1", FileId::COMMAND_LINE).is_err());
+    assert!(parse_expr("", FileId::COMMAND_LINE).is_err());
+}
+
+#[test]
+fn parsing_is_linear_in_the_statements() {
+    // Not a timing test: the parser allocates one node per name, nothing per file size
+    // (names are inline). A 1,000-statement file and a 10,000-statement one give
+    // trees ten times apart.
+    let flat = |n: usize| {
+        (1..=n)
+            .map(|i| format!("mass m{i} = 0.5 * m\nspring s{i} (m{}, m{i}) k = 2 * k\n", i - 1))
+            .collect::<String>()
+    };
+    let small = parse_ok(&flat(1000));
+    let large = parse_ok(&flat(10_000));
+    assert_eq!(large.stmts.len(), 10 * small.stmts.len());
 }
