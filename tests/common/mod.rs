@@ -54,7 +54,7 @@ pub fn compile_text_at(
     source: &str,
     options: &CompileOptions,
 ) -> Result<Model, Vec<qcar::Diagnostic>> {
-    let file = qcar::parse(source, qcar::FileId::MAIN)?;
+    let file = qcar::parse(source, qcar::FileId::MAIN).into_result()?;
     let mut loader = RepoLoader {
         paths: vec![repo_root().join(relative)],
     };

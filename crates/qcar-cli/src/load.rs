@@ -158,7 +158,7 @@ impl Project {
             set: overrides,
             default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
         };
-        let parsed = qcar::parse(sources.main_text(), FileId::MAIN);
+        let parsed = qcar::parse(sources.main_text(), FileId::MAIN).into_result();
         let mut loader = FileLoader {
             sources: &mut sources,
             paths: vec![path.clone()],

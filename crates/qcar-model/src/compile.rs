@@ -1180,7 +1180,7 @@ impl<'a> Compiler<'a> {
                         continue;
                     }
                     model_span = Some(stmt.span);
-                    name = Some(n.text.clone());
+                    name = Some(n.text.to_string());
                     description = d.as_ref().map(|d| d.node.clone());
                 }
                 StmtKind::Param { name, .. } | StmtKind::Let { name, .. } => {
@@ -1459,7 +1459,7 @@ impl<'a> Compiler<'a> {
             .stmts
             .iter()
             .filter_map(|s| match &s.stmt.kind {
-                StmtKind::Case { name, .. } => Some(name.text.clone()),
+                StmtKind::Case { name, .. } => Some(name.text.to_string()),
                 _ => None,
             })
             .collect();
@@ -2043,7 +2043,7 @@ mod tests {
         let preamble =
             "input road\nmass body = 10 kg\nspring s0 (road, body) k = 1 kN/m\noutput x = body\n";
         let source = format!("{preamble}{body}");
-        let file = match qcar_syntax::parse(&source, qcar_syntax::FileId::MAIN) {
+        let file = match qcar_syntax::parse(&source, qcar_syntax::FileId::MAIN).into_result() {
             Ok(f) => f,
             Err(d) => return located(&source, &d, 4),
         };

@@ -511,7 +511,7 @@ fn collect_imports(
         if !seen.insert(lib_id) {
             continue; // already imported through another path
         }
-        let lib = match qcar_syntax::parse(&text, lib_id) {
+        let lib = match qcar_syntax::parse(&text, lib_id).into_result() {
             Ok(lib) => lib,
             Err(d) => {
                 diags.extend(d);

@@ -27,6 +27,6 @@ pub use qcar_syntax::{Diagnostic, FileId, Severity, Span};
 
 /// Parses and compiles a model held in a string (file id [`FileId::MAIN`]).
 pub fn compile_str(source: &str, options: &CompileOptions) -> Result<Model, Vec<Diagnostic>> {
-    let file = qcar_syntax::parse(source, FileId::MAIN)?;
+    let file = qcar_syntax::parse(source, FileId::MAIN).into_result()?;
     compile(&file, options)
 }
