@@ -174,7 +174,9 @@ impl SyntaxError {
     /// The part of the message that every instance shows (what the corpus test looks for).
     pub fn fixed_text(&self) -> String {
         match self {
-            SyntaxError::Expected { expected, .. } => format!("expected {}", expected.words()),
+            SyntaxError::Expected { expected, .. } => {
+                format!("expected {}, found", expected.words())
+            }
             SyntaxError::UnknownStatement { .. } => "unknown statement `".into(),
             SyntaxError::NonAsciiName { .. } => "cannot be part of a name".into(),
             SyntaxError::UnexpectedCharacter { .. } => "unexpected character".into(),
