@@ -262,7 +262,15 @@ impl<'s> Parser<'s> {
     /// Statements up to the end of the file (`open` is `None`) or up to the `}` closing
     /// the block opened by `open`.
     fn statements(&mut self, open: Option<Token>) -> Vec<Stmt> {
-        let mut stmts = Vec::new();
+        // A file has at most one statement per line (or per `;`), and most have one a
+        // line: reserving that many up front spares a large file the copies (and twice
+        // the memory) of growing its statement list. Blocks are small and grow.
+        let mut stmts = match open {
+            None => Vec::with_capacity(
+                self.lx.b[self.pos..].iter().filter(|&&b| b == b'\n').count() + 1,
+            ),
+            Some(_) => Vec::new(),
+        };
         loop {
             let mut i = self.lx.skip_trivia(self.pos);
             while let Some(end) = self.lx.sep_end(i) {
@@ -447,6 +455,7 @@ impl<'s> Parser<'s> {
                             break;
                         }
                     }
+                    args.shrink_to_fit();
                 }
                 StmtKind::Element {
                     kind,
@@ -590,6 +599,7 @@ impl<'s> Parser<'s> {
             if self.is_punct(t, "}") {
                 self.pos = t.end;
                 self.braces -= 1;
+                overrides.shrink_to_fit();
                 return Ok(overrides);
             }
             if t.kind == Tok::Eof {
@@ -642,6 +652,8 @@ impl<'s> Parser<'s> {
                 self.pos = t.end;
             } else if self.is_punct(t, ")") {
                 self.pos = t.end;
+                // Lists are short and a flat file has a million of them: no spare room.
+                items.shrink_to_fit();
                 return Ok(items);
             } else {
                 return Err(self.fail_at(t, Expected::CommaOrClose));
