@@ -163,7 +163,9 @@ fn a_finer_tire_keeps_the_car_and_adds_tire_resonances() {
 #[test]
 fn set_reaches_a_component_param() {
     let text = with_component(3);
-    let file = qcar::parse(&text, qcar::FileId::MAIN).into_result().unwrap();
+    let file = qcar::parse(&text, qcar::FileId::MAIN)
+        .into_result()
+        .unwrap();
     let options = CompileOptions {
         set: vec![qcar::model::Override {
             name: "tire.n".into(),

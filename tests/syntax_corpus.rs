@@ -5,9 +5,9 @@
 //! - every syntax error the parser can report ([`SyntaxError::all`]) appears in the
 //!   rendered diagnostics of at least one `tests/data/err` fixture (their snapshots).
 
-use qcar::syntax::ast::{ExprKind, SourceFile, Stmt, StmtKind};
 use qcar::syntax::SyntaxError;
 use qcar::syntax::ast::Expr;
+use qcar::syntax::ast::{ExprKind, SourceFile, Stmt, StmtKind};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
@@ -21,10 +21,7 @@ fn files(dir: &str, ext: &str, prefix: &str) -> Vec<PathBuf> {
         .map(|e| e.unwrap().path())
         .filter(|p| {
             p.extension().is_some_and(|e| e == ext)
-                && p.file_name()
-                    .unwrap()
-                    .to_string_lossy()
-                    .starts_with(prefix)
+                && p.file_name().unwrap().to_string_lossy().starts_with(prefix)
         })
         .collect();
     files.sort();
@@ -104,11 +101,18 @@ fn stmt_exprs(s: &Stmt) -> Vec<&Expr> {
         | StmtKind::Output { value, .. }
         | StmtKind::Point { form: value, .. } => vec![value],
         StmtKind::Force { at, .. } => vec![at],
-        StmtKind::Mass { value, at, .. } => [Some(value), at.as_ref()].into_iter().flatten().collect(),
-        StmtKind::Element { terminals, args, .. } => {
-            terminals.iter().chain(args.iter().map(|a| &a.value)).collect()
+        StmtKind::Mass { value, at, .. } => {
+            [Some(value), at.as_ref()].into_iter().flatten().collect()
         }
-        StmtKind::Sweep { from, to, points, .. } => vec![from, to, points],
+        StmtKind::Element {
+            terminals, args, ..
+        } => terminals
+            .iter()
+            .chain(args.iter().map(|a| &a.value))
+            .collect(),
+        StmtKind::Sweep {
+            from, to, points, ..
+        } => vec![from, to, points],
         StmtKind::Case { overrides, .. } => overrides.iter().map(|a| &a.value).collect(),
         StmtKind::Use { args, ports, .. } => {
             args.iter().map(|a| &a.value).chain(ports.iter()).collect()
@@ -175,7 +179,10 @@ fn every_ok_fixture_parses_and_the_corpus_covers_the_grammar() {
         "binary ^",
     ];
     let missing: Vec<&str> = wanted.into_iter().filter(|w| !exprs.contains(*w)).collect();
-    assert!(missing.is_empty(), "expression forms not in the corpus: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "expression forms not in the corpus: {missing:?}"
+    );
 }
 
 #[test]

@@ -615,7 +615,9 @@ mod seed_tests {
             "input base\nmass load = 1 kg\nspring k (base, load) k = 39.47841760435743\n\
              damper c (base, load) c = {c}\noutput T = load\n"
         );
-        let file = qcar_syntax::parse(&src, qcar_syntax::FileId::MAIN).into_result().unwrap();
+        let file = qcar_syntax::parse(&src, qcar_syntax::FileId::MAIN)
+            .into_result()
+            .unwrap();
         let model = qcar_model::compile(&file, &Default::default()).unwrap();
         let grid: Vec<f64> = (0..12).map(|k| 0.1 * 1.5f64.powi(k)).collect();
         let peaks: Vec<Extremum> = channel_extrema(&model, 0, 0, &grid)
@@ -645,7 +647,9 @@ mod seed_tests {
         let src = "input base\nmass a = 1 kg\nmass b = 0.01 kg\n\
                    spring k1 (base, a) k = 39.478\ndamper c1 (base, a) c = 5\n\
                    spring k2 (a, b) k = 3.5531\ndamper c2 (a, b) c = 0.0001\noutput T = a\n";
-        let file = qcar_syntax::parse(src, qcar_syntax::FileId::MAIN).into_result().unwrap();
+        let file = qcar_syntax::parse(src, qcar_syntax::FileId::MAIN)
+            .into_result()
+            .unwrap();
         let model = qcar_model::compile(&file, &Default::default()).unwrap();
         let grid: Vec<f64> = (0..9).map(|k| 0.1 * 2f64.powi(k)).collect();
         let seeded = channel_extrema(&model, 0, 0, &grid).unwrap();

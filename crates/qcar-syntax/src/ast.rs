@@ -187,7 +187,10 @@ pub enum ExprKind {
     /// A reference to a name: `body`, `car.z`, `tire.m[1]`.
     Path(Path),
     /// `f(args)`: functions (`sqrt`, ...) and output wrappers (`vel`, `acc`, `force`).
-    Call { func: Ident, args: Box<[Expr]> },
+    Call {
+        func: Ident,
+        args: Box<[Expr]>,
+    },
     Unary {
         op: UnaryOp,
         operand: Box<Expr>,

@@ -155,7 +155,9 @@ impl SyntaxError {
             })
             .collect();
         all.extend([
-            SyntaxError::UnknownStatement { word: String::new() },
+            SyntaxError::UnknownStatement {
+                word: String::new(),
+            },
             SyntaxError::ExpectedStatement,
             SyntaxError::UnterminatedString,
             SyntaxError::NonAsciiName { ch: 'ö' },
@@ -197,7 +199,11 @@ impl SyntaxError {
                 format!("`{ch}` ({}) cannot be part of a name", code_point(*ch))
             }
             SyntaxError::UnexpectedCharacter { ch } => {
-                format!("unexpected character `{}` ({})", ch.escape_debug(), code_point(*ch))
+                format!(
+                    "unexpected character `{}` ({})",
+                    ch.escape_debug(),
+                    code_point(*ch)
+                )
             }
             SyntaxError::UnitPowerOutOfRange => "unit power out of range".into(),
             SyntaxError::NumberOutOfRange => "number too large".into(),
@@ -210,7 +216,10 @@ impl SyntaxError {
                 crate::MAX_OPERATORS
             ),
             SyntaxError::BlocksTooDeep => {
-                format!("blocks nested more than {} levels deep", crate::MAX_BLOCK_DEPTH)
+                format!(
+                    "blocks nested more than {} levels deep",
+                    crate::MAX_BLOCK_DEPTH
+                )
             }
             SyntaxError::MisplacedByteOrderMark => {
                 "a byte order mark in the middle of the file".into()

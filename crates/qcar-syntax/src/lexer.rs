@@ -15,7 +15,10 @@ pub(crate) enum Tok {
     Ident,
     /// An ASCII name that runs into a non-ASCII letter or digit, or such a character
     /// alone: `ch` at byte `at`.
-    BadName { ch: char, at: usize },
+    BadName {
+        ch: char,
+        at: usize,
+    },
     Number,
     /// A complete string.
     String,

@@ -254,7 +254,10 @@ impl<'s> Parser<'s> {
             return Err(self.fail_at(t, Expected::Name));
         }
         self.pos = t.end;
-        Ok(Ident::new(&self.lx.src[t.start..t.end], self.span(t.start, t.end)))
+        Ok(Ident::new(
+            &self.lx.src[t.start..t.end],
+            self.span(t.start, t.end),
+        ))
     }
 
     // ---- statements ---------------------------------------------------------------------
@@ -267,7 +270,11 @@ impl<'s> Parser<'s> {
         // the memory) of growing its statement list. Blocks are small and grow.
         let mut stmts = match open {
             None => Vec::with_capacity(
-                self.lx.b[self.pos..].iter().filter(|&&b| b == b'\n').count() + 1,
+                self.lx.b[self.pos..]
+                    .iter()
+                    .filter(|&&b| b == b'\n')
+                    .count()
+                    + 1,
             ),
             Some(_) => Vec::new(),
         };

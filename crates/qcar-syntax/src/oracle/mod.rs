@@ -371,4 +371,3 @@ impl Lower {
         Spanned::new(Unit { factors }, span)
     }
 }
-

@@ -223,7 +223,10 @@ fn agrees(source: &str) -> bool {
     match pest(source) {
         Some(pest) => {
             if ours.errors.is_empty() {
-                assert_eq!(ours.file.stmts, pest, "the parser and pest differ on {source:?}");
+                assert_eq!(
+                    ours.file.stmts, pest,
+                    "the parser and pest differ on {source:?}"
+                );
                 true
             } else {
                 assert!(
@@ -927,10 +930,7 @@ fn random_statements_parse_as_pest_parses_them() {
         valid > total / 10,
         "only {valid} of {total} generated files are valid"
     );
-    assert!(
-        missed.is_empty(),
-        "the parser refuses these: {missed:#?}"
-    );
+    assert!(missed.is_empty(), "the parser refuses these: {missed:#?}");
 }
 
 #[test]
@@ -1117,7 +1117,10 @@ fn a_byte_order_mark_starts_a_file_and_nothing_else() {
     assert_eq!(&src[file.stmts[0].span.range()], "param a = 1");
     let errs = errors("param a = 1\n\u{feff}param b = 2\n");
     assert_eq!(errs.len(), 1);
-    assert_eq!(errs[0].message, "a byte order mark in the middle of the file");
+    assert_eq!(
+        errs[0].message,
+        "a byte order mark in the middle of the file"
+    );
 }
 
 #[test]
@@ -1128,7 +1131,10 @@ fn a_non_ascii_name_says_which_character() {
     assert_eq!(errs[0].message, "`ö` (U+00F6) cannot be part of a name");
     assert_eq!(at(src, &errs[0]), "ö");
     assert!(errs[0].hints[0].contains("ASCII letters, digits and `_`"));
-    assert_eq!(errs[1].message, "`\u{043e}` (U+043E) cannot be part of a name");
+    assert_eq!(
+        errs[1].message,
+        "`\u{043e}` (U+043E) cannot be part of a name"
+    );
     assert_eq!(at(src, &errs[1]), "\u{043e}");
     assert_eq!(at(src, &errs[2]), "\u{e9}");
 }
@@ -1163,7 +1169,10 @@ fn deep_blocks_and_deep_expressions_get_their_own_messages() {
     assert!(errors(&parens(MAX_NESTING - 1)).is_empty());
     let errs = errors(&parens(MAX_NESTING + 10));
     assert_eq!(errs.len(), 1);
-    assert_eq!(errs[0].message, "expression nested more than 256 levels deep");
+    assert_eq!(
+        errs[0].message,
+        "expression nested more than 256 levels deep"
+    );
     assert_eq!(errs[0].span.unwrap().start as usize, 8 + MAX_NESTING);
     // A case block and a component nest too.
     let src = format!(
@@ -1264,7 +1273,12 @@ fn errors_are_capped() {
     let src = "param\n".repeat(200);
     let errs = errors(&src);
     assert_eq!(errs.len(), crate::MAX_SYNTAX_ERRORS + 1);
-    assert!(errs.last().unwrap().message.starts_with("more than 50 syntax errors"));
+    assert!(
+        errs.last()
+            .unwrap()
+            .message
+            .starts_with("more than 50 syntax errors")
+    );
 }
 
 #[test]
@@ -1285,7 +1299,10 @@ fn command_line_expressions_keep_their_own_offsets() {
     let e = parse_expr("0.5 kg  # c\n", FileId::COMMAND_LINE).unwrap();
     assert_eq!((e.span.start, e.span.end), (0, 6));
     let err = parse_expr("1 +", FileId::COMMAND_LINE).unwrap_err();
-    assert_eq!(err.message, "expected an expression, found the end of the file");
+    assert_eq!(
+        err.message,
+        "expected an expression, found the end of the file"
+    );
     assert!(parse_expr("1\nmass x = 1", FileId::COMMAND_LINE).is_err());
     assert!(parse_expr("", FileId::COMMAND_LINE).is_err());
 }
@@ -1297,7 +1314,12 @@ fn parsing_is_linear_in_the_statements() {
     // trees ten times apart.
     let flat = |n: usize| {
         (1..=n)
-            .map(|i| format!("mass m{i} = 0.5 * m\nspring s{i} (m{}, m{i}) k = 2 * k\n", i - 1))
+            .map(|i| {
+                format!(
+                    "mass m{i} = 0.5 * m\nspring s{i} (m{}, m{i}) k = 2 * k\n",
+                    i - 1
+                )
+            })
             .collect::<String>()
     };
     let small = parse_ok(&flat(1000));
