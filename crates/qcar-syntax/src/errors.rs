@@ -98,12 +98,28 @@ impl Expected {
 
     fn hint(self) -> Option<&'static str> {
         Some(match self {
+            Expected::Equals => "a declaration is written `NAME = VALUE`",
+            Expected::CommaOrClose => "separate the items with `,` and close the list with `)`",
+            Expected::OpenParen => {
+                "terminals, parameters, ports and arguments are in parentheses: \
+                 `spring s (a, b) k = 1 kN/m`"
+            }
             Expected::EndOfStatement => {
                 "write one statement per line, or separate statements with `;`"
             }
             Expected::CloseBrace => "every `{` needs its `}`",
-            Expected::Spacing => "a sweep ends with `, log` or `, lin` (log is the default)",
+            Expected::At => "a force is written `force NAME at FORM`",
+            Expected::In => "a loop is written `for VAR in FROM .. TO { ... }`",
             Expected::Range => "a range is written `FROM .. TO`",
+            Expected::Comma | Expected::Points => {
+                "a sweep is written `sweep FROM .. TO, N points[, log|lin]`"
+            }
+            Expected::Spacing => "a sweep ends with `, log` or `, lin` (log is the default)",
+            Expected::String => "the path is in quotes: `import \"lib/tires.qcar\"`",
+            Expected::Argument | Expected::CaseSeparator => {
+                "a case is written `case NAME { PARAM = VALUE, ... }`, one override per line \
+                 or separated by `,`"
+            }
             _ => return None,
         })
     }

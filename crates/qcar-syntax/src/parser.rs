@@ -314,12 +314,16 @@ impl<'s> Parser<'s> {
                     if !ends {
                         let fail = self.fail_at(t, Expected::EndOfStatement);
                         self.report(fail);
-                        self.recover(braces);
+                        self.recover(braces, open.is_some());
                     }
                 }
                 Err(fail) => {
                     self.report(fail);
-                    self.recover(braces);
+                    self.recover(braces, open.is_some());
+                    // A stray `}` at the top level: step over it, so the loop moves on.
+                    if self.pos <= t.start {
+                        self.pos = t.end;
+                    }
                 }
             }
         }
@@ -327,8 +331,9 @@ impl<'s> Parser<'s> {
 
     /// Skips to the next statement boundary after an error: a line break or `;` outside
     /// braces, or a `}` that closes the enclosing block (not consumed). Braces the failed
-    /// statement opened (a `case` body) are skipped to their `}`.
-    fn recover(&mut self, braces: usize) {
+    /// statement opened (a `case` body) are skipped to their `}`. Outside blocks, a `}` is
+    /// skipped like any other token.
+    fn recover(&mut self, braces: usize, in_block: bool) {
         let mut depth = self.braces - braces;
         self.braces = braces;
         loop {
@@ -349,10 +354,11 @@ impl<'s> Parser<'s> {
                         return;
                     }
                     "{" => depth += 1,
-                    "}" if depth == 0 => {
+                    "}" if depth == 0 && in_block => {
                         self.pos = i;
                         return;
                     }
+                    "}" if depth == 0 => {}
                     "}" => depth -= 1,
                     _ => {}
                 },

@@ -30,14 +30,6 @@ fn is_limit_error(message: &str) -> bool {
     message.contains("nested more than") || message.contains("operators in one expression")
 }
 
-/// Whether the parser refuses the text for its limits.
-fn limited(source: &str) -> bool {
-    parse(source, FILE)
-        .errors
-        .iter()
-        .any(|d| is_limit_error(&d.message))
-}
-
 /// pest's tree with every span trimmed to the end of its last token.
 fn pest(source: &str) -> Option<Vec<Stmt>> {
     let mut stmts = parse_with_pest(source, FILE)?;
@@ -338,8 +330,13 @@ fn every_model_in_the_workspace_parses_as_pest_parses_it() {
         let Ok(text) = std::fs::read_to_string(path) else {
             continue; // not UTF-8: refused before parsing
         };
-        // Past our nesting limits (tests/data/err/deep_nesting.qcar) pest is not asked.
-        let pest_ok = !limited(&text) && pest(&text).is_some();
+        // Past our nesting limits (tests/data/err/deep_nesting.qcar) pest is not asked;
+        // a value pest's lowering changed (unit_power_out_of_range.qcar) is our error.
+        let refused = parse(&text, FILE)
+            .errors
+            .iter()
+            .any(|d| is_limit_error(&d.message) || is_value_error(&d.message));
+        let pest_ok = !refused && pest(&text).is_some();
         let ours_ok = agrees(&text);
         valid += usize::from(pest_ok);
         taken += usize::from(ours_ok);
@@ -1265,6 +1262,14 @@ fn every_statement_with_a_syntax_error_is_reported() {
         panic!("{:?}", parsed.file)
     };
     assert_eq!(body.len(), 1);
+    assert_eq!(parsed.file.stmts.len(), 2);
+}
+
+#[test]
+fn a_stray_brace_is_one_error() {
+    let src = "node a\n}\nnode b\n} }\n";
+    let parsed = parse(src, FileId::MAIN);
+    assert_eq!(parsed.errors.len(), 2, "{:?}", parsed.errors);
     assert_eq!(parsed.file.stmts.len(), 2);
 }
 
