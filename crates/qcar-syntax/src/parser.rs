@@ -459,14 +459,9 @@ impl<'s> Parser<'s> {
                 let mut args = Vec::new();
                 if self.peek().kind == Tok::Ident {
                     args.push(self.arg()?);
-                    loop {
-                        if self.eat(",").is_some() {
-                            args.push(self.arg()?);
-                        } else if self.peek().kind == Tok::Ident {
-                            args.push(self.arg()?);
-                        } else {
-                            break;
-                        }
+                    // The comma between arguments is optional (`k = 1 loss = 0.1`).
+                    while self.eat(",").is_some() || self.peek().kind == Tok::Ident {
+                        args.push(self.arg()?);
                     }
                     args.shrink_to_fit();
                 }

@@ -1206,7 +1206,7 @@ fn no_input_overflows_the_stack() {
             format!("let a = {}1", "m[".repeat(n)),
             format!("let a = 1{}", " + 1".repeat(n)),
             format!("{}node x", "for i in 1 .. 2 {\n".repeat(n)),
-            format!("{}", "case c {\n".repeat(n)),
+            "case c {\n".repeat(n),
             format!("for i in 1..2 {}", "{".repeat(n)),
             "}\n".repeat(n),
         ] {
