@@ -1331,3 +1331,28 @@ fn parsing_is_linear_in_the_statements() {
     let large = parse_ok(&flat(10_000));
     assert_eq!(large.stmts.len(), 10 * small.stmts.len());
 }
+
+#[test]
+fn random_text_never_panics_and_every_error_is_located_on_the_text() {
+    const PIECES: &[&str] = &[
+        "a", "m1", "1", ".", "..", "e", "^", "-", "+", "*", "/", "(", ")", "[", "]", "{", "}",
+        ",", ";", "=", "\"", "#", "\\", "\n", "\r", " ", "\t", "ö", "€", "\u{feff}", "𝑥", "@",
+        "for", "in", "case", "mass", "spring", "sweep", "points", "at", "kg", "0.5",
+    ];
+    let mut rng = Rng(0xdead_beef_cafe_f00d);
+    for _ in 0..20_000 {
+        let len = rng.below(30);
+        let text: String = (0..len).map(|_| rng.pick(PIECES)).collect();
+        let parsed = parse(&text, FILE);
+        assert!(parsed.errors.len() <= crate::MAX_SYNTAX_ERRORS + 1);
+        for d in &parsed.errors {
+            let span = d.span.expect("located");
+            assert_eq!(span.file, FILE);
+            assert!(
+                text.get(span.range()).is_some(),
+                "{text:?}: {d:?} is not on the text"
+            );
+        }
+        let _ = parse_expr(&text, FILE);
+    }
+}
