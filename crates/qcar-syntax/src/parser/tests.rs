@@ -1335,9 +1335,9 @@ fn parsing_is_linear_in_the_statements() {
 #[test]
 fn random_text_never_panics_and_every_error_is_located_on_the_text() {
     const PIECES: &[&str] = &[
-        "a", "m1", "1", ".", "..", "e", "^", "-", "+", "*", "/", "(", ")", "[", "]", "{", "}",
-        ",", ";", "=", "\"", "#", "\\", "\n", "\r", " ", "\t", "ö", "€", "\u{feff}", "𝑥", "@",
-        "for", "in", "case", "mass", "spring", "sweep", "points", "at", "kg", "0.5",
+        "a", "m1", "1", ".", "..", "e", "^", "-", "+", "*", "/", "(", ")", "[", "]", "{", "}", ",",
+        ";", "=", "\"", "#", "\\", "\n", "\r", " ", "\t", "ö", "€", "\u{feff}", "𝑥", "@", "for",
+        "in", "case", "mass", "spring", "sweep", "points", "at", "kg", "0.5",
     ];
     let mut rng = Rng(0xdead_beef_cafe_f00d);
     for _ in 0..20_000 {
