@@ -177,7 +177,7 @@ fn in_words(dim: Dim) -> String {
 /// Gives a bare number (with its sign) the unit of the range's other end.
 fn give_unit(expr: &mut Expr, unit: &qcar::syntax::Spanned<qcar::syntax::ast::Unit>) {
     match &mut expr.kind {
-        ExprKind::Number { unit: u @ None, .. } => *u = Some(unit.clone()),
+        ExprKind::Number { unit: u @ None, .. } => *u = Some(Box::new(unit.clone())),
         ExprKind::Unary { operand, .. } => give_unit(operand, unit),
         _ => {}
     }
