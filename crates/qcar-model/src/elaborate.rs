@@ -17,17 +17,13 @@
 //! component params and the model's top-level params (under the case and `--set`).
 //! Spans are the source's, so a diagnostic in a library points into the library's file.
 
-use crate::compile::{CompileOptions, Override, compile_flat};
-use qcar_syntax::ast::{self, DeclName, Expr, ExprKind, Ident, Path, SourceFile, Stmt, StmtKind};
-use qcar_syntax::{Diagnostic, FileId, Span, suggest};
+use crate::compile::{CompileOptions, Override};
+use crate::eval::{self, Quantity, Scope, Value};
+use crate::params::Params;
+use crate::units::Dim;
+use qcar_syntax::ast::{self, DeclName, Expr, Ident, Path, SourceFile, Stmt, StmtKind};
+use qcar_syntax::{Diagnostic, Span, suggest};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
-
-/// Reads imported files for the elaborator (the library does no IO itself).
-pub trait SourceLoader {
-    /// The text of `path` (as written in an `import` of file `from`), with a file id that
-    /// is the same every time the same file is asked for.
-    fn load(&mut self, path: &str, from: FileId) -> Result<(FileId, String), String>;
-}
 
 /// Components nested deeper than this are refused (a component that uses itself).
 const MAX_DEPTH: usize = 64;
@@ -49,8 +45,6 @@ pub(crate) struct Flat<'a> {
     locals: Vec<HashSet<&'a str>>,
     /// Every concrete name, back to back; [`FlatStmt`] holds a range into it.
     names: String,
-    /// The model's top-level params (SI values) for indices.
-    top: HashMap<String, f64>,
     /// How many bindings there are (their ids are `0..bindings`).
     pub bindings: u32,
 }
@@ -117,7 +111,6 @@ impl<'a> Flat<'a> {
             instances: Vec::new(),
             locals: Vec::new(),
             names: String::new(),
-            top: HashMap::default(),
             bindings: 0,
         }
     }
@@ -195,34 +188,16 @@ impl<'a> Flat<'a> {
         }
     }
 
-    /// Writes the model-level name `path` means in `env` into `out` (`tire.m[3]` for
-    /// `m[i - 1]` in instance `tire` with `i = 4`). `false` if an index failed (its error
-    /// is reported).
-    pub fn write_name(
-        &self,
-        path: &Path,
-        env: EnvId,
-        out: &mut String,
-        diags: &mut Vec<Diagnostic>,
-    ) -> bool {
-        match self.write_base(path, env, out, diags) {
-            Some(Some(i)) => {
-                push_index(out, i);
-                true
-            }
-            Some(None) => true,
-            None => false,
-        }
-    }
-
-    /// [`Flat::write_name`] without the last segment's index, which is returned instead
+    /// Writes the model-level name `path` means in `env` into `out` (`tire.m` for
+    /// `m[i - 1]` in instance `tire`), without the last segment's index, which is returned instead
     /// (`tire.m` and `Some(3)`), so that an indexed name is found without formatting it.
     /// `None` if an index failed (its error is reported).
     pub fn write_base(
         &self,
-        path: &Path,
+        path: &'a Path,
         env: EnvId,
         out: &mut String,
+        params: &mut Params<'a>,
         diags: &mut Vec<Diagnostic>,
     ) -> Option<Option<i64>> {
         out.clear();
@@ -236,7 +211,7 @@ impl<'a> Flat<'a> {
             }
             out.push_str(&seg.name.text);
             if let Some(index) = &seg.index {
-                match self.index(index, env, diags) {
+                match self.index(index, env, params, diags) {
                     Some(i) if k == last => last_index = Some(i),
                     Some(i) => push_index(out, i),
                     None => ok = false,
@@ -246,119 +221,109 @@ impl<'a> Flat<'a> {
         ok.then_some(last_index)
     }
 
-    /// A whole number from an index or a loop bound.
-    pub fn index(&self, expr: &Expr, env: EnvId, diags: &mut Vec<Diagnostic>) -> Option<i64> {
-        let value = self.number(expr, env, diags)?;
-        if value.fract() != 0.0 || !value.is_finite() || value.abs() > 1e12 {
-            diags.push(Diagnostic::error(
-                expr.span,
-                format!("an index or loop bound must be a whole number; this is {value}"),
-            ));
-            return None;
+    /// A whole, dimensionless number from an index or a loop bound, by the one evaluator
+    /// in the params-only scope ([`BoundScope`]).
+    pub fn index(
+        &self,
+        expr: &'a Expr,
+        env: EnvId,
+        params: &mut Params<'a>,
+        diags: &mut Vec<Diagnostic>,
+    ) -> Option<i64> {
+        let mut scope = BoundScope {
+            flat: self,
+            params,
+            diags,
+        };
+        eval::eval_whole(&mut scope, expr, env, "an index or loop bound")
+    }
+}
+
+/// What names mean in a loop bound or an index: numbers, loop variables, component params
+/// (their bound expressions, in the environment of their `use`) and the model's params,
+/// already evaluated. Nothing else exists yet when loops are expanded.
+struct BoundScope<'f, 'a> {
+    flat: &'f Flat<'a>,
+    params: &'f mut Params<'a>,
+    diags: &'f mut Vec<Diagnostic>,
+}
+
+impl<'a> Scope<'a> for BoundScope<'_, 'a> {
+    fn report(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+
+    fn path(&mut self, path: &'a Path, span: Span, env: EnvId) -> Option<Value> {
+        if let Some(ident) = path.simple_name() {
+            match self.flat.lookup(&ident.text, env) {
+                Some(Local::LoopVar(v)) => {
+                    return Some(Value::Scalar(Quantity::new(v as f64, Dim::Free)));
+                }
+                Some(Local::Bound(b)) => return eval::eval(self, b.expr, b.env),
+                None => {}
+            }
+            let name = ident.text.as_str();
+            if self.flat.prefix(name, env).is_empty()
+                && let Some((&key, _)) = self.params.params.get_key_value(name)
+            {
+                self.params.used.insert(key);
+                return self.params.value(key).flatten().map(Value::Scalar);
+            }
+            if name == "pi" {
+                return Some(Value::Scalar(Quantity::new(
+                    std::f64::consts::PI,
+                    Dim::Free,
+                )));
+            }
         }
-        Some(value as i64)
+        let name = crate::params::written(path);
+        let mut d = Diagnostic::error(
+            span,
+            format!(
+                "`{name}` is not known here: an index or loop bound may use numbers, loop variables, component params and the model's params"
+            ),
+        );
+        if let Some(s) = suggest(&name, self.params.order.iter().copied()) {
+            d = d.with_hint(format!("did you mean `{s}`?"));
+        }
+        self.diags.push(d);
+        None
     }
 
-    /// The value of an index expression: numbers, loop variables, component params, the
-    /// model's params and arithmetic (units are ignored: indices are pure numbers).
-    fn number(&self, e: &Expr, env: EnvId, diags: &mut Vec<Diagnostic>) -> Option<f64> {
-        use ast::BinaryOp::*;
-        Some(match &e.kind {
-            ExprKind::Number { value, .. } => *value,
-            ExprKind::Path(path) => {
-                if let Some(ident) = path.simple_name() {
-                    match self.lookup(&ident.text, env) {
-                        Some(Local::LoopVar(v)) => return Some(v as f64),
-                        Some(Local::Bound(b)) => return self.number(b.expr, b.env, diags),
-                        None => {}
-                    }
-                }
-                let mut name = String::new();
-                if !self.write_name(path, env, &mut name, diags) {
-                    return None;
-                }
-                match self.top.get(&name) {
-                    Some(v) => *v,
-                    None => {
-                        let names = self.top.keys().map(String::as_str);
-                        let hint = suggest(&name, names).map(|s| format!("did you mean `{s}`?"));
-                        let mut d = Diagnostic::error(
-                            e.span,
-                            format!(
-                                "`{name}` is not known here: an index or loop bound may use numbers, loop variables, component params and the model's params"
-                            ),
-                        );
-                        if let Some(h) = hint {
-                            d.hints.push(h);
-                        }
-                        diags.push(d);
-                        return None;
-                    }
-                }
-            }
-            ExprKind::Unary { op, operand } => {
-                let v = self.number(operand, env, diags)?;
-                if *op == ast::UnaryOp::Neg { -v } else { v }
-            }
-            ExprKind::Binary { op, lhs, rhs } => {
-                let a = self.number(lhs, env, diags)?;
-                let b = self.number(rhs, env, diags)?;
-                match op {
-                    Add => a + b,
-                    Sub => a - b,
-                    Mul => a * b,
-                    Div => a / b,
-                    Pow => a.powf(b),
-                }
-            }
-            ExprKind::Call { func, .. } => {
-                diags.push(Diagnostic::error(
-                    e.span,
-                    format!("`{}` is not allowed in an index or loop bound", func.text),
-                ));
-                return None;
-            }
-        })
+    fn declared(&self, name: &str) -> Option<(Span, &'static str)> {
+        self.params.params.get(name).map(|p| (p.span, "a param"))
+    }
+
+    fn note_used(&mut self, name: &str) {
+        if let Some((&key, _)) = self.params.params.get_key_value(name) {
+            self.params.used.insert(key);
+        }
     }
 }
 
-/// Reads the files `file` imports, recursively, each once: the libraries, in an order
-/// where every file comes after those it imports, and the errors found.
-pub(crate) fn load_imports(
-    file: &SourceFile,
-    loader: Option<&mut dyn SourceLoader>,
-) -> (Vec<SourceFile>, Vec<Diagnostic>) {
-    let mut libraries = Vec::new();
-    let mut diags = Vec::new();
-    let mut loader = loader;
-    collect_imports(
-        file,
-        FileId::MAIN,
-        &mut loader,
-        &mut vec![FileId::MAIN],
-        &mut HashSet::default(),
-        &mut libraries,
-        &mut diags,
-    );
-    (libraries, diags)
-}
-
-/// Expands the file (its imported `libraries` read by [`load_imports`]); returns the flat
-/// model and the `--set` overrides that are left for the compiler (those of component
-/// params, `instance.param`, are used up here).
+/// Expands the file (its imported `libraries` read by [`crate::imports`]) with its
+/// top-level params already evaluated; returns the flat model and the overrides of
+/// component params (`instance.param`) it could not place. Errors go to `diags`; the
+/// expansion goes on past them, so that lowering reports the rest of the file's errors.
 pub(crate) fn elaborate<'a>(
     file: &'a SourceFile,
     libraries: &'a [SourceFile],
     options: &'a CompileOptions,
-    diags: Vec<Diagnostic>,
-) -> Result<(Flat<'a>, Vec<Override>), Vec<Diagnostic>> {
+    params: Params<'a>,
+    diags: &mut Vec<Diagnostic>,
+) -> (Flat<'a>, Params<'a>) {
     let mut e = Elaborator {
         components: HashMap::default(),
         defs: Vec::new(),
         flat: Flat::new(),
         sets: HashMap::default(),
-        diags,
+        params,
+        diags: std::mem::take(diags),
         produced: 0,
+        overflowed: false,
+        nesting: 0,
+        checked_loops: HashSet::default(),
+        top: &file.stmts,
     };
     for stmt in &file.stmts {
         e.define_component(stmt);
@@ -368,64 +333,32 @@ pub(crate) fn elaborate<'a>(
             e.define_component(stmt);
         }
     }
-    // `--set instance.param=...` belongs to a component; the rest to the compiler.
-    let mut rest = Vec::new();
+    // `instance.param=...` belongs to a component; the params phase took the rest.
+    let mut placed: Vec<&'a Override> = Vec::new();
     for o in &options.set {
         if o.name.contains('.') {
-            e.sets.insert(o.name.clone(), &o.value);
-        } else {
-            rest.push(o.clone());
+            e.sets.insert(o.name.clone(), o);
+            placed.push(o);
         }
-    }
-    // The model's top-level params, evaluated under the case and overrides, for loop
-    // bounds and indices.
-    let params_only = SourceFile {
-        stmts: file
-            .stmts
-            .iter()
-            .filter(|s| matches!(s.kind, StmtKind::Param { .. } | StmtKind::Case { .. }))
-            .cloned()
-            .collect(),
-    };
-    // Only overrides of declared params: the full compile reports the others in context.
-    let declared: HashSet<&str> = params_only
-        .stmts
-        .iter()
-        .filter_map(|s| match &s.kind {
-            StmtKind::Param { name, .. } => Some(name.text.as_str()),
-            _ => None,
-        })
-        .collect();
-    let param_options = CompileOptions {
-        case: options.case.clone(),
-        set: rest
-            .iter()
-            .filter(|o| declared.contains(o.name.as_str()))
-            .cloned()
-            .collect(),
-        default_name: None,
-    };
-    match compile_flat(&Flat::plain(&params_only), &param_options) {
-        Ok(model) => {
-            for p in &model.params {
-                e.flat.top.insert(p.name.clone(), p.value);
-            }
-        }
-        Err(d) => return Err(d),
     }
     e.expand(&file.stmts, ROOT, false, 0);
-    let mut unused_sets: Vec<&String> = e.sets.keys().collect();
-    unused_sets.sort();
-    for name in unused_sets {
-        e.diags.push(
-            Diagnostic::error_unspanned(format!("--set {name}: no instance has this param"))
-                .with_hint("write --set INSTANCE.PARAM=VALUE for a component param of a `use`"),
-        );
+    for o in placed {
+        if e.sets.contains_key(&o.name) {
+            e.diags.push(
+                Diagnostic::error(
+                    o.value.span,
+                    format!(
+                        "no instance `{}` has a param `{}`",
+                        o.name.rsplit_once('.').map_or("", |p| p.0),
+                        o.name.rsplit_once('.').map_or("", |p| p.1)
+                    ),
+                )
+                .with_hint("set a component param of a `use` as INSTANCE.PARAM"),
+            );
+        }
     }
-    if e.diags.iter().any(Diagnostic::is_error) {
-        return Err(e.diags);
-    }
-    Ok((e.flat, rest))
+    *diags = e.diags;
+    (e.flat, e.params)
 }
 
 pub(crate) fn needs_elaboration(stmts: &[Stmt]) -> bool {
@@ -462,80 +395,6 @@ fn stmt_name(stmt: &Stmt) -> Option<&Ident> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn collect_imports(
-    file: &SourceFile,
-    id: FileId,
-    loader: &mut Option<&mut dyn SourceLoader>,
-    stack: &mut Vec<FileId>,
-    seen: &mut HashSet<FileId>,
-    out: &mut Vec<SourceFile>,
-    diags: &mut Vec<Diagnostic>,
-) {
-    for stmt in &file.stmts {
-        let StmtKind::Import { path } = &stmt.kind else {
-            continue;
-        };
-        let Some(l) = loader.as_deref_mut() else {
-            diags.push(
-                Diagnostic::error(
-                    path.span,
-                    "imports need files: this model was compiled from a string",
-                )
-                .with_hint(
-                    "compile it with a loader (the `qcar` command does) or paste the components in",
-                ),
-            );
-            continue;
-        };
-        let (lib_id, text) = match l.load(&path.node, id) {
-            Ok(x) => x,
-            Err(message) => {
-                diags.push(Diagnostic::error(
-                    path.span,
-                    format!("cannot import \"{}\": {message}", path.node),
-                ));
-                continue;
-            }
-        };
-        if stack.contains(&lib_id) {
-            diags.push(Diagnostic::error(
-                path.span,
-                format!(
-                    "import cycle: \"{}\" imports itself, directly or through others",
-                    path.node
-                ),
-            ));
-            continue;
-        }
-        if !seen.insert(lib_id) {
-            continue; // already imported through another path
-        }
-        let lib = match qcar_syntax::parse(&text, lib_id) {
-            Ok(lib) => lib,
-            Err(d) => {
-                diags.extend(d);
-                continue;
-            }
-        };
-        for s in &lib.stmts {
-            if !matches!(s.kind, StmtKind::Component { .. } | StmtKind::Import { .. }) {
-                diags.push(
-                    Diagnostic::error(
-                        s.span,
-                        "a library holds only `component` and `import` statements",
-                    )
-                    .with_label(path.span, "imported here"),
-                );
-            }
-        }
-        stack.push(lib_id);
-        collect_imports(&lib, lib_id, loader, stack, seen, out, diags);
-        stack.pop();
-        out.push(lib);
-    }
-}
-
 struct ComponentDef<'a> {
     name: &'a Ident,
     params: &'a [ast::ComponentParam],
@@ -548,10 +407,19 @@ struct Elaborator<'a> {
     components: HashMap<&'a str, u32>,
     defs: Vec<ComponentDef<'a>>,
     flat: Flat<'a>,
-    /// `--set instance.param=EXPR`, removed as they are used.
-    sets: HashMap<String, &'a Expr>,
+    /// Overrides `instance.param=EXPR`, removed as they are used.
+    sets: HashMap<String, &'a Override>,
+    params: Params<'a>,
     diags: Vec<Diagnostic>,
     produced: usize,
+    /// The statement limit was reached (reported once, at the `use` or `for` that did it).
+    overflowed: bool,
+    /// How many `for`s and `use`s are being expanded around the current statement.
+    nesting: usize,
+    /// The `for` statements whose variable is checked (by address).
+    checked_loops: HashSet<usize>,
+    /// The file's top-level statements.
+    top: &'a [Stmt],
 }
 
 fn collect_locals<'a>(stmts: &'a [Stmt], out: &mut HashSet<&'a str>) {
@@ -569,7 +437,83 @@ fn collect_locals<'a>(stmts: &'a [Stmt], out: &mut HashSet<&'a str>) {
     }
 }
 
+/// The names a component body declares, with their spans (in loops too).
+fn collect_decls<'a>(stmts: &'a [Stmt], out: &mut Vec<&'a Ident>) {
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Let { name, .. } => out.push(name),
+            StmtKind::For { body, .. } => collect_decls(body, out),
+            _ => {
+                if let Some(n) = decl_name(s) {
+                    out.push(&n.ident);
+                }
+            }
+        }
+    }
+}
+
 impl<'a> Elaborator<'a> {
+    /// A loop variable must not hide a constant or a name of the model or component.
+    fn check_loop_var(&mut self, var: &'a Ident, env: EnvId) {
+        let name = var.text.as_str();
+        if matches!(name, "pi" | "ground") {
+            self.error(
+                var.span,
+                format!("the loop variable `{name}` shadows the built-in `{name}`"),
+            )
+            .hints
+            .push("choose another name, e.g. `i`".into());
+            return;
+        }
+        let mut found: Option<(Span, &'static str)>;
+        if let FrameKind::Instance { instance, .. } =
+            self.flat.frames[instance_frame(&self.flat.frames, env) as usize].kind
+        {
+            let component = self.flat.instances[instance as usize].component;
+            let def = &self.defs[component as usize];
+            let mut decls = Vec::new();
+            collect_decls(def.body, &mut decls);
+            found = decls
+                .iter()
+                .find(|d| d.text == name)
+                .map(|d| (d.span, "a name of the component"))
+                .or_else(|| {
+                    def.ports
+                        .iter()
+                        .find(|p| p.text == name)
+                        .map(|p| (p.span, "a port"))
+                })
+                .or_else(|| {
+                    def.params
+                        .iter()
+                        .find(|p| p.name.text == name)
+                        .map(|p| (p.name.span, "a param"))
+                });
+        } else {
+            let mut decls = Vec::new();
+            collect_decls(self.top, &mut decls);
+            found = decls
+                .iter()
+                .find(|d| d.text == name)
+                .map(|d| (d.span, "a name of the model"));
+            if found.is_none() {
+                found = self.params.params.get(name).map(|p| (p.span, "a param"));
+            }
+        }
+        if let Some((span, what)) = found {
+            let d = self.error(
+                var.span,
+                format!("the loop variable `{name}` shadows {what}"),
+            );
+            d.labels.push(qcar_syntax::Label {
+                span,
+                message: format!("`{name}` declared here"),
+            });
+            d.hints
+                .push("choose another name for the loop variable".into());
+        }
+    }
+
     fn error(&mut self, span: Span, message: impl Into<String>) -> &mut Diagnostic {
         self.diags.push(Diagnostic::error(span, message));
         self.diags.last_mut().unwrap()
@@ -600,6 +544,29 @@ impl<'a> Elaborator<'a> {
         }
         let mut locals = HashSet::default();
         collect_locals(body, &mut locals);
+        // A name of the body that is also a port or a param would hide it.
+        let mut decls = Vec::new();
+        collect_decls(body, &mut decls);
+        for ident in decls {
+            let clash = ports
+                .iter()
+                .map(|p| (p, "a port"))
+                .chain(params.iter().map(|p| (&p.name, "a param")))
+                .find(|(p, _)| p.text == ident.text);
+            if let Some((first, what)) = clash {
+                self.error(ident.span, format!("`{}` is declared twice", ident.text))
+                    .labels
+                    .push(qcar_syntax::Label {
+                        span: first.span,
+                        message: format!("first declared here as {what} of `{}`", name.text),
+                    });
+                self.diags
+                    .last_mut()
+                    .expect("just reported")
+                    .hints
+                    .push("a component's ports, params and the names its body declares need names of their own".into());
+            }
+        }
         self.components.insert(&name.text, self.defs.len() as u32);
         self.defs.push(ComponentDef {
             name,
@@ -617,9 +584,17 @@ impl<'a> Elaborator<'a> {
 
     /// Appends the concrete name a declaration gets in `env` to the names, and returns
     /// its range (`None` if its index failed; the error is reported).
-    fn declare(&mut self, ident: &Ident, index: Option<&Expr>, env: EnvId) -> Option<(u32, u32)> {
+    fn declare(
+        &mut self,
+        ident: &Ident,
+        index: Option<&'a Expr>,
+        env: EnvId,
+    ) -> Option<(u32, u32)> {
         let index = match index {
-            Some(index) => Some(self.flat.index(index, env, &mut self.diags)?),
+            Some(index) => Some(
+                self.flat
+                    .index(index, env, &mut self.params, &mut self.diags)?,
+            ),
             None => None,
         };
         let flat = &mut self.flat;
@@ -655,13 +630,26 @@ impl<'a> Elaborator<'a> {
     fn expand(&mut self, stmts: &'a [Stmt], env: EnvId, in_component: bool, depth: usize) {
         for stmt in stmts {
             if self.produced > MAX_STATEMENTS {
-                self.error(
-                    stmt.span,
-                    format!("the model expands to more than {MAX_STATEMENTS} statements"),
-                );
                 return;
             }
+            let compound = matches!(stmt.kind, StmtKind::For { .. } | StmtKind::Use { .. });
+            if compound {
+                self.nesting += 1;
+            }
             self.expand_one(stmt, env, in_component, depth);
+            if compound {
+                self.nesting -= 1;
+            }
+            // Reported once, at the outermost `for` or `use` whose expansion overflowed.
+            if compound && self.nesting == 0 && self.produced > MAX_STATEMENTS && !self.overflowed {
+                self.overflowed = true;
+                self.error(
+                    stmt.span,
+                    format!("this expands the model to more than {MAX_STATEMENTS} statements"),
+                )
+                .hints
+                .push("check the loop bounds and the components this uses".into());
+            }
         }
     }
 
@@ -719,8 +707,13 @@ impl<'a> Elaborator<'a> {
                 to,
                 body,
             } => {
-                let a = self.flat.index(from, env, &mut self.diags);
-                let b = self.flat.index(to, env, &mut self.diags);
+                if self.checked_loops.insert(std::ptr::from_ref(stmt) as usize) {
+                    self.check_loop_var(var, env);
+                }
+                let a = self
+                    .flat
+                    .index(from, env, &mut self.params, &mut self.diags);
+                let b = self.flat.index(to, env, &mut self.params, &mut self.diags);
                 let (Some(a), Some(b)) = (a, b) else {
                     return;
                 };
@@ -856,7 +849,7 @@ impl<'a> Elaborator<'a> {
         for p in def_params {
             let key = format!("{instance_name}.{}", p.name.text);
             let binding = if let Some(set) = self.sets.remove(&key) {
-                self.bind(set, ROOT)
+                self.bind(&set.value, ROOT)
             } else if let Some(arg) = args.iter().find(|a| a.name.text == p.name.text) {
                 self.bind(&arg.value, env)
             } else if let Some(default) = &p.default {

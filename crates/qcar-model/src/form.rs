@@ -38,7 +38,10 @@ impl LinearForm {
                 terms.push(a[i]);
                 i += 1;
             } else if take_b {
-                terms.push((b[j].0, factor * b[j].1));
+                let c = factor * b[j].1;
+                if c != 0.0 {
+                    terms.push((b[j].0, c));
+                }
                 j += 1;
             } else {
                 let c = a[i].1 + factor * b[j].1;
@@ -73,6 +76,8 @@ mod tests {
         };
         assert_eq!(a.add_scaled(&b, -2.0).terms, vec![(0, 1.0), (1, -2.0)]);
         assert!(a.add_scaled(&a, -1.0).is_zero());
+        // A zero factor adds no zero terms (a lever of ratio 1 is `d = load`).
+        assert_eq!(a.add_scaled(&b, 0.0).terms, a.terms);
         assert_eq!(a.coefficient(2), 3.0);
         assert_eq!(a.coefficient(1), 0.0);
     }

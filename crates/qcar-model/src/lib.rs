@@ -1,28 +1,32 @@
-//! From a parsed `.qcar` file to a compiled [`Model`]: names, units and dimensions,
-//! params/lets/cases/overrides, linear forms, the network graph (petgraph) and the sparse
-//! `M`, `C`, `K` (faer), assembled with the one rule "coefficient * d d^T, d = p - q".
+//! From a parsed `.qcar` file to a compiled [`Model`], in phases, each a module owning one
+//! thing (see docs/architecture.md):
+//! [`imports`] -> [`params`] -> [`elaborate`] -> [`lower`] (elements, outputs, sweep)
+//! -> [`checks`] -> [`assembly`], all evaluating through the one evaluator [`eval`] with
+//! the one unit table [`units`] and the one table of element kinds ([`KINDS`]).
 //!
 //! Pure: takes an AST and options, returns a model or diagnostics. No IO.
 
 mod assembly;
+mod checks;
 mod compile;
 mod elaborate;
 mod eval;
 mod form;
+mod imports;
+mod lower;
 mod model;
-mod network;
+mod params;
 pub mod units;
 
 pub use assembly::assemble;
 pub use compile::{
-    CompileOptions, MAX_POINTS, Override, compile, compile_with_loader, eval_constant,
-    frequency_hz, validate_sweep,
+    CompileOptions, Override, compile, compile_with_loader, eval_constant, frequency_hz,
 };
-pub use elaborate::SourceLoader;
 pub use eval::{Form, Quantity, Value};
 pub use form::LinearForm;
+pub use imports::SourceLoader;
+pub use lower::{MAX_POINTS, validate_sweep};
 pub use model::*;
-pub use network::{Network, NetworkNode};
 pub use qcar_syntax::{Diagnostic, FileId, Severity, Span};
 
 /// Parses and compiles a model held in a string (file id [`FileId::MAIN`]).

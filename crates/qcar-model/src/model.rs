@@ -2,7 +2,6 @@
 //! Everything here is in SI units, frequencies in the sweep in Hz.
 
 use crate::form::LinearForm;
-use crate::network::Network;
 use crate::units::{Dim, Exps};
 use faer::c64;
 use faer::sparse::SparseColMat;
@@ -27,7 +26,6 @@ pub struct Model {
     /// Names of every case the file declares, in order.
     pub case_names: Vec<String>,
     pub matrices: Matrices,
-    pub network: Network,
     pub warnings: Vec<Diagnostic>,
 }
 
@@ -83,15 +81,87 @@ pub enum ElementKind {
     Lever,
 }
 
+/// What an element kind is and needs: the one table of element kinds.
+#[derive(Debug)]
+pub struct KindSpec {
+    pub kind: ElementKind,
+    pub keyword: &'static str,
+    /// The matrix it adds to.
+    pub matrix: MatrixKind,
+    /// The key of its coefficient (what goes into its matrix).
+    pub coefficient: &'static str,
+    /// Its arguments (`k = ...`).
+    pub keys: &'static [&'static str],
+    /// The ones it cannot do without.
+    pub required: &'static [&'static str],
+    /// The coefficient, as messages name it ("a spring's k").
+    pub what: &'static str,
+    /// An example of each key, for hints, in the order of `keys`.
+    pub examples: &'static [&'static str],
+}
+
+/// Every element kind, in the order of [`ElementKind`].
+pub const KINDS: &[KindSpec] = &[
+    KindSpec {
+        kind: ElementKind::Mass,
+        coefficient: "mass",
+        keyword: "mass",
+        matrix: MatrixKind::Mass,
+        keys: &[],
+        required: &[],
+        what: "a mass",
+        examples: &[],
+    },
+    KindSpec {
+        kind: ElementKind::Spring,
+        coefficient: "k",
+        keyword: "spring",
+        matrix: MatrixKind::Stiffness,
+        keys: &["k", "loss"],
+        required: &["k"],
+        what: "a spring's k",
+        examples: &["k = 20 kN/m", "loss = 0.1"],
+    },
+    KindSpec {
+        kind: ElementKind::Damper,
+        coefficient: "c",
+        keyword: "damper",
+        matrix: MatrixKind::Damping,
+        keys: &["c"],
+        required: &["c"],
+        what: "a damper's c",
+        examples: &["c = 2 kN*s/m"],
+    },
+    KindSpec {
+        kind: ElementKind::Inerter,
+        coefficient: "b",
+        keyword: "inerter",
+        matrix: MatrixKind::Mass,
+        keys: &["b"],
+        required: &["b"],
+        what: "an inerter's b",
+        examples: &["b = 50 kg"],
+    },
+    KindSpec {
+        kind: ElementKind::Lever,
+        coefficient: "mass",
+        keyword: "lever",
+        matrix: MatrixKind::Mass,
+        keys: &["ratio", "mass"],
+        required: &["ratio", "mass"],
+        what: "a lever's mass",
+        examples: &["ratio = 3.3", "mass = 0.5 kg"],
+    },
+];
+
 impl ElementKind {
+    /// This kind's row of [`KINDS`].
+    pub fn spec(self) -> &'static KindSpec {
+        &KINDS[self as usize]
+    }
+
     pub fn keyword(self) -> &'static str {
-        match self {
-            ElementKind::Mass => "mass",
-            ElementKind::Spring => "spring",
-            ElementKind::Damper => "damper",
-            ElementKind::Inerter => "inerter",
-            ElementKind::Lever => "lever",
-        }
+        self.spec().keyword
     }
 
     /// Whether the element adds to the mass matrix (a mass, lever or inerter).
@@ -101,11 +171,7 @@ impl ElementKind {
 
     /// Which matrix the element adds to.
     pub fn matrix(self) -> MatrixKind {
-        match self {
-            ElementKind::Mass | ElementKind::Inerter | ElementKind::Lever => MatrixKind::Mass,
-            ElementKind::Damper => MatrixKind::Damping,
-            ElementKind::Spring => MatrixKind::Stiffness,
-        }
+        self.spec().matrix
     }
 }
 
@@ -135,19 +201,22 @@ pub struct Element {
 impl Element {
     /// The dimension of `coefficient`: N/m, N*s/m or kg for a translation.
     pub fn coefficient_dim(&self) -> Exps {
-        coefficient_exps(self.kind, self.form_dim)
+        coefficient_exps(self.kind, self.form_dim).expect("checked when the element was lowered")
     }
 }
 
 /// The dimension an element's coefficient needs when its form has dimension `form_dim`:
-/// `energy * s^t / form_dim^2`, with `t` = 0 (stiffness), 1 (damping) or 2 (mass).
-pub fn coefficient_exps(kind: ElementKind, form_dim: Exps) -> Exps {
+/// `energy * s^t / form_dim^2`, with `t` = 0 (stiffness), 1 (damping) or 2 (mass);
+/// `None` when that is out of range (a form of an absurd dimension).
+pub fn coefficient_exps(kind: ElementKind, form_dim: Exps) -> Option<Exps> {
     let time_power = match kind.matrix() {
         MatrixKind::Stiffness => 0,
         MatrixKind::Damping => 1,
         MatrixKind::Mass => 2,
     };
-    Exps::ENERGY + Exps::TIME.scale(time_power) - form_dim.scale(2)
+    Exps::ENERGY
+        .combine(time_power, Exps::TIME)?
+        .combine(-2, form_dim)
 }
 
 impl Element {
@@ -274,4 +343,19 @@ pub struct Matrices {
     pub mass: SparseColMat<usize, f64>,
     pub damping: SparseColMat<usize, f64>,
     pub stiffness: SparseColMat<usize, c64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_kind_table_is_in_the_order_of_the_kinds() {
+        for (i, spec) in KINDS.iter().enumerate() {
+            assert_eq!(spec.kind as usize, i, "{}", spec.keyword);
+            assert_eq!(spec.keys.len(), spec.examples.len(), "{}", spec.keyword);
+            assert!(spec.required.iter().all(|k| spec.keys.contains(k)));
+            assert!(spec.keys.is_empty() || spec.keys.contains(&spec.coefficient));
+        }
+    }
 }

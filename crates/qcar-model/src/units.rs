@@ -19,9 +19,34 @@ impl Exps {
     pub const FREQUENCY: Exps = Exps([0, 0, -1]);
     /// Energy, kg*m^2/s^2: what `coefficient * d^2` must be, with a stiffness.
     pub const ENERGY: Exps = Exps([1, 2, -2]);
+    /// A rotational inertia, kg*m^2.
+    pub const INERTIA: Exps = Exps([1, 2, 0]);
 
-    pub fn scale(self, n: i8) -> Exps {
-        Exps([self.0[0] * n, self.0[1] * n, self.0[2] * n])
+    /// `self + n * other`, exponent by exponent: the one place exponents are combined.
+    /// `None` when an exponent leaves the range a dimension can hold (|e| <= 127): the
+    /// caller reports "unit power out of range".
+    pub fn combine(self, n: i64, other: Exps) -> Option<Exps> {
+        let mut out = [0i8; 3];
+        for ((o, &a), &b) in out.iter_mut().zip(&self.0).zip(&other.0) {
+            let e = i64::from(a).checked_add(i64::from(b).checked_mul(n)?)?;
+            *o = i8::try_from(e).ok()?;
+        }
+        Some(Exps(out))
+    }
+
+    /// The dimension of a product.
+    pub fn times(self, o: Exps) -> Option<Exps> {
+        self.combine(1, o)
+    }
+
+    /// The dimension of a quotient.
+    pub fn over(self, o: Exps) -> Option<Exps> {
+        self.combine(-1, o)
+    }
+
+    /// The dimension of `self^n`.
+    pub fn pow(self, n: i64) -> Option<Exps> {
+        Exps::NONE.combine(n, self)
     }
 
     /// Half of each exponent, if all are even (for `sqrt`).
@@ -35,7 +60,107 @@ impl Exps {
     pub fn is_none(self) -> bool {
         self == Exps::NONE
     }
+
+    /// What a value of this dimension is, with its SI unit and an example, when it is one
+    /// the language names: ("a stiffness", "N/m", "30 kN/m or 30 N/m").
+    pub fn quantity_name(self) -> Option<&'static DimName> {
+        DIM_NAMES.iter().find(|n| n.exps == self)
+    }
 }
+
+/// A dimension the language has a name for (the one table of them).
+#[derive(Debug)]
+pub struct DimName {
+    pub exps: Exps,
+    /// "a stiffness"
+    pub name: &'static str,
+    /// "N/m"
+    pub unit: &'static str,
+    /// Units to write a value of it in, for hints: `["kN/m", "N/m"]`.
+    pub examples: &'static [&'static str],
+}
+
+/// The dimensions the language names, in messages and hints.
+pub const DIM_NAMES: &[DimName] = &[
+    DimName {
+        exps: Exps([1, 0, -2]),
+        name: "a stiffness",
+        unit: "N/m",
+        examples: &["kN/m", "N/m"],
+    },
+    DimName {
+        exps: Exps([1, 0, -1]),
+        name: "a damping",
+        unit: "N*s/m",
+        examples: &["kN*s/m", "N*s/m"],
+    },
+    DimName {
+        exps: Exps([1, 0, 0]),
+        name: "a mass",
+        unit: "kg",
+        examples: &["kg", "g"],
+    },
+    DimName {
+        exps: Exps([1, 2, 0]),
+        name: "a rotational inertia",
+        unit: "kg*m^2",
+        examples: &["kg*m^2"],
+    },
+    DimName {
+        exps: Exps([1, 2, -2]),
+        name: "a rotational stiffness",
+        unit: "N*m",
+        examples: &["kN*m", "N*m"],
+    },
+    DimName {
+        exps: Exps([1, 2, -1]),
+        name: "a rotational damping",
+        unit: "N*m*s",
+        examples: &["N*m*s"],
+    },
+    DimName {
+        exps: Exps([0, 1, 0]),
+        name: "a length",
+        unit: "m",
+        examples: &["mm", "m"],
+    },
+    DimName {
+        exps: Exps([0, 0, 1]),
+        name: "a time",
+        unit: "s",
+        examples: &["ms", "s"],
+    },
+    DimName {
+        exps: Exps([0, 0, -1]),
+        name: "a frequency",
+        unit: "Hz",
+        examples: &["Hz", "kHz"],
+    },
+    DimName {
+        exps: Exps([1, 1, -2]),
+        name: "a force",
+        unit: "N",
+        examples: &["kN", "N"],
+    },
+    DimName {
+        exps: Exps([0, 1, -1]),
+        name: "a speed",
+        unit: "m/s",
+        examples: &["m/s"],
+    },
+    DimName {
+        exps: Exps([0, 1, -2]),
+        name: "an acceleration",
+        unit: "m/s^2",
+        examples: &["m/s^2"],
+    },
+    DimName {
+        exps: Exps([1, -1, -2]),
+        name: "a pressure",
+        unit: "Pa",
+        examples: &["kPa", "Pa"],
+    },
+];
 
 impl fmt::Display for Exps {
     /// Writes the dimension in the units people use for it: `N/m`, `N*s/m`, `kg*m^2`.
@@ -70,46 +195,6 @@ impl fmt::Display for Exps {
     }
 }
 
-impl std::ops::Add for Exps {
-    type Output = Exps;
-    /// The dimension of a product.
-    fn add(self, o: Exps) -> Exps {
-        Exps([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
-    }
-}
-
-impl std::ops::Sub for Exps {
-    type Output = Exps;
-    /// The dimension of a quotient.
-    fn sub(self, o: Exps) -> Exps {
-        Exps([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
-    }
-}
-
-impl std::ops::Mul for Dim {
-    type Output = Dim;
-    /// The dimension of a product; a free factor counts as a pure number.
-    #[allow(clippy::suspicious_arithmetic_impl)] // exponents add when values multiply
-    fn mul(self, o: Dim) -> Dim {
-        match (self, o) {
-            (Dim::Free, Dim::Free) => Dim::Free,
-            (a, b) => Dim::Known(a.exps() + b.exps()),
-        }
-    }
-}
-
-impl std::ops::Div for Dim {
-    type Output = Dim;
-    /// The dimension of a quotient; a free operand counts as a pure number.
-    #[allow(clippy::suspicious_arithmetic_impl)] // exponents subtract when values divide
-    fn div(self, o: Dim) -> Dim {
-        match (self, o) {
-            (Dim::Free, Dim::Free) => Dim::Free,
-            (a, b) => Dim::Known(a.exps() - b.exps()),
-        }
-    }
-}
-
 /// The dimension of a value: known exponents, or free (a bare number).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
 pub enum Dim {
@@ -133,6 +218,23 @@ impl Dim {
         match self {
             Dim::Free => true,
             Dim::Known(e) => e == required,
+        }
+    }
+
+    /// The dimension of a product; a free factor counts as a pure number. `None`: an
+    /// exponent is out of range.
+    pub fn times(self, o: Dim) -> Option<Dim> {
+        match (self, o) {
+            (Dim::Free, Dim::Free) => Some(Dim::Free),
+            (a, b) => a.exps().times(b.exps()).map(Dim::Known),
+        }
+    }
+
+    /// The dimension of a quotient; a free operand counts as a pure number.
+    pub fn over(self, o: Dim) -> Option<Dim> {
+        match (self, o) {
+            (Dim::Free, Dim::Free) => Some(Dim::Free),
+            (a, b) => a.exps().over(b.exps()).map(Dim::Known),
         }
     }
 
@@ -194,6 +296,7 @@ pub fn lookup_unit(name: &str) -> Option<(f64, Exps)> {
         "Hz" => (1.0, freq),
         "kHz" => (1e3, freq),
         "MHz" => (1e6, freq),
+        "mHz" => (1e-3, freq),
         "rpm" => (1.0 / 60.0, freq),
         "rad" => (1.0, none),
         "deg" => (std::f64::consts::PI / 180.0, none),
@@ -204,8 +307,8 @@ pub fn lookup_unit(name: &str) -> Option<(f64, Exps)> {
 /// Every unit name, for suggestions.
 pub const UNIT_NAMES: &[&str] = &[
     "kg", "g", "mg", "t", "m", "km", "cm", "mm", "um", "s", "ms", "us", "min", "h", "N", "mN",
-    "kN", "MN", "J", "kJ", "W", "kW", "Pa", "kPa", "MPa", "GPa", "Hz", "kHz", "MHz", "rpm", "rad",
-    "deg",
+    "kN", "MN", "J", "kJ", "W", "kW", "Pa", "kPa", "MPa", "GPa", "Hz", "kHz", "MHz", "mHz", "rpm",
+    "rad", "deg",
 ];
 
 #[cfg(test)]
@@ -229,10 +332,47 @@ mod tests {
     #[test]
     fn free_dimension_acts_as_pure_number_in_products() {
         let kn_per_m = Dim::Known(Exps([1, 0, -2]));
-        assert_eq!(Dim::Free * kn_per_m, kn_per_m);
-        assert_eq!(Dim::Free * Dim::Free, Dim::Free);
+        assert_eq!(Dim::Free.times(kn_per_m), Some(kn_per_m));
+        assert_eq!(Dim::Free.times(Dim::Free), Some(Dim::Free));
         assert_eq!(Dim::Free.unify(kn_per_m), Some(kn_per_m));
         assert_eq!(Dim::NONE.unify(kn_per_m), None);
         assert!(Dim::Free.fits(Exps::MASS));
+    }
+}
+
+#[cfg(test)]
+mod range_tests {
+    use super::*;
+
+    #[test]
+    fn exponent_arithmetic_is_checked() {
+        assert_eq!(Exps::MASS.pow(12), Some(Exps([12, 0, 0])));
+        assert_eq!(Exps::MASS.pow(12).unwrap().times(Exps([120, 0, 0])), None);
+        assert_eq!(Exps::LENGTH.pow(8_916_100_448_256), None);
+        assert_eq!(Exps::LENGTH.pow(i64::MIN), None);
+        assert_eq!(Exps([-128, 0, 0]).pow(-1), None);
+        assert_eq!(Exps::NONE.over(Exps([-128, 0, 0])), None);
+    }
+
+    #[test]
+    fn every_named_dimension_is_named_once() {
+        for (i, a) in DIM_NAMES.iter().enumerate() {
+            assert!(
+                DIM_NAMES[i + 1..].iter().all(|b| b.exps != a.exps),
+                "{}",
+                a.name
+            );
+            assert_eq!(a.exps.quantity_name().map(|n| n.name), Some(a.name));
+        }
+        assert_eq!(lookup_unit("mHz"), Some((1e-3, Exps::FREQUENCY)));
+    }
+}
+
+/// The radians in a unit: 1 for `rad` and `deg`, 0 for every other. Carried by
+/// arithmetic (see [`crate::Quantity::angle`]) and ignored by dimension checks.
+pub fn angle_power(name: &str) -> i64 {
+    match name {
+        "rad" | "deg" => 1,
+        _ => 0,
     }
 }

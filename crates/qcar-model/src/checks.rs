@@ -1,78 +1,159 @@
-//! The network graph: coordinates (and ground) as nodes, elements as edges. Used to find
-//! coordinates that no spring ties to ground or to an input (rigid-body motion).
+//! Checks on the lowered network: coordinates that no spring ties to ground or an input
+//! (a warning: rigid-body motion), coordinates whose motion nothing determines (an error:
+//! a singular pencil), params nothing uses, a model without inputs or outputs.
+//!
+//! Architecture invariant: checks read the lowered coordinates and elements and only
+//! report; they never change the model or evaluate an expression.
 
 use crate::model::{CoordKind, Coordinate, Element, ElementKind};
-use petgraph::graph::{NodeIndex, UnGraph};
-use petgraph::visit::Dfs;
+use qcar_syntax::{Diagnostic, Span};
 
-/// A node of the network: a coordinate (index into `Model::coords`) or ground.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NetworkNode {
-    Ground,
-    Coord(usize),
-}
-
-/// The element graph. Node `0` is ground, node `i + 1` is coordinate `i`; each edge carries
-/// the index of the element that joins its ends. An element acting on a combination of
-/// several coordinates joins all of them (and ground if it is grounded).
-#[derive(Debug, Clone)]
-pub struct Network {
-    pub graph: UnGraph<NetworkNode, usize>,
-}
-
-impl Network {
-    pub fn build(coords: &[Coordinate], elements: &[Element], grounded: &[bool]) -> Network {
-        let mut graph = UnGraph::with_capacity(coords.len() + 1, elements.len());
-        graph.add_node(NetworkNode::Ground);
-        for i in 0..coords.len() {
-            graph.add_node(NetworkNode::Coord(i));
+/// Coordinates that no chain of springs connects to ground or to a prescribed
+/// coordinate: their static position is undetermined (a rigid-body mode of `K`).
+/// `grounded[e]`: element `e` also holds against ground (a one-terminal or grounded
+/// element, a lever).
+///
+/// Union-find over the springs, ground as node `n`: an element acting on a combination of
+/// several coordinates joins all of them, and ground too when its coefficients do not sum
+/// to zero (its `d` changes under a rigid translation of every coordinate).
+pub(crate) fn floating_coordinates(
+    coords: &[Coordinate],
+    elements: &[Element],
+    grounded: &[bool],
+) -> Vec<usize> {
+    let n = coords.len();
+    let mut parent: Vec<usize> = (0..=n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
         }
-        for (e, element) in elements.iter().enumerate() {
-            let mut ends: Vec<NodeIndex> = element
-                .form
-                .terms
-                .iter()
-                .map(|&(i, _)| NodeIndex::new(i + 1))
-                .collect();
-            // An element whose `d` changes under a rigid translation of every coordinate
-            // (its coefficients do not sum to zero) also holds against ground.
-            let sum: f64 = element.form.terms.iter().map(|&(_, c)| c).sum();
-            let size: f64 = element.form.terms.iter().map(|&(_, c)| c.abs()).sum();
-            if grounded[e] || sum.abs() > 1e-12 * size {
-                ends.push(NodeIndex::new(0));
-            }
-            for pair in ends.windows(2) {
-                graph.add_edge(pair[0], pair[1], e);
-            }
-        }
-        Network { graph }
+        i
     }
+    let join = |parent: &mut Vec<usize>, a: usize, b: usize| {
+        let (a, b) = (root(parent, a), root(parent, b));
+        if a != b {
+            parent[a.min(b)] = a.max(b);
+        }
+    };
+    // Ground and the inputs are anchors: join them all to node `n`.
+    for (i, c) in coords.iter().enumerate() {
+        if c.kind == CoordKind::Input {
+            join(&mut parent, i, n);
+        }
+    }
+    for (e, element) in elements.iter().enumerate() {
+        if element.kind != ElementKind::Spring {
+            continue;
+        }
+        let terms = &element.form.terms;
+        let sum: f64 = terms.iter().map(|&(_, c)| c).sum();
+        let size: f64 = terms.iter().map(|&(_, c)| c.abs()).sum();
+        let to_ground = grounded[e] || sum.abs() > 1e-12 * size;
+        let mut ends = terms.iter().map(|&(i, _)| i).chain(to_ground.then_some(n));
+        if let Some(first) = ends.next() {
+            for other in ends {
+                join(&mut parent, first, other);
+            }
+        }
+    }
+    let anchor = root(&mut parent, n);
+    (0..n).filter(|&i| root(&mut parent, i) != anchor).collect()
+}
 
-    /// Coordinates that no chain of springs connects to ground or to a prescribed
-    /// coordinate: their static position is undetermined (a rigid-body mode of `K`).
-    pub fn floating_coordinates(&self, coords: &[Coordinate], elements: &[Element]) -> Vec<usize> {
-        let stiff = petgraph::visit::EdgeFiltered::from_fn(&self.graph, |edge| {
-            elements[*edge.weight()].kind == ElementKind::Spring
-        });
-        let mut anchored = vec![false; coords.len()];
-        let mut starts = vec![NodeIndex::new(0)];
-        starts.extend(
-            coords
-                .iter()
-                .enumerate()
-                .filter(|(_, c)| c.kind == CoordKind::Input)
-                .map(|(i, _)| NodeIndex::new(i + 1)),
+/// The warning for floating coordinates (see [`floating_coordinates`]).
+pub(crate) fn floating_warning(coords: &[Coordinate], floating: &[usize]) -> Option<Diagnostic> {
+    let first = *floating.first()?;
+    let names: Vec<String> = floating
+        .iter()
+        .map(|&i| format!("`{}`", coords[i].name))
+        .collect();
+    let mut d = Diagnostic::warning(
+        coords[first].span,
+        format!(
+            "{} {} no spring path to ground or an input: rigid-body motion (K is singular at 0 Hz)",
+            names.join(", "),
+            if floating.len() == 1 { "has" } else { "have" }
+        ),
+    );
+    for &i in floating.iter().skip(1).take(8) {
+        d = d.with_label(coords[i].span, "also floating");
+    }
+    Some(d.with_hint("tie the coordinate to ground or an input with a spring, or expect an infinite response at 0 Hz"))
+}
+
+/// Warnings for a model with nothing to excite it or nothing to observe.
+pub(crate) fn io_warnings(model_span: Span, inputs: usize, outputs: usize) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    if inputs == 0 {
+        out.push(
+            Diagnostic::warning(
+                model_span,
+                "the model has no inputs: there is nothing to excite it",
+            )
+            .with_hint(
+                "declare a base motion with `input NAME` or a force with `force NAME at FORM`",
+            ),
         );
-        for start in starts {
-            let mut dfs = Dfs::new(&stiff, start);
-            while let Some(node) = dfs.next(&stiff) {
-                if let NetworkNode::Coord(i) = self.graph[node] {
-                    anchored[i] = true;
-                }
-            }
-        }
-        (0..coords.len()).filter(|&i| !anchored[i]).collect()
     }
+    if outputs == 0 {
+        out.push(
+            Diagnostic::warning(
+                model_span,
+                "the model has no outputs: frequency responses will be empty",
+            )
+            .with_hint("add e.g. `output T = body`"),
+        );
+    }
+    out
+}
+
+/// One error per dangling coordinate and per group of coordinates that move with
+/// nothing resisting, at the line that declared the (first) coordinate.
+pub(crate) fn undetermined_errors(
+    coords: &[Coordinate],
+    found: &[Undetermined],
+) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    const NAMED: usize = 4;
+    for u in found {
+        let d = match u {
+            Undetermined::Dangling(i) => Diagnostic::error(
+                coords[*i].span,
+                format!(
+                    "no element acts on `{}`: its motion is undetermined at every frequency (the network's equations are singular)",
+                    coords[*i].name
+                ),
+            )
+            .with_hint("connect it with a spring (or another element), or remove it"),
+            Undetermined::Group(group) => {
+                let mut names: Vec<String> = group
+                    .iter()
+                    .take(NAMED)
+                    .map(|&i| format!("`{}`", coords[i].name))
+                    .collect();
+                if group.len() > NAMED {
+                    names.push(format!("{} more", group.len() - NAMED));
+                }
+                let list = match names.len() {
+                    1 => names[0].clone(),
+                    n => format!("{} and {}", names[..n - 1].join(", "), names[n - 1]),
+                };
+                let mut d = Diagnostic::error(
+                    coords[group[0]].span,
+                    format!(
+                        "{list} can move with no mass, damper or spring resisting: det(s^2 M + s C + K) is zero at every s, so no response, pole or zero exists"
+                    ),
+                );
+                for &i in group.iter().skip(1).take(NAMED - 1) {
+                    d = d.with_label(coords[i].span, "also free to move");
+                }
+                d.with_hint("tie these coordinates to ground, an input or a mass with a spring, give one of them a mass, or remove them")
+            }
+        };
+        out.push(d);
+    }
+    out
 }
 
 /// Free coordinates whose motion no equation determines: the network's pencil
