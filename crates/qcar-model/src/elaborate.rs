@@ -28,7 +28,11 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 /// Components nested deeper than this are refused (a component that uses itself).
 const MAX_DEPTH: usize = 64;
 /// Statements one elaboration may produce at most (a loop bound gone wrong).
+#[cfg(not(test))]
 const MAX_STATEMENTS: usize = 20_000_000;
+/// Small in unit tests, so that a test can reach it.
+#[cfg(test)]
+const MAX_STATEMENTS: usize = 10_000;
 
 /// An environment: an index into [`Flat`]'s frames.
 pub(crate) type EnvId = u32;
@@ -47,6 +51,9 @@ pub(crate) struct Flat<'a> {
     names: String,
     /// How many bindings there are (their ids are `0..bindings`).
     pub bindings: u32,
+    /// Names (and instance prefixes, ending in `.`) that an elaboration error left
+    /// undeclared: lowering does not report them again as unknown.
+    dropped: Vec<String>,
 }
 
 /// A core statement of the elaborated model.
@@ -112,7 +119,16 @@ impl<'a> Flat<'a> {
             locals: Vec::new(),
             names: String::new(),
             bindings: 0,
+            dropped: Vec::new(),
         }
+    }
+
+    /// Whether `name` would have been declared but for an error already reported.
+    pub fn is_dropped(&self, name: &str) -> bool {
+        let base = split_index(name).map_or(name, |(b, _)| b);
+        self.dropped
+            .iter()
+            .any(|d| name.starts_with(d.as_str()) && d.ends_with('.') || base == d)
     }
 
     /// The file as it is: every statement at the top level, named as written. For a file
@@ -453,6 +469,52 @@ fn collect_decls<'a>(stmts: &'a [Stmt], out: &mut Vec<&'a Ident>) {
 }
 
 impl<'a> Elaborator<'a> {
+    /// Records that instance `name` (in `env`) is not expanded: its names are dropped.
+    fn drop_instance(&mut self, name: &'a DeclName, env: EnvId) {
+        let index = name.index.as_deref();
+        let mut scratch = Vec::new();
+        let index = match index {
+            Some(e) => match self.flat.index(e, env, &mut self.params, &mut scratch) {
+                Some(i) => Some(i),
+                None => return,
+            },
+            None => None,
+        };
+        let mut text = String::from(self.prefix_in(env));
+        text.push_str(&name.ident.text);
+        if let Some(i) = index {
+            push_index(&mut text, i);
+        }
+        text.push('.');
+        self.flat.dropped.push(text);
+    }
+
+    /// Records that the statements of a loop `body` are not expanded.
+    fn drop_body(&mut self, body: &'a [Stmt], env: EnvId) {
+        let mut decls = Vec::new();
+        collect_decls(body, &mut decls);
+        for s in body {
+            if let StmtKind::Use { name, .. } = &s.kind {
+                let mut text = String::from(self.prefix_in(env));
+                text.push_str(&name.ident.text);
+                text.push('.');
+                self.flat.dropped.push(text);
+            }
+        }
+        let prefix = self.prefix_in(env).to_string();
+        for d in decls {
+            self.flat.dropped.push(format!("{prefix}{}", d.text));
+        }
+    }
+
+    /// The prefix names declared in `env` get.
+    fn prefix_in(&self, env: EnvId) -> &str {
+        match self.flat.frames[instance_frame(&self.flat.frames, env) as usize].kind {
+            FrameKind::Instance { instance, .. } => &self.flat.instances[instance as usize].prefix,
+            _ => "",
+        }
+    }
+
     /// A loop variable must not hide a constant or a name of the model or component.
     fn check_loop_var(&mut self, var: &'a Ident, env: EnvId) {
         let name = var.text.as_str();
@@ -715,6 +777,7 @@ impl<'a> Elaborator<'a> {
                     .index(from, env, &mut self.params, &mut self.diags);
                 let b = self.flat.index(to, env, &mut self.params, &mut self.diags);
                 let (Some(a), Some(b)) = (a, b) else {
+                    self.drop_body(body, env);
                     return;
                 };
                 if b >= a && (b - a) as usize > MAX_STATEMENTS {
@@ -775,6 +838,7 @@ impl<'a> Elaborator<'a> {
             return;
         }
         let Some(&index) = self.components.get(component.text.as_str()) else {
+            self.drop_instance(name, env);
             let names: Vec<&str> = self.components.keys().copied().collect();
             let hint = suggest(&component.text, names.iter().copied())
                 .map(|s| format!("did you mean `{s}`?"));

@@ -247,7 +247,7 @@ pub(crate) fn eval_whole<'a, S: Scope<'a> + ?Sized>(
 /// A number as people read it: shortest round-trip form, in exponent notation when it is
 /// very large or small (`1e308`, not 309 digits).
 pub(crate) fn short(v: f64) -> String {
-    if v != 0.0 && (v.abs() >= 1e15 || v.abs() < 1e-6) {
+    if v != 0.0 && (v.abs() >= 1e12 || v.abs() < 1e-6) {
         format!("{v:e}")
     } else {
         format!("{v}")

@@ -34,3 +34,6 @@ pub fn compile_str(source: &str, options: &CompileOptions) -> Result<Model, Vec<
     let file = qcar_syntax::parse(source, FileId::MAIN)?;
     compile(&file, options)
 }
+
+#[cfg(test)]
+mod tests;

@@ -784,6 +784,7 @@ impl<'a> Scope<'a> for Compiler<'a> {
                         })
                     });
                 }
+                _ if self.flat.is_dropped(&text) => return None,
                 _ => {
                     let mut d = Diagnostic::error(span, format!("unknown name `{text}`"));
                     let names = self.symbols.keys().chain(["ground", "pi"]);

@@ -62,6 +62,9 @@ impl<'a> Compiler<'a> {
                     if let Some(&e) = element_of.get(name) {
                         return Some(OutputKind::Force { element: e });
                     }
+                    if self.symbols.get(name).is_none() && self.flat.is_dropped(name) {
+                        return None;
+                    }
                     let mut d = match self.symbols.get(name) {
                         Some(sym) => Diagnostic::error(
                             arg.span,

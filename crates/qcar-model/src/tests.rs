@@ -1,0 +1,220 @@
+//! Tests of the rules that cross phases: overrides and their origin, angular
+//! frequencies, the statement limit, zero terms, checked unit powers.
+
+use crate::{CompileOptions, Override, compile_str, eval_constant, frequency_hz};
+use qcar_syntax::{Diagnostic, FileId};
+
+const BASE: &str = "param ks = 22 kN/m\nparam beta = 100\nparam m = 2 kg\ninput road\n\
+    mass body = m\nspring s (road, body) k = ks * beta / 100\noutput x = body\n";
+
+fn with_set(source: &str, sets: &[(&str, &str)]) -> Result<crate::Model, Vec<Diagnostic>> {
+    let set = sets
+        .iter()
+        .map(|(name, value)| Override {
+            name: name.to_string(),
+            value: qcar_syntax::parse_expr(value, FileId::COMMAND_LINE).expect("parses"),
+        })
+        .collect();
+    let options = CompileOptions {
+        set,
+        ..CompileOptions::default()
+    };
+    compile_str(source, &options)
+}
+
+fn the_error(result: Result<crate::Model, Vec<Diagnostic>>) -> Diagnostic {
+    let diags = result.expect_err("refused");
+    let errors: Vec<_> = diags.into_iter().filter(Diagnostic::is_error).collect();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    errors.into_iter().next().unwrap()
+}
+
+#[test]
+fn a_bare_number_for_a_dimensioned_param_is_refused_at_the_override() {
+    let d = the_error(with_set(BASE, &[("ks", "30")]));
+    assert_eq!(
+        d.message,
+        "`ks` is a stiffness (N/m): a bare number has no unit"
+    );
+    assert_eq!(d.hints, ["write 30 kN/m or 30 N/m"]);
+    let span = d.span.expect("located at the override");
+    assert_eq!(span.file, FileId::COMMAND_LINE);
+    assert_eq!((span.start, span.end), (0, 2));
+    // The library names no flag.
+    assert!(!d.message.contains("--"));
+}
+
+#[test]
+fn zero_is_zero_in_every_unit_and_units_are_accepted() {
+    let model = with_set(BASE, &[("ks", "30 kN/m"), ("beta", "50")]).expect("compiles");
+    let s = model.elements.iter().find(|e| e.name == "s").unwrap();
+    assert_eq!(s.coefficient, 15_000.0);
+    let p = model.param("ks").unwrap();
+    assert_eq!(
+        (p.value, p.source),
+        (30_000.0, crate::ValueSource::CommandLine)
+    );
+    let zero = with_set(
+        "param c0 = 1 kN*s/m\ninput road\nmass body = 1 kg\nspring s (road, body) k = 1 kN/m\n\
+         damper d (road, body) c = c0\noutput x = body\n",
+        &[("c0", "0")],
+    )
+    .expect("0 is zero in every unit");
+    assert_eq!(zero.param("c0").unwrap().value, 0.0);
+}
+
+#[test]
+fn a_unit_on_a_dimensionless_param_or_a_wrong_dimension_is_refused_at_the_override() {
+    let d = the_error(with_set(BASE, &[("beta", "3 kg")]));
+    assert_eq!(
+        d.message,
+        "`beta` is a bare number, but this value is in kg"
+    );
+    assert_eq!(d.span.map(|s| s.file), Some(FileId::COMMAND_LINE));
+    let d = the_error(with_set(BASE, &[("m", "2 N/m")]));
+    assert_eq!(d.message, "`m` is in kg (a mass), but this value is in N/m");
+    assert_eq!(
+        d.span.map(|s| (s.file, s.start, s.end)),
+        Some((FileId::COMMAND_LINE, 0, 5))
+    );
+    let d = the_error(with_set(BASE, &[("body", "1 kg")]));
+    assert_eq!(
+        d.message,
+        "an override can only set params; `body` is a coordinate"
+    );
+    assert_eq!(d.span.map(|s| s.file), Some(FileId::COMMAND_LINE));
+}
+
+#[test]
+fn a_case_may_not_change_a_bare_param_into_a_dimension() {
+    let d = the_error(compile_str(
+        &format!("{BASE}case heavy {{ beta = 2 kg }}\n"),
+        &CompileOptions::default(),
+    ));
+    assert_eq!(
+        d.message,
+        "`beta` is in 1 (dimensionless), but case `heavy` sets it in kg"
+    );
+    assert_eq!(
+        d.span.map(|s| s.file),
+        Some(FileId::MAIN),
+        "reported at the case"
+    );
+}
+
+#[test]
+fn rad_per_s_is_an_angular_frequency_where_a_frequency_is_expected() {
+    let q = eval_constant(
+        &qcar_syntax::parse_expr("62.83rad/s", FileId::COMMAND_LINE).unwrap(),
+        "the value",
+    )
+    .unwrap();
+    assert!((frequency_hz(&q).unwrap() - 10.0).abs() < 1e-3);
+    let hz = eval_constant(
+        &qcar_syntax::parse_expr("10 Hz", FileId::COMMAND_LINE).unwrap(),
+        "the value",
+    )
+    .unwrap();
+    assert_eq!(frequency_hz(&hz), Ok(10.0));
+    let mhz = eval_constant(
+        &qcar_syntax::parse_expr("500 mHz", FileId::COMMAND_LINE).unwrap(),
+        "the value",
+    )
+    .unwrap();
+    assert_eq!(frequency_hz(&mhz), Ok(0.5));
+    let model = compile_str(
+        &format!("{BASE}sweep 62.83 rad/s .. 6283 rad/s, 3 points\n"),
+        &CompileOptions::default(),
+    )
+    .unwrap();
+    assert!((model.sweep.from_hz - 10.0).abs() < 1e-3, "{}", model.sweep);
+    assert!((model.sweep.to_hz - 1000.0).abs() < 0.1, "{}", model.sweep);
+}
+
+#[test]
+fn hz_stays_one_per_second_and_rad_per_s_too_outside_frequencies() {
+    let model = compile_str(
+        "param f0 = 1 Hz\nparam w = 10 rad/s\ninput road\nmass body = 2 kg\n\
+         spring s (road, body) k = body_k\nlet body_k = 2 kg * (2*pi*f0)^2\n\
+         spring t (road, body) k = 2 kg * w^2\noutput x = body\n",
+        &CompileOptions::default(),
+    )
+    .unwrap();
+    let k = |n: &str| {
+        model
+            .elements
+            .iter()
+            .find(|e| e.name == n)
+            .unwrap()
+            .coefficient
+    };
+    assert!((k("s") - 2.0 * (2.0 * std::f64::consts::PI).powi(2)).abs() < 1e-9);
+    assert_eq!(k("t"), 200.0);
+}
+
+#[test]
+fn a_lever_of_ratio_one_keeps_no_zero_term() {
+    let model = compile_str(
+        "input base\nmass load = 1 kg\nspring s (base, load) k = 1 kN/m\n\
+         lever l (base, load) ratio = 1, mass = 0.5 kg\noutput x = load\n",
+        &CompileOptions::default(),
+    )
+    .unwrap();
+    let l = model.elements.iter().find(|e| e.name == "l").unwrap();
+    assert_eq!(l.form.terms, [(model.coord_index("load").unwrap(), 1.0)]);
+}
+
+#[test]
+fn the_statement_limit_is_reported_at_the_loop_that_overflows() {
+    // The limit is 10,000 statements in unit tests (20M in the program).
+    let source = "input road\nmass body = 1 kg\nspring s (road, body) k = 1 kN/m\noutput x = body\n\
+        for i in 1 .. 200 {\n  for j in 1 .. 200 {\n    node n[1000 * i + j]\n  }\n}\nnode after\n";
+    let errors: Vec<_> = compile_str(source, &CompileOptions::default())
+        .expect_err("too large")
+        .into_iter()
+        .filter(Diagnostic::is_error)
+        .collect();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(
+        errors[0].message.contains("more than 10000 statements"),
+        "{}",
+        errors[0].message
+    );
+    let line = qcar_syntax::line_col(source, errors[0].span.unwrap().start as usize).0;
+    assert_eq!(line, 5, "at the outer `for`");
+}
+
+#[test]
+fn a_unit_power_beyond_range_is_refused_whatever_the_parser_gives() {
+    for power in [i32::MAX, i32::MIN, 13, -13] {
+        let mut e = qcar_syntax::parse_expr("39.48 N/m", FileId::COMMAND_LINE).unwrap();
+        let qcar_syntax::ast::ExprKind::Number {
+            unit: Some(unit), ..
+        } = &mut e.kind
+        else {
+            panic!("a number with a unit");
+        };
+        unit.node.factors[1].power = power;
+        let d = eval_constant(&e, "the value").expect_err("refused");
+        assert_eq!(d[0].message, "unit power out of range", "{power}");
+    }
+}
+
+#[test]
+fn a_param_in_a_loop_bound_of_a_component_argument_is_used() {
+    let model = compile_str(
+        "param n = 2\ncomponent chain(count) (a) {\n  for i in 1 .. count {\n    spring s[i] (a) k = 1 kN/m\n  }\n}\n\
+         input road\nmass body = 1 kg\nspring s (road, body) k = 1 kN/m\nuse chain c (count = n) (body)\noutput x = body\n",
+        &CompileOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        model
+            .warnings
+            .iter()
+            .all(|w| !w.message.contains("never used")),
+        "{:?}",
+        model.warnings
+    );
+    assert_eq!(model.elements.len(), 4);
+}
