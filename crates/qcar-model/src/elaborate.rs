@@ -880,6 +880,7 @@ impl<'a> Elaborator<'a> {
                 span: def_name.span,
                 message: "defined here".into(),
             });
+            self.flat.dropped.push(format!("{instance_name}."));
             return;
         }
         for arg in args {
