@@ -1,4 +1,7 @@
 //! Sparse assembly of `M`, `C`, `K`: every element adds `coefficient * d d^T`.
+//!
+//! Architecture invariant: the one rule `coefficient * d d^T`; no element kind is special
+//! here beyond the matrix the kind table gives it.
 
 use crate::model::{Element, Matrices, MatrixKind};
 use faer::c64;

@@ -1,5 +1,5 @@
-//! Elaboration: `import`, `component`/`use` and `for` expanded into the flat list of core
-//! statements that [`crate::compile`] lowers.
+//! Elaboration: `component`/`use` and `for` (and the components of imported libraries)
+//! expanded into the flat list of core statements that [`crate::lower`] lowers.
 //!
 //! Every declared name gets its concrete text: `m[i]` in a loop becomes `m[1]`, `m[2]`,
 //! ...; inside an instance `tire` of a component, its own names become `tire.m[1]`.
@@ -7,15 +7,21 @@
 //! the source tree and at an *environment*: a chain of frames holding the loop variables'
 //! values and the component instance, whose params and ports are bound to expressions in
 //! the environment of its `use`. The compiler resolves names through that chain as it
-//! evaluates ([`Flat::lookup`], [`Flat::write_name`]): a loop variable is a number, a
+//! evaluates ([`Flat::lookup`], [`Flat::write_base`]): a loop variable is a number, a
 //! param or port is its bound expression, a name the component declares gets the
 //! instance prefix, and any other name is the model's top level (so `ground`, `pi` and
 //! the model's params stay visible). A 100,000-segment loop so costs one small frame per
 //! iteration and one name per declaration, not a copy of its expressions.
 //!
-//! Loop bounds and indices are whole numbers computed from literals, loop variables,
-//! component params and the model's top-level params (under the case and `--set`).
-//! Spans are the source's, so a diagnostic in a library points into the library's file.
+//! Loop bounds and indices are evaluated by the one evaluator ([`crate::eval`]) in a
+//! params-only scope ([`BoundScope`]): literals, loop variables, component params and the
+//! model's top-level params, already evaluated under the case and the overrides
+//! ([`crate::params`]). They must be whole and dimensionless. Spans are the source's, so a
+//! diagnostic in a library points into the library's file. Errors do not stop the
+//! expansion; what they leave undeclared is recorded ([`Flat::is_dropped`]).
+//!
+//! Architecture invariant: elaboration expands; it evaluates nothing but bounds and
+//! indices, never an element's value or a let.
 
 use crate::compile::{CompileOptions, Override};
 use crate::eval::{self, Quantity, Scope, Value};

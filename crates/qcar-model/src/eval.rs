@@ -7,6 +7,9 @@
 //! loop variables and component arguments, lowering knows every declaration. Numbers,
 //! units, arithmetic, functions, the dimension rules and the finiteness of every value are
 //! the same for all of them.
+//!
+//! Architecture invariant: the only place an expression is evaluated; it knows no phase,
+//! only the [`Scope`] it is given.
 
 use crate::elaborate::EnvId;
 use crate::form::LinearForm;

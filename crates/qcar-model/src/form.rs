@@ -1,4 +1,7 @@
 //! Linear forms over the model's coordinates: `alpha*body - (alpha-1)*base`.
+//!
+//! Architecture invariant: no operation leaves a zero term (a lever of ratio 1 is
+//! `d = load`, never `load + 0*base`).
 
 /// A sparse linear combination `sum c_i x_i`, terms sorted by coordinate index with no
 /// repeats and no zero coefficients.

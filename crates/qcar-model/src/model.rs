@@ -1,5 +1,8 @@
 //! The compiled model: coordinates, elements, inputs, outputs and the assembled matrices.
-//! Everything here is in SI units, frequencies in the sweep in Hz.
+//! Everything here is in SI units, frequencies in the sweep in Hz. Also the one table of
+//! element kinds ([`KINDS`]).
+//!
+//! Architecture invariant: data and the facts of the language about it; no evaluation.
 
 use crate::form::LinearForm;
 use crate::units::{Dim, Exps};

@@ -1,4 +1,8 @@
-//! Physical dimensions and the unit table.
+//! Physical dimensions, the unit table (the one of the program: the CLI reads its
+//! quantities through [`crate::eval_constant`]) and the names of dimensions.
+//!
+//! Architecture invariant: no other module combines exponents ([`Exps::combine`] is the one
+//! checked place) or lists units or dimension names.
 //!
 //! A dimension is a vector of integer exponents over mass, length and time. Angles are
 //! dimensionless (`rad`), so a rotational coordinate has dimension 1 and its inertia
