@@ -165,7 +165,7 @@ fn cases_and_overrides_change_exactly_the_params_they_name() {
     let set = compile_model(
         "models/paper/antiresonant_5dof.qcar",
         Some("fig10"),
-        &[("ms", "500"), ("mis", "50 g")],
+        &[("ms", "500 kg"), ("mis", "50 g")],
     );
     for p in &base.params {
         let in_case = fig10.param(&p.name).unwrap();
@@ -422,7 +422,7 @@ fn tune_places_zeros_and_poles_at_the_closed_forms() {
         Ok(compile_model(
             path,
             Some("fig10"),
-            &[("mis", &format!("{v:e}"))],
+            &[("mis", &format!("{v:e} kg"))],
         ))
     };
     let tuned = tune(build, 0.5, None, 150.0, zero).unwrap();

@@ -218,3 +218,25 @@ fn a_param_in_a_loop_bound_of_a_component_argument_is_used() {
     );
     assert_eq!(model.elements.len(), 4);
 }
+
+#[test]
+fn an_si_value_handed_back_with_si_unit_is_the_same_quantity() {
+    for (text, exps) in [
+        ("30 kN/m", crate::units::Exps([1, 0, -2])),
+        ("2 kN*s/m", crate::units::Exps([1, 0, -1])),
+        ("3 kg*m^2", crate::units::Exps::INERTIA),
+    ] {
+        let q = eval_constant(
+            &qcar_syntax::parse_expr(text, FileId::COMMAND_LINE).unwrap(),
+            "v",
+        )
+        .unwrap();
+        let back = format!("{:e} {}", q.value, crate::units::si_unit(exps));
+        let r = eval_constant(
+            &qcar_syntax::parse_expr(&back, FileId::COMMAND_LINE).unwrap(),
+            "v",
+        )
+        .unwrap();
+        assert_eq!((r.value, r.dim), (q.value, q.dim), "{back}");
+    }
+}

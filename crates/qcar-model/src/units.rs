@@ -199,6 +199,21 @@ impl fmt::Display for Exps {
     }
 }
 
+/// The SI unit of a dimension written so that the language reads it back (`kg*s^-2`
+/// for a stiffness, empty for a dimensionless value): for a caller that has an SI value
+/// and must hand it back as an expression (`format!("{v:e} {}", si_unit(e))`).
+pub fn si_unit(e: Exps) -> String {
+    let mut parts = Vec::new();
+    for (p, base) in e.0.iter().zip(["kg", "m", "s"]) {
+        match p {
+            0 => {}
+            1 => parts.push(base.to_string()),
+            p => parts.push(format!("{base}^{p}")),
+        }
+    }
+    parts.join("*")
+}
+
 /// The dimension of a value: known exponents, or free (a bare number).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
 pub enum Dim {
@@ -369,6 +384,8 @@ mod range_tests {
             assert_eq!(a.exps.quantity_name().map(|n| n.name), Some(a.name));
         }
         assert_eq!(lookup_unit("mHz"), Some((1e-3, Exps::FREQUENCY)));
+        assert_eq!(si_unit(Exps([1, 0, -2])), "kg*s^-2");
+        assert_eq!(si_unit(Exps::NONE), "");
     }
 }
 
