@@ -8,7 +8,7 @@
 use super::{Compiler, Decl};
 use crate::eval::{self, Form, Quantity};
 use crate::form::LinearForm;
-use crate::model::{Element, ElementKind, coefficient_exps};
+use crate::model::{Element, ElementKind, KINDS, coefficient_exps};
 use crate::units::{Dim, Exps};
 use qcar_syntax::ast;
 use qcar_syntax::{Diagnostic, Span, suggest};
@@ -109,11 +109,20 @@ impl<'a> Compiler<'a> {
             format!("{what} must be in {need}; this is in {found}"),
         )
         .with_label(expr.span, format!("this is in {found}"));
-        let kind_of = |e: Exps| match e.0 {
-            [1, 0, -2] => Some("a stiffness (a spring's k)"),
-            [1, 0, -1] => Some("a damping coefficient (a damper's c)"),
-            [1, 0, 0] => Some("a mass (an inerter's b or a mass)"),
-            _ => None,
+        // What the value found would be: its dimension's name, and the coefficients of a
+        // translation that have it ("a stiffness (a spring's k)").
+        let kind_of = |e: Exps| {
+            let name = e.quantity_name()?.name;
+            let users: Vec<&str> = KINDS
+                .iter()
+                .filter(|k| coefficient_exps(k.kind, Exps::LENGTH) == Some(e))
+                .map(|k| k.what)
+                .collect();
+            Some(match users.as_slice() {
+                [] => name.to_string(),
+                [one] => format!("{name} ({one})"),
+                [first @ .., last] => format!("{name} ({} or {last})", first.join(", ")),
+            })
         };
         d = match kind_of(found) {
             Some(kind) => d.with_hint(format!("{found} is {kind}; `{key}` here is in {need}")),
