@@ -553,9 +553,7 @@ impl<'a> Compiler<'a> {
                     if let Some(first) = sweep_span {
                         let d = Diagnostic::error(stmt.span, "a model has one `sweep` line")
                             .with_label(first, "first `sweep` line")
-                            .with_hint(
-                                "override the grid on the command line with --from, --to, --points",
-                            );
+                            .with_hint("remove all but one `sweep` line");
                         self.diags.push(d);
                         continue;
                     }
