@@ -324,18 +324,6 @@ impl<'a> Compiler<'a> {
     // ---- evaluation ------------------------------------------------------------------------
 
     fn eval_named(&mut self, name: &'a str, use_span: Span) -> Option<Value> {
-        if let Some(Symbol {
-            decl: Decl::Param,
-            span,
-            ..
-        }) = self.symbols.get(name)
-        {
-            // The first declaration is the param (a second one was refused).
-            return match self.params.params.get(name) {
-                Some(p) if p.span == *span => p.value.flatten().map(Value::Scalar),
-                _ => None,
-            };
-        }
         if let Some(v) = self.cache.get(name) {
             return v.clone();
         }
@@ -479,7 +467,9 @@ impl<'a> Compiler<'a> {
                     name = Some(n.text.clone());
                     description = d.as_ref().map(|d| d.node.clone());
                 }
-                StmtKind::Param { name, .. } | StmtKind::Let { name, .. } => {
+                // Evaluated, and their errors reported, by the params phase.
+                StmtKind::Param { .. } => {}
+                StmtKind::Let { name, .. } => {
                     // Evaluate every one so errors show even where unused.
                     if self
                         .symbols
@@ -800,7 +790,9 @@ impl<'a> Scope<'a> for Compiler<'a> {
             self.params.used.insert(name);
         }
         match decl {
-            Decl::Param | Decl::Let(..) | Decl::Point(..) => self.eval_named(name, span),
+            // Evaluated before elaboration; the params phase reported its errors.
+            Decl::Param => self.params.value(name).flatten().map(Value::Scalar),
+            Decl::Let(..) | Decl::Point(..) => self.eval_named(name, span),
             Decl::Coord(i) => {
                 let dim = self.coord_dim(i);
                 Some(Value::Form(Form {
