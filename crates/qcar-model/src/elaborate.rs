@@ -346,6 +346,7 @@ pub(crate) fn elaborate<'a>(
         nesting: 0,
         checked_loops: HashSet::default(),
         top: &file.stmts,
+        top_names: None,
     };
     for stmt in &file.stmts {
         e.define_component(stmt);
@@ -442,6 +443,8 @@ struct Elaborator<'a> {
     checked_loops: HashSet<usize>,
     /// The file's top-level statements.
     top: &'a [Stmt],
+    /// The names they declare, made when a loop variable is first checked.
+    top_names: Option<HashMap<&'a str, Span>>,
 }
 
 fn collect_locals<'a>(stmts: &'a [Stmt], out: &mut HashSet<&'a str>) {
@@ -558,12 +561,20 @@ impl<'a> Elaborator<'a> {
                         .map(|p| (p.name.span, "a param"))
                 });
         } else {
-            let mut decls = Vec::new();
-            collect_decls(self.top, &mut decls);
-            found = decls
-                .iter()
-                .find(|d| d.text == name)
-                .map(|d| (d.span, "a name of the model"));
+            if self.top_names.is_none() {
+                let mut decls = Vec::new();
+                collect_decls(self.top, &mut decls);
+                let mut names = HashMap::default();
+                for d in decls {
+                    names.entry(d.text.as_str()).or_insert(d.span);
+                }
+                self.top_names = Some(names);
+            }
+            found = self
+                .top_names
+                .as_ref()
+                .and_then(|names| names.get(name))
+                .map(|&span| (span, "a name of the model"));
             if found.is_none() {
                 found = self.params.params.get(name).map(|p| (p.span, "a param"));
             }
