@@ -101,7 +101,6 @@ fn set_with_a_unit_is_the_edited_file_and_zero_needs_none() {
 }
 
 #[test]
-#[ignore = "needs the model branch: a bare number is refused for a param with a dimension"]
 fn a_bare_number_for_a_stiffness_is_refused_at_the_set() {
     // Today `--set ks=30` silently means 30 N/m (a 0.002 Hz pole, exit 0).
     let e = refused(&["poles", FOUR, "--set", "ks=30"]);
@@ -186,7 +185,6 @@ fn unknown_names_and_bad_expressions_are_worded_at_their_flag() {
 }
 
 #[test]
-#[ignore = "needs the model branch: override messages name no flag"]
 fn the_library_names_no_flag_the_cli_names_one() {
     for (args, flag) in [
         (&["poles", FOUR, "--set", "ks=3kg"][..], "--set"),
@@ -201,7 +199,6 @@ fn the_library_names_no_flag_the_cli_names_one() {
 }
 
 #[test]
-#[ignore = "needs the model branch: a unit is refused for a dimensionless param"]
 fn a_unit_on_a_bare_number_param_is_refused_at_the_set() {
     // Today the error appears at a spring line of the file.
     let e = refused(&["poles", FIVE, "--set", "beta=3 kg"]);
@@ -335,7 +332,6 @@ fn plot_labels_show_a_ranges_values_with_their_unit() {
 }
 
 #[test]
-#[ignore = "needs the model branch: angular rad/s"]
 fn rad_per_second_on_the_command_line_is_angular() {
     let frf =
         |from: &str, to: &str| ok(&["frf", LEVER, "--from", from, "--to", to, "--points", "3"]);

@@ -276,7 +276,6 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "needs the model branch: angular rad/s"]
     fn rad_per_second_is_angular() {
         assert!((parse_hz("942.477796rad/s").unwrap() - 150.0).abs() < 1e-6);
         assert!((parse_hz("6.283185307179586rad/s").unwrap() - 1.0).abs() < 1e-12);
