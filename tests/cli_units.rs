@@ -124,7 +124,9 @@ fn a_wrong_dimension_is_refused_at_the_flag_that_gave_it() {
     // compare: the flag of the side that gave it.
     let e = refused(&["compare", FOUR, FOUR, "--set-b", "ks=3kg"]);
     assert!(e.starts_with("--set-b ks=3kg: "), "{e}");
-    let e = refused(&["compare", FOUR, FOUR, "--set-a", "ms=2", "--set-a", "ks=2m"]);
+    let e = refused(&[
+        "compare", FOUR, FOUR, "--set-a", "ms=2kg", "--set-a", "ks=2m",
+    ]);
     assert!(e.starts_with("--set-a ks=2m: "), "{e}");
     // A study: the value of the list that is wrong, before any value is analysed.
     let e = refused(&[

@@ -143,8 +143,6 @@ pub enum SyntaxError {
     NonAsciiName { ch: char },
     /// A character that starts no token (`@`, `$`, `é` outside a name).
     UnexpectedCharacter { ch: char },
-    /// A unit's power that does not fit (`N/m^99999999999`).
-    UnitPowerOutOfRange,
     /// A number too large to be finite (`1e999`).
     NumberOutOfRange,
     /// Parentheses, brackets or signs nested past [`crate::MAX_NESTING`].
@@ -178,7 +176,6 @@ impl SyntaxError {
             SyntaxError::UnterminatedString,
             SyntaxError::NonAsciiName { ch: 'ö' },
             SyntaxError::UnexpectedCharacter { ch: '@' },
-            SyntaxError::UnitPowerOutOfRange,
             SyntaxError::NumberOutOfRange,
             SyntaxError::ExpressionTooDeep,
             SyntaxError::TooManyOperators,
@@ -221,7 +218,6 @@ impl SyntaxError {
                     code_point(*ch)
                 )
             }
-            SyntaxError::UnitPowerOutOfRange => "unit power out of range".into(),
             SyntaxError::NumberOutOfRange => "number too large".into(),
             SyntaxError::ExpressionTooDeep => format!(
                 "expression nested more than {} levels deep",
@@ -264,10 +260,6 @@ impl SyntaxError {
             SyntaxError::UnexpectedCharacter { .. } => {
                 "outside strings and comments, a file is ASCII names, numbers and operators".into()
             }
-            SyntaxError::UnitPowerOutOfRange => format!(
-                "a unit's power is a whole number from -{0} to {0}",
-                crate::MAX_UNIT_POWER
-            ),
             SyntaxError::NumberOutOfRange => {
                 "every value must be finite (at most about 1.8e308)".into()
             }

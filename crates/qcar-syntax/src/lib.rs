@@ -18,7 +18,6 @@ pub use diagnostic::{Diagnostic, Diagnostics, Label, Severity, suggest};
 pub use errors::{Expected, SyntaxError};
 pub use keywords::is_keyword;
 pub use parser::{
-    MAX_BLOCK_DEPTH, MAX_NESTING, MAX_OPERATORS, MAX_SYNTAX_ERRORS, MAX_UNIT_POWER, Parsed, parse,
-    parse_expr,
+    MAX_BLOCK_DEPTH, MAX_NESTING, MAX_OPERATORS, MAX_SYNTAX_ERRORS, Parsed, parse, parse_expr,
 };
 pub use span::{FileId, Span, Spanned, line_col};

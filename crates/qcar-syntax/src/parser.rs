@@ -37,9 +37,6 @@ pub const MAX_BLOCK_DEPTH: usize = 64;
 /// At most this many syntax errors are reported for one file.
 pub const MAX_SYNTAX_ERRORS: usize = 50;
 
-/// A unit's written power is at most this in magnitude (`m^2`, `s^-1`).
-pub const MAX_UNIT_POWER: i32 = 1000;
-
 /// What [`parse`] returns: the statements that parsed, and the syntax errors.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Parsed {
@@ -858,13 +855,14 @@ impl<'s> Parser<'s> {
                 digits_end += 1;
             }
             if digits_end > digits_start {
-                power = self.lx.src[end + 1..digits_end]
-                    .parse::<i32>()
-                    .ok()
-                    .filter(|p| p.abs() <= MAX_UNIT_POWER)
-                    .ok_or_else(|| {
-                        self.fail(SyntaxError::UnitPowerOutOfRange, end + 1, digits_end)
-                    })?;
+                // The power as written, saturated to `i32`: whether it is in range is
+                // the model's one rule on unit powers (`qcar_model::units`), not syntax.
+                power = self.lx.src[digits_start..digits_end]
+                    .parse::<i64>()
+                    .map_or(i32::MAX, |p| p.min(i64::from(i32::MAX)) as i32);
+                if digits_start > end + 1 {
+                    power = -power;
+                }
                 end = digits_end;
             }
         }

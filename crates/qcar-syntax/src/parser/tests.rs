@@ -6,8 +6,8 @@
 //! The property: where pest accepts a text, `parse` reports no error and gives exactly
 //! pest's tree, once pest's spans are trimmed of the trailing trivia pest keeps in them
 //! (pest's span of `1  # c` is the whole text; ours is `1`). The only texts pest accepts
-//! and we refuse are values that cannot be represented (`N/m^99999999999`, `1e999`), which
-//! pest's lowering silently changed. Where pest rejects a text, `parse` reports an error
+//! and we refuse are numbers that cannot be represented (`1e999`), which pest's lowering
+//! silently made infinite; a unit power pest made 1 (`N/m^99999999999`) we keep, saturated. Where pest rejects a text, `parse` reports an error
 //! (except for a leading byte order mark, which we accept). `parse` never panics.
 
 use super::{MAX_NESTING, parse, parse_expr};
@@ -22,7 +22,7 @@ const FILE: FileId = FileId(7);
 
 /// Errors the parser reports on text pest accepts: values pest's lowering changed.
 fn is_value_error(message: &str) -> bool {
-    message == "unit power out of range" || message == "number too large"
+    message == "number too large"
 }
 
 /// Errors that mean our limits refused the text: pest is not asked (it would recurse).
@@ -206,6 +206,14 @@ fn trim_stmt(s: &mut Stmt, lx: &Lexer<'_>) {
     }
 }
 
+/// Whether the text has a `^` followed by more digits than an `i32` holds.
+fn has_power_beyond_i32(source: &str) -> bool {
+    source.match_indices('^').any(|(i, _)| {
+        let rest = source[i + 1..].trim_start_matches('-');
+        rest.bytes().take_while(u8::is_ascii_digit).count() >= 10
+    })
+}
+
 /// Checks the property on one text and says whether pest (and so the parser) accepts it.
 fn agrees(source: &str) -> bool {
     let ours = parse(source, FILE);
@@ -214,7 +222,11 @@ fn agrees(source: &str) -> bool {
     }
     match pest(source) {
         Some(pest) => {
-            if ours.errors.is_empty() {
+            if ours.errors.is_empty() && has_power_beyond_i32(source) {
+                // pest's lowering made such a power 1; ours keeps it (saturated) for the
+                // model to refuse. The trees differ there by design.
+                true
+            } else if ours.errors.is_empty() {
                 assert_eq!(
                     ours.file.stmts, pest,
                     "the parser and pest differ on {source:?}"
@@ -1287,11 +1299,23 @@ fn errors_are_capped() {
 }
 
 #[test]
-fn values_that_cannot_be_represented_are_refused() {
+fn numbers_that_cannot_be_represented_are_refused_and_unit_powers_kept_for_the_model() {
+    // A unit power is kept as written, saturated to `i32` (its range is the model's one
+    // rule on unit powers); pest's lowering made this one a power of 1.
     let src = "let k = 39.48 N/m^99999999999";
-    let err = &errors(src)[0];
-    assert_eq!(err.message, "unit power out of range");
-    assert_eq!(at(src, err), "99999999999");
+    assert!(errors(src).is_empty());
+    let parsed = parse(src, FILE);
+    let StmtKind::Let { value, .. } = &parsed.file.stmts[0].kind else {
+        panic!("not a let");
+    };
+    let ExprKind::Number {
+        unit: Some(unit), ..
+    } = &value.kind
+    else {
+        panic!("not a number with a unit");
+    };
+    let powers: Vec<i32> = unit.node.factors.iter().map(|f| f.power).collect();
+    assert_eq!(powers, [1, -i32::MAX]);
     let src = "let k = 1e999 kg";
     assert_eq!(errors(src)[0].message, "number too large");
     assert!(errors("let k = 1 m^1000 / s^-1000").is_empty());
