@@ -102,7 +102,7 @@ fn stmt_exprs(s: &Stmt) -> Vec<&Expr> {
         | StmtKind::Point { form: value, .. } => vec![value],
         StmtKind::Force { at, .. } => vec![at],
         StmtKind::Mass { value, at, .. } => {
-            [Some(value), at.as_ref()].into_iter().flatten().collect()
+            [Some(value), at.as_deref()].into_iter().flatten().collect()
         }
         StmtKind::Element {
             terminals, args, ..

@@ -85,7 +85,8 @@ pub enum StmtKind {
     Mass {
         name: DeclName,
         value: Expr,
-        at: Option<Expr>,
+        /// Boxed: rare, and a statement is as large as its largest form.
+        at: Option<Box<Expr>>,
     },
     /// `point NAME = FORM`
     Point { name: DeclName, form: Expr },
@@ -99,10 +100,12 @@ pub enum StmtKind {
     /// `output NAME = FORM | vel(FORM) | acc(FORM) | force(ELEMENT)`
     Output { name: DeclName, value: Expr },
     /// `sweep FROM .. TO, N points[, log|lin]`
+    /// (Its expressions are boxed: one sweep a file, and a statement is as large as its
+    /// largest form.)
     Sweep {
-        from: Expr,
-        to: Expr,
-        points: Expr,
+        from: Box<Expr>,
+        to: Box<Expr>,
+        points: Box<Expr>,
         spacing: Option<Spanned<Spacing>>,
     },
     /// `case NAME { PARAM = EXPR, ... }`
@@ -126,8 +129,8 @@ pub enum StmtKind {
     /// `for VAR in FROM .. TO { STMTS }`: inclusive; empty when TO < FROM.
     For {
         var: Ident,
-        from: Expr,
-        to: Expr,
+        from: Box<Expr>,
+        to: Box<Expr>,
         body: Vec<Stmt>,
     },
 }

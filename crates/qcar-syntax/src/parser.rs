@@ -57,16 +57,137 @@ impl Parsed {
 
 /// Parses a whole `.qcar` file (a leading UTF-8 byte order mark is skipped; spans stay
 /// offsets into `source`).
+///
+/// A file of [`PARALLEL_PARSE_BYTES`] or more is cut at top-level statement boundaries
+/// and its parts parsed on several threads; the result is exactly the one-thread parse
+/// (see [`parse_in_parts`]).
 pub fn parse(source: &str, file: FileId) -> Parsed {
-    let mut p = Parser::new(source, file);
-    if source.starts_with('\u{feff}') {
-        p.pos = '\u{feff}'.len_utf8();
+    if source.len() >= PARALLEL_PARSE_BYTES
+        && let Some(parsed) = parse_in_parts(source, file)
+    {
+        return parsed;
     }
+    parse_serial(source, file)
+}
+
+/// [`parse`] on one thread.
+pub(crate) fn parse_serial(source: &str, file: FileId) -> Parsed {
+    let mut p = Parser::new(source, file);
+    p.pos = bom_len(source);
     let stmts = p.statements(None);
     Parsed {
         file: SourceFile { stmts },
         errors: p.errors,
     }
+}
+
+fn bom_len(source: &str) -> usize {
+    if source.starts_with('\u{feff}') {
+        '\u{feff}'.len_utf8()
+    } else {
+        0
+    }
+}
+
+/// Files at least this large are parsed in parts on several threads. A generated flat
+/// file of 300,000 statements (10 MB) takes about 0.2 s on one thread, a third of the
+/// whole `qcar` process.
+pub const PARALLEL_PARSE_BYTES: usize = 1 << 20;
+
+/// Parses `source` in parts on the machine's cores, or `None` when it cannot promise the
+/// one-thread result, for the caller to parse it on one thread.
+///
+/// The cuts are line breaks before a line that starts with a statement keyword, not
+/// after a `\` continuation. At such a cut inside no block, parentheses or string, the
+/// parser is in the same state as at the start of a file, so the parts' statements,
+/// concatenated, are the whole file's. A cut anywhere else leaves an error in a part
+/// (a block, a parenthesis or a string that does not close; a stray `}`), and any
+/// error in any part sends the file to the one-thread parse, which reports exactly its
+/// own errors.
+pub(crate) fn parse_in_parts(source: &str, file: FileId) -> Option<Parsed> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
+    let cuts = cut_points(source, threads);
+    if cuts.len() < 3 {
+        return None;
+    }
+    let part = |start: usize, end: usize| -> Option<Vec<Stmt>> {
+        let mut p = Parser::new(&source[..end], file);
+        p.pos = start.max(bom_len(source));
+        let stmts = p.statements(None);
+        p.errors.is_empty().then_some(stmts)
+    };
+    let (first, rest) = std::thread::scope(|scope| {
+        let handles: Vec<_> = cuts[1..]
+            .windows(2)
+            .map(|w| {
+                let (start, end) = (w[0], w[1]);
+                scope.spawn(move || part(start, end))
+            })
+            .collect();
+        // The first part is parsed with the whole file's end in view for its list's
+        // capacity (one statement a line at most), so that it becomes the file's list
+        // and the others are moved onto its end: no second copy of every statement.
+        let mut p = Parser::new(&source[..cuts[1]], file);
+        p.pos = bom_len(source);
+        p.reserve_hint = Some(source.bytes().filter(|&b| b == b'\n').count() + 1);
+        let stmts = p.statements(None);
+        let first = p.errors.is_empty().then_some(stmts);
+        let rest: Vec<Option<Vec<Stmt>>> = handles
+            .into_iter()
+            .map(|h| h.join().ok().flatten())
+            .collect();
+        (first, rest)
+    });
+    let mut stmts = first?;
+    for part in rest {
+        stmts.extend(part?);
+    }
+    Some(Parsed {
+        file: SourceFile { stmts },
+        errors: Vec::new(),
+    })
+}
+
+/// `0`, the cuts, and `source.len()`: up to `parts - 1` cuts near equal shares of the
+/// text (see [`parse_in_parts`] for what a cut is).
+fn cut_points(source: &str, parts: usize) -> Vec<usize> {
+    let b = source.as_bytes();
+    let mut cuts = vec![0];
+    for k in 1..parts {
+        let target = (b.len() / parts * k).max(cuts[cuts.len() - 1]);
+        let next_target = b.len() / parts * (k + 1);
+        let mut i = target;
+        while let Some(offset) = b[i..].iter().position(|&c| c == b'\n') {
+            let nl = i + offset;
+            if nl >= next_target {
+                break;
+            }
+            let before = if nl > 0 && b[nl - 1] == b'\r' {
+                nl - 1
+            } else {
+                nl
+            };
+            let continued = before > 0 && b[before - 1] == b'\\';
+            let line = &b[nl + 1..];
+            let word = line
+                .iter()
+                .position(|c| !c.is_ascii_lowercase())
+                .unwrap_or(line.len());
+            let keyword = std::str::from_utf8(&line[..word])
+                .ok()
+                .and_then(statement_keyword)
+                .is_some()
+                && matches!(line.get(word), Some(b' ' | b'\t'));
+            if !continued && keyword {
+                cuts.push(nl + 1);
+                break;
+            }
+            i = nl + 1;
+        }
+    }
+    cuts.push(b.len());
+    cuts.dedup();
+    cuts
 }
 
 /// Parses a lone expression, as given to `--set NAME=EXPR` on the command line, with the
@@ -123,6 +244,9 @@ struct Parser<'s> {
     stopped: bool,
     /// The file ended inside a block, and that was reported.
     eof_in_block_reported: bool,
+    /// How many statements the top-level list is to have room for, when that is more
+    /// than this parser's text has lines (the first part of a file parsed in parts).
+    reserve_hint: Option<usize>,
 }
 
 impl<'s> Parser<'s> {
@@ -138,6 +262,7 @@ impl<'s> Parser<'s> {
             errors: Vec::new(),
             stopped: false,
             eof_in_block_reported: false,
+            reserve_hint: None,
         }
     }
 
@@ -266,13 +391,13 @@ impl<'s> Parser<'s> {
         // line: reserving that many up front spares a large file the copies (and twice
         // the memory) of growing its statement list. Blocks are small and grow.
         let mut stmts = match open {
-            None => Vec::with_capacity(
+            None => Vec::with_capacity(self.reserve_hint.take().unwrap_or_else(|| {
                 self.lx.b[self.pos..]
                     .iter()
                     .filter(|&&b| b == b'\n')
                     .count()
-                    + 1,
-            ),
+                    + 1
+            })),
             Some(_) => Vec::new(),
         };
         loop {
@@ -431,7 +556,11 @@ impl<'s> Parser<'s> {
                 } else {
                     None
                 };
-                StmtKind::Mass { name, value, at }
+                StmtKind::Mass {
+                    name,
+                    value,
+                    at: at.map(Box::new),
+                }
             }
             StmtKeyword::Point => {
                 let name = self.decl_name()?;
@@ -491,9 +620,9 @@ impl<'s> Parser<'s> {
                     None
                 };
                 StmtKind::Sweep {
-                    from,
-                    to,
-                    points,
+                    from: Box::new(from),
+                    to: Box::new(to),
+                    points: Box::new(points),
                     spacing,
                 }
             }
@@ -552,8 +681,8 @@ impl<'s> Parser<'s> {
                 let body = self.block()?;
                 StmtKind::For {
                     var,
-                    from,
-                    to,
+                    from: Box::new(from),
+                    to: Box::new(to),
                     body,
                 }
             }

@@ -70,11 +70,33 @@ struct Symbol<'a> {
 /// The declared names. Names that end in an index (`tire.m[3]`, made by loops) are kept
 /// by base and index, in vectors, so that a loop's 100,000 names cost no hashing of
 /// their own and are found, as `m[i - 1]` is evaluated, without formatting the index.
+///
+/// Names that end in decimal digits (`m123`, what generated flat files write) are kept the
+/// same way, by the base before the digits (in their own map: `m123` is not `m[123]`), so
+/// a flat file's 300,000 distinct names are not 300,000 entries of a hash table, each
+/// lookup a cache miss.
 #[derive(Default)]
 struct Symbols<'a> {
     list: Vec<Symbol<'a>>,
     plain: HashMap<&'a str, u32>,
     indexed: HashMap<&'a str, IndexRun>,
+    numbered: HashMap<&'a str, IndexRun>,
+}
+
+/// A name that ends in decimal digits without a leading zero (`m123`, `s0`), as the base
+/// before them and their number: the one way to write that number, so the split is
+/// one-to-one. `m007`, `x` and `12` are not split.
+fn split_number(name: &str) -> Option<(&str, i64)> {
+    let b = name.as_bytes();
+    let digits = b.iter().rev().take_while(|c| c.is_ascii_digit()).count();
+    if digits == 0 || digits == b.len() || digits > 15 {
+        return None;
+    }
+    let start = b.len() - digits;
+    if b[start] == b'0' && digits > 1 {
+        return None;
+    }
+    Some((&name[..start], name[start..].parse().ok()?))
 }
 
 /// The symbols `base[i]` of one base: a dense run from `first`, and any others.
@@ -124,8 +146,11 @@ impl<'a> Symbols<'a> {
     }
 
     fn id(&self, name: &str) -> Option<u32> {
-        match crate::elaborate::split_index(name) {
-            Some((base, i)) => self.indexed.get(base)?.get(i),
+        if let Some((base, i)) = crate::elaborate::split_index(name) {
+            return self.indexed.get(base)?.get(i);
+        }
+        match split_number(name) {
+            Some((base, i)) => self.numbered.get(base)?.get(i),
             None => self.plain.get(name).copied(),
         }
     }
@@ -138,7 +163,7 @@ impl<'a> Symbols<'a> {
     fn get_parts(&self, base: &str, index: Option<i64>) -> Option<&Symbol<'a>> {
         let id = match index {
             Some(i) => self.indexed.get(base)?.get(i)?,
-            None => *self.plain.get(base)?,
+            None => self.id(base)?,
         };
         Some(&self.list[id as usize])
     }
@@ -155,11 +180,12 @@ impl<'a> Symbols<'a> {
     fn insert(&mut self, name: &'a str, decl: Decl<'a>, span: Span) {
         let id = self.list.len() as u32;
         self.list.push(Symbol { name, decl, span });
-        match crate::elaborate::split_index(name) {
-            Some((base, i)) => self.indexed.entry(base).or_default().insert(i, id),
-            None => {
-                self.plain.insert(name, id);
-            }
+        if let Some((base, i)) = crate::elaborate::split_index(name) {
+            self.indexed.entry(base).or_default().insert(i, id);
+        } else if let Some((base, i)) = split_number(name) {
+            self.numbered.entry(base).or_default().insert(i, id);
+        } else {
+            self.plain.insert(name, id);
         }
     }
 }
@@ -489,7 +515,8 @@ impl<'a> Compiler<'a> {
                     }
                 }
                 StmtKind::Mass { value, at, .. } => {
-                    if let Some(element) = self.mass(decl_name, value, at.as_ref(), stmt.span, env)
+                    if let Some(element) =
+                        self.mass(decl_name, value, at.as_deref(), stmt.span, env)
                     {
                         elements.push(element);
                         grounded.push(true);
@@ -1049,6 +1076,38 @@ mod tests {
             assert_eq!(text, format!("s[{i}]"));
             assert_eq!(crate::elaborate::split_index(&text), Some(("s", i)));
         }
+    }
+
+    #[test]
+    fn numbered_names_are_kept_by_base_and_number_and_stay_distinct() {
+        assert_eq!(split_number("m123"), Some(("m", 123)));
+        assert_eq!(split_number("tire.s0"), Some(("tire.s", 0)));
+        for n in ["m007", "m00", "x", "12", "m", "m1234567890123456"] {
+            assert_eq!(split_number(n), None, "{n}");
+        }
+        // `m1`, `m01`, `m[1]` and `m` are four names.
+        let names = ["m1", "m01", "m[1]", "m", "m2", "m0", "k10", "m1000000"];
+        let mut symbols = Symbols::default();
+        for n in names {
+            symbols.insert(n, Decl::Element, Span::default());
+        }
+        for n in names {
+            assert_eq!(symbols.get(n).map(|s| s.name), Some(n));
+        }
+        for n in ["m3", "m001", "m[2]", "k1", "m10", "m999999"] {
+            assert!(symbols.get(n).is_none(), "{n}");
+        }
+        assert_eq!(symbols.get_parts("m1", None).map(|s| s.name), Some("m1"));
+        // A flat file's numbered chain compiles as its loop twin does.
+        let flat = crate::compile_str(
+            "input road\nmass m1 = 1 kg\nmass m2 = 1 kg\nmass m01 = 2 kg\nspring s1 (road, m1) k = 1 kN/m\nspring s2 (m1, m2) k = 1 kN/m\nspring s3 (m2, m01) k = 1 kN/m\noutput x = m2",
+            &CompileOptions::default(),
+        )
+        .unwrap();
+        let names: Vec<&str> = flat.coords.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["m1", "m2", "m01", "road"]);
+        let m01 = flat.matrices.mass.to_dense();
+        assert_eq!((m01[(2, 2)], m01[(0, 0)]), (2.0, 1.0));
     }
 
     #[test]

@@ -117,7 +117,11 @@ impl Lower {
                 let name = self.decl_name(next())?;
                 let value = self.expr(next())?;
                 let at = inner.next().map(|p| self.expr(p)).transpose()?;
-                StmtKind::Mass { name, value, at }
+                StmtKind::Mass {
+                    name,
+                    value,
+                    at: at.map(Box::new),
+                }
             }
             Rule::point_stmt => StmtKind::Point {
                 name: self.decl_name(next())?,
@@ -168,9 +172,9 @@ impl Lower {
                     Spanned::new(spacing, span)
                 });
                 StmtKind::Sweep {
-                    from,
-                    to,
-                    points,
+                    from: Box::new(from),
+                    to: Box::new(to),
+                    points: Box::new(points),
                     spacing,
                 }
             }
@@ -232,8 +236,8 @@ impl Lower {
                 let body = self.block(next())?;
                 StmtKind::For {
                     var,
-                    from,
-                    to,
+                    from: Box::new(from),
+                    to: Box::new(to),
                     body,
                 }
             }

@@ -10,7 +10,7 @@
 //! silently made infinite; a unit power pest made 1 (`N/m^99999999999`) we keep, saturated. Where pest rejects a text, `parse` reports an error
 //! (except for a leading byte order mark, which we accept). `parse` never panics.
 
-use super::{MAX_NESTING, parse, parse_expr};
+use super::{MAX_NESTING, PARALLEL_PARSE_BYTES, parse, parse_expr, parse_in_parts, parse_serial};
 use crate::ast::*;
 use crate::lexer::Lexer;
 use crate::oracle::parse_with_pest;
@@ -1379,4 +1379,55 @@ fn random_text_never_panics_and_every_error_is_located_on_the_text() {
         }
         let _ = parse_expr(&text, FILE);
     }
+}
+
+/// A large file's lines: `n` masses and springs, flat.
+fn flat_lines(n: usize) -> Vec<String> {
+    let mut lines = vec!["param k = 1 kN/m".to_string(), "input road".to_string()];
+    for i in 0..n {
+        lines.push(format!("mass m{i} = 0.5 kg   # a comment"));
+        lines.push(format!("spring s{i} (road, m{i}) k = 2 * k, loss = 0.1"));
+    }
+    lines
+}
+
+#[test]
+fn a_large_file_parsed_in_parts_is_the_one_thread_parse() {
+    // Flat: the parts path is taken (on a machine with one core it is not, and `parse` is
+    // still the one-thread parse).
+    let text = flat_lines(20_000).join("\n") + "\n";
+    assert!(text.len() >= PARALLEL_PARSE_BYTES);
+    let serial = parse_serial(&text, FILE);
+    assert!(serial.errors.is_empty());
+    if std::thread::available_parallelism().is_ok_and(|n| n.get() > 1) {
+        let parts = parse_in_parts(&text, FILE).expect("a flat file is cut");
+        assert_eq!(parts, serial);
+    }
+    assert_eq!(parse(&text, FILE), serial);
+    // With `\r\n` line breaks and a byte order mark.
+    let text = format!("\u{feff}{}\r\n", flat_lines(20_000).join("\r\n"));
+    assert_eq!(parse(&text, FILE), parse_serial(&text, FILE));
+}
+
+#[test]
+fn a_cut_inside_a_block_a_continuation_or_an_error_gives_the_one_thread_parse() {
+    // Every line inside one `for` block, with keywords at column 0: every cut is inside
+    // the block, each part has an error, and the file goes to the one-thread parse.
+    let lines = flat_lines(20_000);
+    let text = format!("for i in 1 .. 2 {{\n{}\n}}\n", lines[2..].join("\n"));
+    assert_eq!(parse_in_parts(&text, FILE), None);
+    let serial = parse_serial(&text, FILE);
+    assert!(serial.errors.is_empty());
+    assert_eq!(parse(&text, FILE), serial);
+    // Every line continued with `\`: the text is one long statement (an error), the same
+    // errors as on one thread.
+    let text = lines.join(" \\\n") + "\n";
+    assert_eq!(parse(&text, FILE), parse_serial(&text, FILE));
+    // A syntax error in the middle of a large file: exactly the one-thread errors.
+    let mut lines = flat_lines(20_000);
+    lines[20_000] = "spring broken (road, m1) k = ".to_string();
+    let text = lines.join("\n");
+    let serial = parse_serial(&text, FILE);
+    assert_eq!(serial.errors.len(), 1);
+    assert_eq!(parse(&text, FILE), serial);
 }
