@@ -424,3 +424,45 @@ fn a_component_param_takes_units_in_a_study_and_its_errors_name_the_flag() {
     let e = refused(&["poles", CHAIN, "--set", "N=4", "--set", "tire.nn=3"]);
     assert!(e.starts_with("--set tire.nn=3: "), "{e}");
 }
+
+#[test]
+fn a_param_in_rad_per_second_is_listed_in_rad_per_second_and_sweeps_at_its_hz() {
+    // 62.83 rad/s is 10 Hz: listed as Hz it would read 2 pi times too high.
+    let dir = std::env::temp_dir().join(format!("qcar-rad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("w.qcar");
+    std::fs::write(
+        &path,
+        "param w = 62.83 rad/s\nparam th = 10 deg\ninput road\nmass body = 1 kg\n\
+         spring s (road, body) k = 1 kN/m * th\noutput x = body\nsweep 1 Hz .. w, 3 points, log\n",
+    )
+    .unwrap();
+    let listing = ok(&["check", path.to_str().unwrap()]);
+    let row = |name: &str| {
+        listing
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("no row {name}: {listing}"))
+            .split_whitespace()
+            .skip(1)
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    assert_eq!(row("w"), "62.83 rad/s");
+    assert_eq!(row("th"), "0.174533 rad");
+    let sweep = listing.lines().find(|l| l.starts_with("sweep:")).unwrap();
+    let to_hz: f64 = sweep
+        .split(".. ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (to_hz - 62.83 / std::f64::consts::TAU).abs() < 1e-12,
+        "{sweep}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,7 +1,7 @@
 //! `qcar check`: parse and compile, then list what the model is made of.
 
 use crate::load::load;
-use crate::text::{form, num, quantity, table};
+use crate::text::{form, num, quantity, quantity_with_angle, table};
 use crate::{Failure, ModelArgs};
 use qcar::model::units::Dim;
 use qcar::model::{CoordKind, ElementKind, InputKind, Model, OutputKind, ValueSource};
@@ -135,7 +135,11 @@ pub fn report(model: &Model) -> String {
                     ValueSource::Case => format!("(case {})", model.case.as_deref().unwrap_or("")),
                     ValueSource::CommandLine => "(--set)".into(),
                 };
-                vec![p.name.clone(), quantity(p.value, p.dim), from]
+                vec![
+                    p.name.clone(),
+                    quantity_with_angle(p.value, p.dim, p.angle),
+                    from,
+                ]
             })
             .collect();
         out.push_str(&table(&["name", "value", ""], &rows, 2));
@@ -145,7 +149,7 @@ pub fn report(model: &Model) -> String {
         let rows: Vec<Vec<String>> = model
             .lets
             .iter()
-            .map(|p| vec![p.name.clone(), quantity(p.value, p.dim)])
+            .map(|p| vec![p.name.clone(), quantity_with_angle(p.value, p.dim, p.angle)])
             .collect();
         out.push_str(&table(&["name", "value"], &rows, 2));
     }

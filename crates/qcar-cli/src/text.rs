@@ -126,6 +126,23 @@ pub fn quantity(value: f64, dim: Dim) -> String {
     }
 }
 
+/// [`quantity`] for a value whose unit has radians (`angle`, see
+/// `qcar::model::Quantity::angle`): `62.83 rad/s`, not `62.83 Hz` (which is 2 pi times
+/// more); `0.174533 rad`.
+pub fn quantity_with_angle(value: f64, dim: Dim, angle: i8) -> String {
+    let plain = |d: Dim| match d {
+        Dim::Free => true,
+        Dim::Known(e) => e.is_none(),
+    };
+    match (angle, dim) {
+        (1, Dim::Known(e)) if e == qcar::model::units::Exps::FREQUENCY => {
+            format!("{} rad/s", num(value, 6))
+        }
+        (1, d) if plain(d) => format!("{} rad", num(value, 6)),
+        _ => quantity(value, dim),
+    }
+}
+
 /// A form over the model's coordinates, e.g. `3.3*body - 2.3*base`.
 pub fn form(model: &Model, form: &LinearForm) -> String {
     if form.terms.is_empty() {

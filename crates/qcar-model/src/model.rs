@@ -336,6 +336,9 @@ pub struct ParamValue {
     pub name: String,
     pub value: f64,
     pub dim: Dim,
+    /// The radians in the value's unit (1 for `62.83 rad/s` or `10 deg`): the value is
+    /// in rad/s, not Hz, or in rad (see `Quantity::angle`).
+    pub angle: i8,
     pub source: ValueSource,
 }
 

@@ -725,6 +725,7 @@ impl<'a> Compiler<'a> {
                     name: n.to_string(),
                     value: q.value,
                     dim: q.dim,
+                    angle: q.angle,
                     source,
                 })
             })
