@@ -14,6 +14,11 @@ pub struct Sources {
 }
 
 impl Sources {
+    /// The paths of the files read (the model and its imports).
+    pub fn paths(&self) -> Vec<std::path::PathBuf> {
+        self.files.iter().map(|(name, _)| name.into()).collect()
+    }
+
     pub fn new(main_name: String, main_text: String) -> Self {
         Sources {
             files: vec![(main_name, main_text)],

@@ -30,8 +30,10 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
         FrfFormat::Table => table(model, &frf, &selected),
     };
     match &args.output_file {
-        Some(path) => std::fs::write(path, text)
-            .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
+        Some(path) => {
+            crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
+            crate::output::write(path, text.as_bytes())?
+        }
         None => crate::emit(&text)?,
     }
     Ok(())

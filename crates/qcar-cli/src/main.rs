@@ -12,6 +12,7 @@ mod frf;
 mod load;
 mod lowest;
 mod matrices;
+mod output;
 mod peaks;
 mod plot;
 mod quantity;
@@ -434,6 +435,14 @@ pub fn emit(text: &str) -> Result<(), Failure> {
 }
 
 fn main() -> ExitCode {
+    // A write past the file-size limit (`ulimit -f`) raises SIGXFSZ, whose default action
+    // kills the process with a temporary output file left behind. With a handler the
+    // write fails with EFBIG instead, and the output writer cleans up and says why.
+    #[cfg(unix)]
+    let _ = signal_hook::flag::register(
+        signal_hook::consts::SIGXFSZ,
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    );
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Check(args) => check::run(args),

@@ -25,8 +25,11 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
             let text =
                 serde_json::to_string_pretty(&json(model)).expect("JSON values serialise") + "\n";
             match &args.output_file {
-                Some(path) => std::fs::write(path, text)
-                    .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?,
+                Some(path) => {
+                    let inputs = loaded.sources.paths();
+                    crate::output::refuse_inputs(std::slice::from_ref(path), &inputs)?;
+                    crate::output::write(path, text.as_bytes())?
+                }
                 None => crate::emit(&text)?,
             }
         }
@@ -35,10 +38,24 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                 .output_file
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(&model.name));
-            for (suffix, text) in mtx_files(model) {
-                let path = PathBuf::from(format!("{}_{suffix}", prefix.display()));
-                std::fs::write(&path, text)
-                    .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", path.display())))?;
+            // The six files appear together or not at all.
+            let files: Vec<(PathBuf, String)> = mtx_files(model)
+                .into_iter()
+                .map(|(suffix, text)| {
+                    (
+                        PathBuf::from(format!("{}_{suffix}", prefix.display())),
+                        text,
+                    )
+                })
+                .collect();
+            let paths: Vec<PathBuf> = files.iter().map(|(p, _)| p.clone()).collect();
+            crate::output::refuse_inputs(&paths, &loaded.sources.paths())?;
+            let set: Vec<(PathBuf, &[u8])> = files
+                .iter()
+                .map(|(p, t)| (p.clone(), t.as_bytes()))
+                .collect();
+            crate::output::write_set(&set)?;
+            for path in &paths {
                 crate::emit(&format!("wrote {}\n", path.display()))?;
             }
         }

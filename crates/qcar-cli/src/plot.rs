@@ -42,6 +42,7 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
     // Every model is read and every value checked before any curve is computed, so a
     // value an override refuses is a usage error at its flag before any work.
     let mut loaded = Vec::with_capacity(args.models.len());
+    let mut inputs = Vec::new();
     for model_ref in &args.models {
         let project = Project::open(
             model_ref,
@@ -49,7 +50,9 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
             &set,
             args.diagnostic_format,
         )?;
-        let model = project.load()?.model;
+        let read = project.load()?;
+        inputs.extend(read.sources.paths());
+        let model = read.model;
         let (o, i) = pick_channel(&model, &args.channel)?;
         // One curve per value of the param, for the models that have it.
         let varied = study
@@ -60,6 +63,7 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         }
         loaded.push((project, model, (o, i), varied));
     }
+    crate::output::refuse_inputs(std::slice::from_ref(&args.output_file), &inputs)?;
     let varied_any = loaded.iter().any(|l| l.3.is_some());
     let mut curves = Vec::new();
     let mut channel_name = String::new();
@@ -166,17 +170,32 @@ pub fn write(figure: &Figure, path: &Path) -> Result<(), Failure> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let result = match ext.as_deref() {
-        Some("svg") => draw(
-            SVGBackend::new(path, figure.size).into_drawing_area(),
-            figure,
-        )
-        .map_err(|e| e.to_string()),
-        Some("png") => draw(
-            BitMapBackend::new(path, figure.size).into_drawing_area(),
-            figure,
-        )
-        .map_err(|e| e.to_string()),
+    // Drawn in memory and written by `output::write` (atomic; errors as sentences).
+    let bytes = match ext.as_deref() {
+        Some("svg") => {
+            let mut svg = String::new();
+            draw(
+                SVGBackend::with_string(&mut svg, figure.size).into_drawing_area(),
+                figure,
+            )
+            .map_err(|e| cannot_draw(path, e))?;
+            svg.into_bytes()
+        }
+        Some("png") => {
+            let (w, h) = figure.size;
+            let mut rgb = vec![0u8; w as usize * h as usize * 3];
+            draw(
+                BitMapBackend::with_buffer(&mut rgb, figure.size).into_drawing_area(),
+                figure,
+            )
+            .map_err(|e| cannot_draw(path, e))?;
+            let image = image::RgbImage::from_raw(w, h, rgb).expect("the buffer fits the size");
+            let mut png = std::io::Cursor::new(Vec::new());
+            image
+                .write_to(&mut png, image::ImageFormat::Png)
+                .map_err(|e| cannot_draw(path, e))?;
+            png.into_inner()
+        }
         _ => {
             return Err(Failure::Usage(format!(
                 "{}: the figure's file must end in .svg or .png",
@@ -184,7 +203,11 @@ pub fn write(figure: &Figure, path: &Path) -> Result<(), Failure> {
             )));
         }
     };
-    result.map_err(|e| Failure::Usage(format!("cannot draw {}: {e}", path.display())))
+    crate::output::write(path, &bytes)
+}
+
+fn cannot_draw(path: &Path, e: impl std::fmt::Display) -> Failure {
+    Failure::Usage(format!("cannot draw {}: {e}", path.display()))
 }
 
 fn register_fonts() {
