@@ -59,9 +59,17 @@ pub fn compile_with_loader(
         return lower(&Flat::plain(file), params, diags, options);
     }
     let (libraries, import_diags) = crate::imports::load_imports(file, loader);
+    let imports_failed = import_diags.iter().any(Diagnostic::is_error);
     let mut diags = diags.into_vec();
     diags.extend(import_diags);
-    let (flat, params) = elaborate::elaborate(file, &libraries, options, params, &mut diags);
+    let (flat, params) = elaborate::elaborate(
+        file,
+        &libraries,
+        options,
+        params,
+        &mut diags,
+        imports_failed,
+    );
     let mut all = Diagnostics::default();
     all.extend(diags);
     lower(&flat, params, all, options)

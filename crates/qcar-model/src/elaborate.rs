@@ -27,7 +27,7 @@ use crate::compile::{CompileOptions, Override};
 use crate::eval::{self, Quantity, Scope, Value};
 use crate::params::Params;
 use crate::units::Dim;
-use qcar_syntax::ast::{self, DeclName, Expr, Ident, Path, SourceFile, Stmt, StmtKind};
+use qcar_syntax::ast::{self, DeclName, Expr, ExprKind, Ident, Path, SourceFile, Stmt, StmtKind};
 use qcar_syntax::{Diagnostic, Span, suggest};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
@@ -333,8 +333,10 @@ pub(crate) fn elaborate<'a>(
     options: &'a CompileOptions,
     params: Params<'a>,
     diags: &mut Vec<Diagnostic>,
+    imports_failed: bool,
 ) -> (Flat<'a>, Params<'a>) {
     let mut e = Elaborator {
+        imports_failed,
         components: HashMap::default(),
         defs: Vec::new(),
         flat: Flat::new(),
@@ -426,6 +428,9 @@ struct ComponentDef<'a> {
 }
 
 struct Elaborator<'a> {
+    /// An import could not be read or parsed: a component not found may be in it, so
+    /// its `use` is dropped without a second error.
+    imports_failed: bool,
     /// Component index by name.
     components: HashMap<&'a str, u32>,
     defs: Vec<ComponentDef<'a>>,
@@ -837,6 +842,32 @@ impl<'a> Elaborator<'a> {
         }
     }
 
+    /// Counts every model name an expression mentions as used (see `instantiate`).
+    fn note_names(&mut self, expr: &Expr) {
+        match &expr.kind {
+            ExprKind::Number { .. } => {}
+            ExprKind::Path(path) => {
+                if let [segment] = path.segments.as_slice()
+                    && let Some((&key, _)) =
+                        self.params.params.get_key_value(segment.name.text.as_str())
+                {
+                    self.params.used.insert(key);
+                }
+                for segment in &path.segments {
+                    if let Some(index) = &segment.index {
+                        self.note_names(index);
+                    }
+                }
+            }
+            ExprKind::Call { args, .. } => args.iter().for_each(|a| self.note_names(a)),
+            ExprKind::Unary { operand, .. } => self.note_names(operand),
+            ExprKind::Binary { lhs, rhs, .. } => {
+                self.note_names(lhs);
+                self.note_names(rhs);
+            }
+        }
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn instantiate(
         &mut self,
@@ -856,6 +887,17 @@ impl<'a> Elaborator<'a> {
         }
         let Some(&index) = self.components.get(component.text.as_str()) else {
             self.drop_instance(name, env);
+            // The arguments name the params they use; without the component they are not
+            // evaluated, and those params must not be reported as never used.
+            for arg in args {
+                self.note_names(&arg.value);
+            }
+            for port in ports {
+                self.note_names(port);
+            }
+            if self.imports_failed {
+                return;
+            }
             let names: Vec<&str> = self.components.keys().copied().collect();
             let hint = suggest(&component.text, names.iter().copied())
                 .map(|s| format!("did you mean `{s}`?"));
