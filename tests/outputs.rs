@@ -271,3 +271,65 @@ fn a_directory_or_a_fifo_as_output_is_refused_with_a_sentence() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Runs `qcar ARGS` in `dir`, killed after 20 s (a read that blocks must fail the test,
+/// not hang it).
+fn qcar_bounded(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_qcar"))
+        .args(args)
+        .current_dir(dir)
+        .env("NO_COLOR", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(20) {
+            child.kill().unwrap();
+            panic!("qcar {} hung", args.join(" "));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().unwrap();
+    (out.status.code(), String::from_utf8(out.stderr).unwrap())
+}
+
+#[test]
+fn only_regular_files_of_bounded_size_are_read_as_models_and_imports() {
+    let dir = scratch("inputs");
+    assert!(
+        Command::new("mkfifo")
+            .arg(dir.join("fifo.qcar"))
+            .status()
+            .unwrap()
+            .success()
+    );
+    std::fs::write(
+        dir.join("imports_fifo.qcar"),
+        "import \"fifo.qcar\"\ninput road\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("imports_zero.qcar"),
+        "import \"/dev/zero\"\ninput road\n",
+    )
+    .unwrap();
+    // A sparse file past the cap: refused from its size, before any byte is read.
+    let big = std::fs::File::create(dir.join("big.qcar")).unwrap();
+    big.set_len((256 << 20) + 1).unwrap();
+    std::fs::create_dir(dir.join("dir.qcar")).unwrap();
+    let cases = [
+        ("fifo.qcar", "not a regular file"),
+        ("imports_fifo.qcar", "not a regular file"),
+        ("imports_zero.qcar", "not a regular file"),
+        ("big.qcar", "larger than 256 MiB"),
+        ("dir.qcar", "it is a directory"),
+    ];
+    for (file, why) in cases {
+        let (code, err) = qcar_bounded(&dir, &["check", file]);
+        assert_eq!(code, Some(2), "{file}: {err}");
+        assert!(err.contains(why), "{file}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -155,8 +155,8 @@ impl Project {
             (Some(a), _) => Some(a),
             (None, b) => b.map(str::to_string),
         };
-        let bytes = std::fs::read(&path)
-            .map_err(|e| Failure::Usage(format!("cannot read {}: {e}", path.display())))?;
+        let bytes = read_source(&path)
+            .map_err(|why| Failure::Usage(format!("cannot read {}: {why}", path.display())))?;
         let text = match String::from_utf8(bytes) {
             Ok(text) => text,
             Err(e) => {
@@ -315,8 +315,9 @@ impl qcar::model::SourceLoader for FileLoader<'_> {
                 return Ok((FileId(i as u32), self.sources.files[i].1.clone()));
             }
         }
-        let text =
-            std::fs::read_to_string(&canonical).map_err(|e| format!("{}: {e}", full.display()))?;
+        let bytes = read_source(&canonical).map_err(|why| format!("{}: {why}", full.display()))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| format!("{}: the file is not valid UTF-8", full.display()))?;
         let id = FileId(self.paths.len() as u32);
         self.paths.push(full.clone());
         self.sources
@@ -369,6 +370,44 @@ fn command_line_error(
         })
         .collect();
     (!lines.is_empty()).then(|| lines.join("\nerror: "))
+}
+
+/// The largest model or library file qcar reads (a generated flat file of a million
+/// elements is about 35 MB).
+pub const MAX_SOURCE_BYTES: u64 = 256 << 20;
+
+/// A model's or a library's bytes: a regular file only (a FIFO would block, a device
+/// such as `/dev/zero` never ends), of at most [`MAX_SOURCE_BYTES`], both checked before
+/// anything is read (and the read itself stops past the cap, should the file grow).
+fn read_source(path: &std::path::Path) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if meta.is_dir() {
+        return Err("it is a directory, not a model file".into());
+    }
+    if !meta.is_file() {
+        return Err(
+            "it is not a regular file (a FIFO, a device or a socket); qcar reads models from files"
+                .into(),
+        );
+    }
+    let too_large = || {
+        format!(
+            "the file is larger than {} MiB, the most a model or library file may be",
+            MAX_SOURCE_BYTES >> 20
+        )
+    };
+    if meta.len() > MAX_SOURCE_BYTES {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_SOURCE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > MAX_SOURCE_BYTES {
+        return Err(too_large());
+    }
+    Ok(bytes)
 }
 
 #[cfg(test)]
