@@ -358,19 +358,8 @@ fn rad_per_second_on_the_command_line_is_angular() {
 }
 
 #[test]
-fn every_frequency_form_of_today_still_works() {
-    let bare = ok(&[
-        "frf", LEVER, "--from", "150", "--to", "200", "--points", "3",
-    ]);
-    for (from, to) in [
-        ("150Hz", "200 Hz"),
-        ("0.15kHz", "0.2kHz"),
-        ("9000rpm", "200Hz"),
-        ("1.5e2", "2e2Hz"),
-    ] {
-        let with_units = ok(&["frf", LEVER, "--from", from, "--to", to, "--points", "3"]);
-        assert_eq!(bare, with_units, "{from} .. {to}");
-    }
+fn every_band_form_of_today_still_works() {
+    // (The single frequencies' forms: tests/studies.rs, frequencies_take_units_or_bare_hz.)
     let band = |b: &str| {
         ok(&[
             "sweep",

@@ -78,6 +78,7 @@ fn frequencies_take_units_or_bare_hz() {
         ("150Hz", "200 Hz"),
         ("0.15kHz", "0.2kHz"),
         ("9000rpm", "200Hz"),
+        ("1.5e2", "2e2Hz"),
     ] {
         let with_units = ok(&["frf", LEVER, "--from", from, "--to", to, "--points", "3"]);
         assert_eq!(bare, with_units, "{from} .. {to}");
