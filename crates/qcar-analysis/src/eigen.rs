@@ -991,22 +991,39 @@ pub fn channel(
     output: &str,
     input: Option<&str>,
 ) -> Result<(usize, usize), EigenError> {
-    let o = model
-        .outputs
+    let outputs: Vec<&str> = model.outputs.iter().map(|x| x.name.as_str()).collect();
+    let inputs: Vec<&str> = model.inputs.iter().map(|x| x.name.as_str()).collect();
+    // `unknown output `x` (did you mean `y`? / the model's outputs: ...)`.
+    let unknown = |what: &str, name: &str, names: &[&str]| {
+        let hint = match qcar_syntax::suggest(name, names.iter().copied()) {
+            Some(s) => format!("did you mean `{s}`?"),
+            None if names.is_empty() => format!("the model has no {what}s"),
+            None => format!("the model's {what}s: {}", qcar_syntax::name_list(names)),
+        };
+        EigenError::UnknownChannel(format!("unknown {what} `{name}` ({hint})"))
+    };
+    let o = outputs
         .iter()
-        .position(|x| x.name == output)
-        .ok_or_else(|| EigenError::UnknownChannel(format!("unknown output `{output}`")))?;
+        .position(|x| *x == output)
+        .ok_or_else(|| unknown("output", output, &outputs))?;
     let i = match input {
-        Some(name) => model
-            .inputs
+        Some(name) => inputs
             .iter()
-            .position(|x| x.name == name)
-            .ok_or_else(|| EigenError::UnknownChannel(format!("unknown input `{name}`")))?,
-        None if model.inputs.len() == 1 => 0,
-        None => {
+            .position(|x| *x == name)
+            .ok_or_else(|| unknown("input", name, &inputs))?,
+        None if inputs.len() == 1 => 0,
+        None if inputs.is_empty() => {
             return Err(EigenError::UnknownChannel(
-                "the model has several inputs: name one with --input".into(),
+                "the model has no inputs, so a channel has nothing to respond to: declare a \
+                 base motion with `input NAME` or a force with `force NAME at FORM`"
+                    .into(),
             ));
+        }
+        None => {
+            return Err(EigenError::UnknownChannel(format!(
+                "the model has several inputs ({}): name one with --input",
+                qcar_syntax::name_list(&inputs)
+            )));
         }
     };
     Ok((o, i))

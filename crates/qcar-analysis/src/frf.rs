@@ -1492,6 +1492,38 @@ impl std::fmt::Debug for SweepOptions<'_> {
     }
 }
 
+/// The largest entry of `Z(w) = K + i w C - w^2 M` that a solve may meet: the
+/// factorisation multiplies two entries (and squares them in magnitudes), so above
+/// `sqrt(f64::MAX)`, about 1.3e154, the products overflow and the responses are NaN.
+pub const ENTRY_LIMIT: f64 = 1.3e154;
+
+/// Which term of `Z(w)` limits the frequencies a model can be evaluated at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Overflowing {
+    /// `w^2 M`: the inertia.
+    Mass,
+    /// `w C`: the damping.
+    Damping,
+}
+
+/// The largest frequency (Hz) at which every entry of `w^2 M` and `w C` stays below
+/// [`ENTRY_LIMIT`], and the term that reaches it first; `None` for a model without mass
+/// or damping, whose `Z` does not grow with frequency.
+pub fn max_frequency_hz(model: &Model) -> Option<(f64, Overflowing)> {
+    let largest = |vals: &[f64]| vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let m = largest(model.matrices.mass.val());
+    let c = largest(model.matrices.damping.val());
+    // w^2 m <= L and w c <= L.
+    let by_mass = (m > 0.0).then(|| (ENTRY_LIMIT / m).sqrt() / TAU);
+    let by_damping = (c > 0.0).then(|| ENTRY_LIMIT / c / TAU);
+    match (by_mass, by_damping) {
+        (Some(a), Some(b)) if b < a => Some((b, Overflowing::Damping)),
+        (Some(a), _) => Some((a, Overflowing::Mass)),
+        (None, Some(b)) => Some((b, Overflowing::Damping)),
+        (None, None) => None,
+    }
+}
+
 /// The sweep over the given frequencies (Hz), across all cores.
 pub fn frequency_response(
     model: &Model,

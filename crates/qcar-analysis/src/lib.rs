@@ -28,9 +28,9 @@ pub use eigen::{
     zero_report, zeros,
 };
 pub use frf::{
-    ACCURACY_TARGET, BAND_FILL_LIMIT, FrequencyResponse, FrfError, Inaccurate, Response,
-    SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem, SweepWorkspace, frequency_response,
-    frequency_response_with, output_row,
+    ACCURACY_TARGET, BAND_FILL_LIMIT, ENTRY_LIMIT, FrequencyResponse, FrfError, Inaccurate,
+    Overflowing, Response, SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem,
+    SweepWorkspace, frequency_response, frequency_response_with, max_frequency_hz, output_row,
 };
 pub use lowest::{ANALYZE_LOWEST, LowestPoles, lowest_modes, lowest_poles};
 pub use peaks::{

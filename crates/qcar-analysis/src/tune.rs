@@ -100,9 +100,15 @@ impl std::fmt::Display for TuneError {
                     (None, false) => Ok(()),
                 }
             }
-            TuneError::NotConverged { value, achieved_hz } => write!(
+            TuneError::NotConverged { value, achieved_hz } if achieved_hz.is_finite() => write!(
                 f,
                 "the search stopped at {value:e} with the root at {achieved_hz} Hz, not close enough"
+            ),
+            TuneError::NotConverged { value, .. } => write!(
+                f,
+                "the search stopped at {value:e}, where the root it followed is gone: the \
+                 number of roots below the target changes there without one crossing it \
+                 (a root turns overdamped, or the model's roots change in number)"
             ),
         }
     }
@@ -157,10 +163,12 @@ pub fn tune(
         if na.abs_diff(nb) <= 1 {
             break;
         }
-        let mid = if geometric {
-            (a * b).sqrt()
-        } else {
-            0.5 * (a + b)
+        // Where the product or the sum overflows: square roots first, halves first.
+        let mid = match (geometric, (a * b).sqrt(), 0.5 * (a + b)) {
+            (true, mid, _) if mid.is_finite() => mid,
+            (true, ..) => a.sqrt() * b.sqrt(),
+            (false, _, mid) if mid.is_finite() => mid,
+            (false, ..) => 0.5 * a + 0.5 * b,
         };
         if mid == a || mid == b {
             break;
@@ -283,10 +291,15 @@ fn find_bracket<K: PartialEq + Copy>(
         let mut prev: Option<(f64, K)> = None;
         for k in 0..SCAN {
             let t = k as f64 / (SCAN - 1) as f64;
-            let v = if log {
-                lo * (hi / lo).powf(t)
-            } else {
-                lo + t * (hi - lo)
+            // Ratios and differences that overflow (1e-300..1e300) are interpolated as
+            // logarithms or as a weighted sum.
+            let v = match (log, hi / lo, hi - lo) {
+                (true, ratio, _) if ratio.is_finite() => lo * ratio.powf(t),
+                (_, _, width) if !log && width.is_finite() => lo + t * width,
+                _ if k == 0 => lo,
+                _ if k + 1 == SCAN => hi,
+                (true, ..) => (lo.ln() + t * (hi.ln() - lo.ln())).exp().clamp(lo, hi),
+                (false, ..) => lo * (1.0 - t) + hi * t,
             };
             let c = class(v)?;
             if let Some(p) = prev
@@ -304,7 +317,8 @@ fn find_bracket<K: PartialEq + Copy>(
         let scale = 2f64.powi(k);
         for (side, value) in [(&mut up, start * scale), (&mut down, start / scale)] {
             let Some(last) = *side else { continue };
-            if value == last.0 {
+            // Past the range of f64 (a start of 1e300 doubled), or no longer changing.
+            if value == last.0 || !value.is_finite() {
                 continue;
             }
             match class(value) {

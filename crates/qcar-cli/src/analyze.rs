@@ -20,7 +20,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             e,
         ));
     }
-    crate::emit(&report(model)?)?;
+    crate::frf::check_reach(model, &model.sweep, &SweepArgs::default())?;
+    crate::console::out(&report(model)?)?;
     if let Some(path) = &args.plot {
         // Every channel of the model, one curve each.
         let mut curves = Vec::new();
@@ -59,7 +60,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             size: (900, 600),
         };
         crate::plot::write(&figure, path)?;
-        eprintln!("wrote {}", path.display());
+        crate::console::err(&format!("wrote {}\n", path.display()));
     }
     Ok(())
 }

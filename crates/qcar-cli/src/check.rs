@@ -8,7 +8,7 @@ use qcar::model::{CoordKind, ElementKind, InputKind, Model, OutputKind, ValueSou
 
 pub fn run(args: &ModelArgs) -> Result<(), Failure> {
     let loaded = load(args)?;
-    crate::emit(&report(&loaded.model))?;
+    crate::console::out(&report(&loaded.model))?;
     Ok(())
 }
 

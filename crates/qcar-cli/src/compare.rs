@@ -26,7 +26,8 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
     let (ma, mb) = (&la.model, &lb.model);
     let (oa, ia) = pick_channel(ma, &args.channel)?;
     let (ob, ib) = pick_channel(mb, &args.channel)?;
-    let sweep = sweep_from_args(ma.sweep, &args.sweep)?;
+    let sweep = sweep_from_args(ma, &args.sweep)?;
+    crate::frf::check_reach(mb, &sweep, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let result = compare_channels((ma, oa, ia), (mb, ob, ib), &grid, args.factor)
         .map_err(|e| Failure::Numerical(e.to_string()))?;
@@ -36,7 +37,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         TableFormat::Json => json(&name_a, &name_b, &channel, &result),
         TableFormat::Table => table(&name_a, &name_b, &channel, &sweep.to_string(), &result),
     };
-    crate::emit(&text)
+    crate::console::out(&text)
 }
 
 fn bands_json(bands: &[Band]) -> serde_json::Value {

@@ -48,13 +48,17 @@ pub fn print_diagnostics(sources: &Sources, diagnostics: &[Diagnostic], format: 
     for d in diagnostics {
         out.push_str(&render(sources, d, format, color));
     }
-    eprint!("{out}");
+    crate::console::err(&out);
 }
 
 /// One diagnostic as text, without colour unless asked.
 pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color: bool) -> String {
     let Some(span) = d.span else {
+        // Without a place in a file: `severity: message` (one line in the short format).
         let mut s = format!("{}: {}\n", d.severity, d.message);
+        if format == DiagnosticFormat::Short {
+            return s;
+        }
         for hint in &d.hints {
             s.push_str(&format!("  hint: {hint}\n"));
         }

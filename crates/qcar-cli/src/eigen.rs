@@ -7,7 +7,7 @@ use crate::text::{num, table};
 use crate::{DiagnosticFormat, EigenArgs, Failure, TableFormat, ZerosArgs};
 use qcar::analysis::{self, Mode, Pole, Zero, ZeroReport};
 use qcar::model::Model;
-use qcar::syntax::Diagnostic;
+use qcar::syntax::{Diagnostic, name_list};
 use std::f64::consts::TAU;
 
 pub fn numerical(e: analysis::EigenError) -> Failure {
@@ -21,22 +21,12 @@ pub fn numerical(e: analysis::EigenError) -> Failure {
 /// that moves freely.
 pub fn singular_diagnostic(model: &Model, coords: &[usize]) -> Option<Diagnostic> {
     let first = *coords.first()?;
-    let names: Vec<String> = coords
-        .iter()
-        .take(5)
-        .map(|&i| format!("`{}`", model.coords[i].name))
-        .collect();
-    let more = if coords.len() > 5 {
-        format!(" and {} more", coords.len() - 5)
-    } else {
-        String::new()
-    };
+    let names = name_list(coords.iter().map(|&i| format!("`{}`", model.coords[i].name)));
     Some(
         Diagnostic::error(
             model.coords[first].span,
             format!(
-                "the network is singular: {}{more} can move with nothing resisting (no mass, damper or spring acts along that motion), so det(s^2 M + s C + K) vanishes for every s and no pole, zero or response exists",
-                names.join(", ")
+                "the network is singular: {names} can move with nothing resisting (no mass, damper or spring acts along that motion), so det(s^2 M + s C + K) vanishes for every s and no pole, zero or response exists",
             ),
         )
         .with_hint(
@@ -63,7 +53,7 @@ pub fn eigen_failure(
 
 fn warn(notes: &[String]) {
     for n in notes {
-        eprintln!("warning: {n}");
+        crate::console::warn(n);
     }
 }
 
@@ -78,8 +68,8 @@ pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
     warn(&report.notes);
     let poles = report.poles;
     match args.format {
-        TableFormat::Json => crate::emit(&pretty(&poles_json(&poles)))?,
-        TableFormat::Table => crate::emit(&poles_table(model, &poles)?)?,
+        TableFormat::Json => crate::console::out(&pretty(&poles_json(&poles)))?,
+        TableFormat::Table => crate::console::out(&poles_table(model, &poles)?)?,
     }
     Ok(())
 }
@@ -110,12 +100,12 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
             };
             doc["cancelled"] = report.cancelled.iter().map(pair).collect::<Vec<_>>().into();
             doc["near_pole"] = report.near_pole.iter().map(pair).collect::<Vec<_>>().into();
-            crate::emit(&pretty(&doc))
+            crate::console::out(&pretty(&doc))
         }
-        TableFormat::Table if identically_zero => crate::emit(&format!(
+        TableFormat::Table if identically_zero => crate::console::out(&format!(
             "{output} does not respond to {input}: the transfer function is identically zero\n"
         )),
-        TableFormat::Table => crate::emit(&format!(
+        TableFormat::Table => crate::console::out(&format!(
             "zeros of {output} / {input}\n{}{}",
             zeros_table(zeros),
             zero_notes(&report, "  ")
@@ -166,8 +156,8 @@ pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
     let modes = analysis::modes(model)
         .map_err(|e| eigen_failure(&loaded, args.model.diagnostic_format, e))?;
     match args.format {
-        TableFormat::Json => crate::emit(&pretty(&modes_json(model, &modes)))?,
-        TableFormat::Table => crate::emit(&modes_table(model, &modes))?,
+        TableFormat::Json => crate::console::out(&pretty(&modes_json(model, &modes)))?,
+        TableFormat::Table => crate::console::out(&modes_table(model, &modes))?,
     }
     Ok(())
 }

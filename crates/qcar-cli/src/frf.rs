@@ -7,14 +7,14 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use qcar::SweepOptions;
 use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
-use qcar::syntax::suggest;
+use qcar::syntax::{name_list, suggest};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
-    let sweep = sweep_from_args(model.sweep, &args.sweep)?;
+    let sweep = sweep_from_args(model, &args.sweep)?;
     check_outputs(model, &args.output)?;
     let frf = compute(model, &sweep)?;
     let selected: Vec<usize> = frf
@@ -34,7 +34,7 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
             crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
             crate::output::write(path, text.as_bytes())?
         }
-        None => crate::emit(&text)?,
+        None => crate::console::out(&text)?,
     }
     Ok(())
 }
@@ -98,10 +98,10 @@ pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failur
         } else {
             String::new()
         };
-        eprintln!(
-            "warning: the dynamic stiffness is singular at {}{more} (an undamped resonance on the grid, or a floating coordinate at 0 Hz); the responses there are NaN",
+        crate::console::warn(&format!(
+            "the dynamic stiffness is singular at {}{more} (an undamped resonance on the grid, or a floating coordinate at 0 Hz); the responses there are NaN",
             list.join(", ")
-        );
+        ));
     }
     if !frf.inaccurate.is_empty() {
         let list: Vec<String> = frf
@@ -120,11 +120,11 @@ pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failur
             .iter()
             .map(|f| f.relative_error)
             .fold(0.0, f64::max);
-        eprintln!(
-            "warning: the responses at {}{more} may be less accurate than {:e} relative (estimated error up to {worst:.1e}): the network is too ill-conditioned there for double precision, even after iterative refinement",
+        crate::console::warn(&format!(
+            "the responses at {}{more} may be less accurate than {:e} relative (estimated error up to {worst:.1e}): the network is too ill-conditioned there for double precision, even after iterative refinement",
             list.join(", "),
             qcar::analysis::ACCURACY_TARGET
-        );
+        ));
     }
     Ok(frf)
 }
@@ -135,7 +135,7 @@ pub fn check_outputs(model: &Model, names: &[String]) -> Result<(), Failure> {
             let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
             let hint = match suggest(name, names.iter().copied()) {
                 Some(s) => format!("did you mean `{s}`?"),
-                None => format!("the model's outputs: {}", names.join(", ")),
+                None => format!("the model's outputs: {}", name_list(&names)),
             };
             return Err(Failure::Usage(format!("unknown output `{name}` ({hint})")));
         }
@@ -143,7 +143,9 @@ pub fn check_outputs(model: &Model, names: &[String]) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn sweep_from_args(mut sweep: Sweep, args: &SweepArgs) -> Result<Sweep, Failure> {
+/// The model's sweep with the command line's changes, checked (see [`check_reach`]).
+pub fn sweep_from_args(model: &Model, args: &SweepArgs) -> Result<Sweep, Failure> {
+    let mut sweep = model.sweep;
     if let Some(f) = args.from {
         sweep.from_hz = f;
     }
@@ -160,7 +162,41 @@ pub fn sweep_from_args(mut sweep: Sweep, args: &SweepArgs) -> Result<Sweep, Fail
         sweep.spacing = Spacing::Log;
     }
     validate_sweep(&sweep).map_err(|m| Failure::Usage(format!("bad sweep: {m}")))?;
+    check_reach(model, &sweep, args)?;
     Ok(sweep)
+}
+
+/// Refuses a sweep that reaches frequencies where the model's dynamic stiffness
+/// `K + i w C - w^2 M` cannot be formed in double precision (its responses would be NaN),
+/// naming the flag (or the model's sweep) that set the highest frequency.
+pub fn check_reach(model: &Model, sweep: &Sweep, args: &SweepArgs) -> Result<(), Failure> {
+    let Some((limit_hz, term)) = qcar::analysis::max_frequency_hz(model) else {
+        return Ok(());
+    };
+    let (top, flag) = if sweep.points == 1 {
+        (sweep.from_hz, args.from.map(|_| "--from"))
+    } else {
+        (sweep.to_hz, args.to.map(|_| "--to"))
+    };
+    if top <= limit_hz {
+        return Ok(());
+    }
+    let origin = match flag {
+        Some(flag) => format!("{flag} {} Hz", num(top, 6)),
+        None => format!("the sweep of {} (up to {} Hz)", model.name, num(top, 6)),
+    };
+    let term = match term {
+        qcar::analysis::Overflowing::Mass => "w^2 M",
+        qcar::analysis::Overflowing::Damping => "w C",
+    };
+    Err(Failure::Usage(format!(
+        "{origin}: above {} Hz the dynamic stiffness of {} overflows double precision \
+         ({term} passes {:e}, and its responses would be NaN); end the sweep at {} Hz or below",
+        num(limit_hz, 3),
+        model.name,
+        qcar::analysis::ENTRY_LIMIT,
+        num(limit_hz, 3)
+    )))
 }
 
 /// The channel a study looks at: `--output` (default: the model's only output) and
@@ -180,18 +216,12 @@ pub fn pick_channel(model: &Model, args: &ChannelArgs) -> Result<(usize, usize),
                 format!(
                     "{} has several outputs ({}): name one with --output",
                     model.name,
-                    names.join(", ")
+                    name_list(&names)
                 )
             }));
         }
     };
-    qcar::analysis::channel(model, output, args.input.as_deref()).map_err(|e| match e {
-        qcar::analysis::EigenError::UnknownChannel(m) => {
-            let inputs: Vec<&str> = model.inputs.iter().map(|i| i.name.as_str()).collect();
-            Failure::Usage(format!("{m} (the model's inputs: {})", inputs.join(", ")))
-        }
-        other => Failure::Numerical(other.to_string()),
-    })
+    qcar::analysis::channel(model, output, args.input.as_deref()).map_err(crate::eigen::numerical)
 }
 
 fn json(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {

@@ -160,13 +160,19 @@ impl Project {
         let text = match String::from_utf8(bytes) {
             Ok(text) => text,
             Err(e) => {
+                // A diagnostic like any other, at the first invalid byte: the text before it
+                // is valid, so in the text shown it is at the same offset, as U+FFFD.
                 let offset = e.utf8_error().valid_up_to();
-                let valid = String::from_utf8_lossy(&e.as_bytes()[..offset]).into_owned();
-                let (line, col) = qcar::syntax::line_col(&valid, offset);
-                return Err(Failure::Usage(format!(
-                    "{}:{line}:{col}: the file is not valid UTF-8 (byte {offset}); save it as UTF-8",
-                    path.display()
-                )));
+                let shown = String::from_utf8_lossy(e.as_bytes()).into_owned();
+                let span = qcar::syntax::Span::new(FileId::MAIN, offset, offset + '\u{FFFD}'.len_utf8());
+                let d = Diagnostic::error(
+                    span,
+                    format!("the file is not valid UTF-8 (byte {offset})"),
+                )
+                .with_hint("save it as UTF-8");
+                let sources = Sources::new(path.display().to_string(), shown);
+                print_diagnostics(&sources, &[d], format);
+                return Err(Failure::Invalid);
             }
         };
         Ok(Project {
@@ -283,7 +289,8 @@ fn command_line(given: &[&Setting]) -> (String, Vec<usize>) {
 /// padded with as many spaces as come before it, gets the spans of its place, which is
 /// what ties an error the library reports at a span there to this override.
 fn parse_at(setting: &Setting, start: usize) -> Result<qcar::syntax::ast::Expr, Failure> {
-    let padded = format!("{:start$}{}", "", setting.value);
+    // By hand: `format!("{:start$}")` panics for a width above 65535 (a long command line).
+    let padded = " ".repeat(start) + &setting.value;
     qcar::syntax::parse_expr(&padded, FileId::COMMAND_LINE).map_err(|d| {
         setting.usage(&format!(
             "{} (in `{}`)",

@@ -38,9 +38,9 @@ pub fn run_poles(args: &EigenArgs, k: usize) -> Result<(), Failure> {
             let mut doc = poles_json(&found.poles);
             doc["lowest"] = k.into();
             doc["method"] = POLES_METHOD.into();
-            crate::emit(&pretty(&doc))
+            crate::console::out(&pretty(&doc))
         }
-        TableFormat::Table => crate::emit(&format!(
+        TableFormat::Table => crate::console::out(&format!(
             "the {} poles of smallest |s| (one of each pair, Im >= 0), by {POLES_METHOD}\n{}",
             found.poles.len(),
             poles_table(model, &found)
@@ -58,9 +58,9 @@ pub fn run_modes(args: &EigenArgs, k: usize) -> Result<(), Failure> {
             let mut doc = modes_json(model, &modes);
             doc["lowest"] = k.into();
             doc["method"] = MODES_METHOD.into();
-            crate::emit(&pretty(&doc))
+            crate::console::out(&pretty(&doc))
         }
-        TableFormat::Table => crate::emit(&format!(
+        TableFormat::Table => crate::console::out(&format!(
             "the {} lowest undamped modes, by {MODES_METHOD}\n{}",
             modes.len(),
             modes_table(model, &modes)

@@ -3,9 +3,13 @@
 //! and Matrix Market files. Exit codes: 0 success, 1 numerical failure, 2 invalid model
 //! or usage.
 
+// Printing goes through `console`: these macros panic when a stream cannot be written.
+#![deny(clippy::print_stdout, clippy::print_stderr)]
+
 mod analyze;
 mod check;
 mod compare;
+mod console;
 mod diagnostics;
 mod eigen;
 mod frf;
@@ -350,7 +354,8 @@ pub struct ModelArgs {
 pub enum DiagnosticFormat {
     /// Source line, caret and hints.
     Rich,
-    /// One `file:line:col: severity: message` line each.
+    /// One `file:line:col: severity: message` line each; a problem with no place in a
+    /// file (a file that cannot be read, an unknown case) is one `severity: message` line.
     Short,
 }
 
@@ -419,21 +424,6 @@ pub enum Failure {
     Numerical(String),
 }
 
-impl From<std::io::Error> for Failure {
-    fn from(e: std::io::Error) -> Self {
-        Failure::Usage(format!("cannot write output: {e}"))
-    }
-}
-
-/// Writes to stdout; a reader that went away (`qcar ... | head`) is not an error.
-pub fn emit(text: &str) -> Result<(), Failure> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
-    }
-}
-
 fn main() -> ExitCode {
     // A write past the file-size limit (`ulimit -f`) raises SIGXFSZ, whose default action
     // kills the process with a temporary output file left behind. With a handler the
@@ -462,11 +452,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Invalid) => ExitCode::from(2),
         Err(Failure::Usage(message)) => {
-            eprintln!("error: {message}");
+            console::err(&format!("error: {message}\n"));
             ExitCode::from(2)
         }
         Err(Failure::Numerical(message)) => {
-            eprintln!("error: {message}");
+            console::err(&format!("error: {message}\n"));
             ExitCode::from(1)
         }
     }

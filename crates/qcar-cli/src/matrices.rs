@@ -30,7 +30,7 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                     crate::output::refuse_inputs(std::slice::from_ref(path), &inputs)?;
                     crate::output::write(path, text.as_bytes())?
                 }
-                None => crate::emit(&text)?,
+                None => crate::console::out(&text)?,
             }
         }
         MatrixFormat::Mtx => {
@@ -56,7 +56,7 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                 .collect();
             crate::output::write_set(&set)?;
             for path in &paths {
-                crate::emit(&format!("wrote {}\n", path.display()))?;
+                crate::console::out(&format!("wrote {}\n", path.display()))?;
             }
         }
     }

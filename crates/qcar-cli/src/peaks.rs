@@ -7,11 +7,12 @@ use crate::text::{num, table};
 use crate::{Failure, PeaksArgs, TableFormat};
 use qcar::analysis::{Extremum, ExtremumKind, channel_extrema};
 use qcar::model::Model;
+use qcar::syntax::name_list;
 
 pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
-    let sweep = sweep_from_args(model.sweep, &args.sweep)?;
+    let sweep = sweep_from_args(model, &args.sweep)?;
     check_outputs(model, &args.output)?;
     if let Some(input) = &args.input
         && !model.inputs.iter().any(|i| &i.name == input)
@@ -19,7 +20,7 @@ pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
         let names: Vec<&str> = model.inputs.iter().map(|i| i.name.as_str()).collect();
         return Err(Failure::Usage(format!(
             "unknown input `{input}` (the model's inputs: {})",
-            names.join(", ")
+            name_list(&names)
         )));
     }
     let grid = sweep.frequencies_hz();
@@ -48,7 +49,7 @@ pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::emit(&text)
+    crate::console::out(&text)
 }
 
 fn label(model: &Model) -> String {

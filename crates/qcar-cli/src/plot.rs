@@ -137,7 +137,7 @@ pub fn curve(
     sweep: &SweepArgs,
     kind: PlotKind,
 ) -> Result<Curve, Failure> {
-    let sweep = sweep_from_args(model.sweep, sweep)?;
+    let sweep = sweep_from_args(model, sweep)?;
     let frequency_hz = sweep.frequencies_hz();
     let frf = qcar::frequency_response(model, &frequency_hz)
         .map_err(|e| Failure::Numerical(e.to_string()))?;

@@ -46,7 +46,7 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     };
     // A value the override refuses is a usage error at `--param`, before any work.
     study.check(&project)?;
-    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
+    let sweep = sweep_from_args(&base, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
     let metrics: Vec<Metric> = if args.metric.is_empty() {
@@ -133,7 +133,7 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::emit(&text)
+    crate::console::out(&text)
 }
 
 #[allow(clippy::too_many_arguments)]

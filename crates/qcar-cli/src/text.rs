@@ -1,6 +1,7 @@
 //! Formatting for people: significant digits, units, forms, aligned tables.
 
 use qcar::model::units::Dim;
+use std::borrow::Cow;
 use qcar::model::{LinearForm, Model};
 
 /// `x` with `sig` significant digits, no trailing zeros, plain notation for ordinary
@@ -167,29 +168,56 @@ pub fn form(model: &Model, form: &LinearForm) -> String {
     s
 }
 
-/// Left-aligned columns separated by two spaces, each row indented by `indent`.
+/// The most characters a table cell shows: a longer one (a generated name) is cut to
+/// `TABLE_CELL_CHARS - 1` characters and `…`, so the columns stay readable. CSV and JSON
+/// keep every name whole.
+pub const TABLE_CELL_CHARS: usize = 64;
+
+/// `cell`, cut to [`TABLE_CELL_CHARS`] characters with a trailing `…` when longer.
+fn fit(cell: &str) -> Cow<'_, str> {
+    match cell.char_indices().nth(TABLE_CELL_CHARS) {
+        None => cell.into(),
+        Some(_) => {
+            let end = cell
+                .char_indices()
+                .nth(TABLE_CELL_CHARS - 1)
+                .map_or(cell.len(), |(i, _)| i);
+            format!("{}…", &cell[..end]).into()
+        }
+    }
+}
+
+/// Left-aligned columns separated by two spaces, each row indented by `indent`. Cells of
+/// more than [`TABLE_CELL_CHARS`] characters are shortened (see there).
 pub fn table(header: &[&str], rows: &[Vec<String>], indent: usize) -> String {
+    let header: Vec<Cow<str>> = header.iter().map(|h| fit(h)).collect();
+    let rows: Vec<Vec<Cow<str>>> = rows
+        .iter()
+        .map(|row| row.iter().map(|c| fit(c)).collect())
+        .collect();
     let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
-    for row in rows {
+    for row in &rows {
         for (w, cell) in widths.iter_mut().zip(row) {
             *w = (*w).max(cell.chars().count());
         }
     }
     let pad = " ".repeat(indent);
-    let line = |cells: Vec<&str>| {
+    // Padding by hand: `format!("{cell:<w$}")` panics for widths above 65535.
+    let line = |cells: &[Cow<'_, str>]| {
         let mut s = pad.clone();
         for (k, (cell, w)) in cells.iter().zip(&widths).enumerate() {
-            if k + 1 == cells.len() {
-                s.push_str(cell);
-            } else {
-                s.push_str(&format!("{cell:<w$}  "));
+            s.push_str(cell);
+            if k + 1 < cells.len() {
+                let n = w.saturating_sub(cell.chars().count()) + 2;
+                s.extend(std::iter::repeat_n(' ', n));
             }
         }
-        s.trim_end().to_string() + "\n"
+        s.truncate(s.trim_end().len());
+        s + "\n"
     };
-    let mut out = line(header.to_vec());
-    for row in rows {
-        out.push_str(&line(row.iter().map(String::as_str).collect()));
+    let mut out = line(&header);
+    for row in &rows {
+        out.push_str(&line(row));
     }
     out
 }
@@ -265,6 +293,22 @@ mod tests {
         }
         // Ties are rare.
         assert!(same > 399_000, "{same} of 400,022 identical");
+    }
+
+    #[test]
+    fn long_cells_are_cut_and_the_columns_stay_aligned() {
+        let long = "m".repeat(70_000);
+        let rows = vec![
+            vec!["1".to_string(), long.clone(), "x".to_string()],
+            vec!["22".to_string(), "ü".repeat(64), "y".to_string()],
+        ];
+        let text = table(&["a", "name", long.as_str()], &rows, 2);
+        let lines: Vec<&str> = text.lines().collect();
+        let cut = format!("{}…", "m".repeat(63));
+        assert_eq!(lines[0], format!("  a   name{}  {cut}", " ".repeat(60)));
+        assert_eq!(lines[1], format!("  1   {cut}  x"));
+        // 64 characters fit whole.
+        assert_eq!(lines[2], format!("  22  {}  y", "ü".repeat(64)));
     }
 
     #[test]

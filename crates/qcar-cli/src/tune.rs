@@ -13,7 +13,7 @@ use qcar::analysis::{
     tune_measure,
 };
 use qcar::model::units::Dim;
-use qcar::syntax::suggest;
+use qcar::syntax::{name_list, suggest};
 
 pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     let project = Project::from_args(&args.model)?;
@@ -39,7 +39,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     let tuned = tune(&build, start, range, target_hz, target)
         .map_err(|e| Failure::Numerical(format!("cannot put a {noun} at {target_hz} Hz: {e}")))?;
     let after = build(tuned.value).map_err(Failure::Numerical)?;
-    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
+    let sweep = sweep_from_args(&base, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let extrema = |m: &qcar::Model| {
         channel_extrema(m, o, i, &grid).map_err(|e| Failure::Numerical(e.to_string()))
@@ -99,7 +99,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::emit(&text)
+    crate::console::out(&text)
 }
 
 /// `--peak-at DB`: the value that makes the largest |T| in the band equal the level.
@@ -116,7 +116,7 @@ fn run_peak(
     let (start, dim) = start_value(args, base, range.as_ref())?;
     let range = range.map(|r| (r.lo, r.hi));
     let build = builder(project, name, dim);
-    let sweep = sweep_from_args(base.sweep, &args.sweep)?;
+    let sweep = sweep_from_args(base, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
     let peak = |m: &qcar::Model| -> Result<(Vec<Extremum>, Option<Extremum>), String> {
@@ -193,7 +193,7 @@ fn run_peak(
             out
         }
     };
-    crate::emit(&text)
+    crate::console::out(&text)
 }
 
 fn before_after_json(doc: &mut serde_json::Value, before: &[Extremum], after: &[Extremum]) {
@@ -233,6 +233,10 @@ fn builder<'p>(
     dim: Dim,
 ) -> impl Fn(f64) -> Result<qcar::Model, String> + 'p {
     move |value: f64| {
+        // Never through text that cannot hold it (`inf` would read back as a name).
+        if !value.is_finite() {
+            return Err("the search reached a value beyond the range of double precision".into());
+        }
         let setting = Setting::value_of(
             "--param",
             name,
@@ -294,7 +298,7 @@ fn start_value(
                     None if name.contains('.') => {
                         "a component's param needs --range LO..HI to search in".to_string()
                     }
-                    None => format!("the model's params: {}", names.join(", ")),
+                    None => format!("the model's params: {}", name_list(&names)),
                 };
                 return Err(Failure::Usage(format!("unknown param `{name}` ({hint})")));
             }

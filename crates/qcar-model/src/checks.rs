@@ -6,7 +6,7 @@
 //! report; they never change the model or evaluate an expression.
 
 use crate::model::{CoordKind, Coordinate, Element, ElementKind};
-use qcar_syntax::{Diagnostic, Span};
+use qcar_syntax::{Diagnostic, Span, name_list};
 
 /// Coordinates that no chain of springs connects to ground or to a prescribed
 /// coordinate: their static position is undetermined (a rigid-body mode of `K`).
@@ -64,15 +64,11 @@ pub(crate) fn floating_coordinates(
 /// The warning for floating coordinates (see [`floating_coordinates`]).
 pub(crate) fn floating_warning(coords: &[Coordinate], floating: &[usize]) -> Option<Diagnostic> {
     let first = *floating.first()?;
-    let names: Vec<String> = floating
-        .iter()
-        .map(|&i| format!("`{}`", coords[i].name))
-        .collect();
+    let names = name_list(floating.iter().map(|&i| format!("`{}`", coords[i].name)));
     let mut d = Diagnostic::warning(
         coords[first].span,
         format!(
-            "{} {} no spring path to ground or an input: rigid-body motion (K is singular at 0 Hz)",
-            names.join(", "),
+            "{names} {} no spring path to ground or an input: rigid-body motion (K is singular at 0 Hz)",
             if floating.len() == 1 { "has" } else { "have" }
         ),
     );

@@ -28,7 +28,7 @@ use crate::eval::{self, Quantity, Scope, Value};
 use crate::params::Params;
 use crate::units::Dim;
 use qcar_syntax::ast::{self, DeclName, Expr, ExprKind, Ident, Path, SourceFile, Stmt, StmtKind};
-use qcar_syntax::{Diagnostic, Span, suggest};
+use qcar_syntax::{Diagnostic, Span, name_list, suggest};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Components nested deeper than this are refused (a component that uses itself).
@@ -930,7 +930,7 @@ impl<'a> Elaborator<'a> {
                     "component `{}` has {} ports ({}), this `use` binds {}",
                     def_name.text,
                     def_ports.len(),
-                    list.join(", "),
+                    name_list(&list),
                     ports.len()
                 ),
             )
@@ -955,7 +955,7 @@ impl<'a> Elaborator<'a> {
                     ),
                 );
                 d.hints
-                    .push(hint.unwrap_or_else(|| format!("its params: {}", names.join(", "))));
+                    .push(hint.unwrap_or_else(|| format!("its params: {}", name_list(&names))));
             }
         }
         let instance = self.flat.instances.len() as u32;

@@ -311,12 +311,18 @@ impl Sweep {
         if n == 1 {
             return vec![self.from_hz];
         }
+        // Across more than the range of f64 (1e-300 .. 1e300 Hz) the ratio overflows:
+        // interpolate the logarithms instead.
+        let ratio = self.to_hz / self.from_hz;
+        let (ln_from, ln_to) = (self.from_hz.ln(), self.to_hz.ln());
         (0..n)
             .map(|i| {
                 let t = i as f64 / (n - 1) as f64;
                 match self.spacing {
                     Spacing::Lin => self.from_hz + t * (self.to_hz - self.from_hz),
-                    Spacing::Log => self.from_hz * (self.to_hz / self.from_hz).powf(t),
+                    Spacing::Log if ratio.is_finite() => self.from_hz * ratio.powf(t),
+                    Spacing::Log if i + 1 == n => self.to_hz,
+                    Spacing::Log => (ln_from + t * (ln_to - ln_from)).exp().max(self.from_hz),
                 }
             })
             .collect()

@@ -20,7 +20,7 @@ use crate::eval::{self, Quantity, Scope, Value, short};
 use crate::model::ValueSource;
 use crate::units::Dim;
 use qcar_syntax::ast::{self, Stmt, StmtKind};
-use qcar_syntax::{Diagnostic, Diagnostics, Span, suggest};
+use qcar_syntax::{Diagnostic, Diagnostics, Span, name_list, suggest};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// A param as this compilation takes it.
@@ -165,7 +165,7 @@ impl<'a> Cx<'a, '_> {
                 d = match suggest(case, names.iter().copied()) {
                     Some(s) => d.with_hint(format!("did you mean `{s}`?")),
                     None if names.is_empty() => d.with_hint("the model declares no cases"),
-                    None => d.with_hint(format!("the model's cases: {}", names.join(", "))),
+                    None => d.with_hint(format!("the model's cases: {}", name_list(&names))),
                 };
                 self.diags.push(d);
             }
@@ -228,7 +228,7 @@ impl<'a> Cx<'a, '_> {
                 if let Some(s) = suggest(name, self.p.order.iter().copied()) {
                     d = d.with_hint(format!("did you mean `{s}`?"));
                 } else if !self.p.order.is_empty() {
-                    d = d.with_hint(format!("the model's params: {}", self.p.order.join(", ")));
+                    d = d.with_hint(format!("the model's params: {}", name_list(&self.p.order)));
                 }
             }
         }

@@ -115,6 +115,32 @@ impl Diagnostics {
     }
 }
 
+/// How many names a message lists before "and N more".
+pub const LISTED_NAMES: usize = 10;
+
+/// The first [`LISTED_NAMES`] of `names` joined by `, `, then ` and N more` for the rest:
+/// a message about a million coordinates stays one short line.
+pub fn name_list<I>(names: I) -> String
+where
+    I: IntoIterator,
+    I::IntoIter: ExactSizeIterator,
+    I::Item: std::fmt::Display,
+{
+    let names = names.into_iter();
+    let total = names.len();
+    let mut out = String::new();
+    for (k, name) in names.take(LISTED_NAMES).enumerate() {
+        if k > 0 {
+            out.push_str(", ");
+        }
+        out.push_str(&name.to_string());
+    }
+    if total > LISTED_NAMES {
+        out.push_str(&format!(" and {} more", total - LISTED_NAMES));
+    }
+    out
+}
+
 /// The closest candidate to `name` by edit distance, if it is close enough to suggest.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let limit = name.chars().count().div_ceil(3).max(1);
@@ -151,6 +177,17 @@ fn edit_distance(a: &str, b: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn name_lists_stop_after_a_few() {
+        assert_eq!(name_list(["a"]), "a");
+        assert_eq!(name_list(["a", "b"]), "a, b");
+        let many: Vec<String> = (0..1_600_000).map(|i| format!("`x{i}`")).collect();
+        let list = name_list(&many);
+        assert!(list.starts_with("`x0`, `x1`,"), "{list}");
+        assert!(list.ends_with("`x9` and 1599990 more"), "{list}");
+        assert_eq!(name_list(&many[..LISTED_NAMES]).matches(',').count(), 9);
+    }
 
     #[test]
     fn suggests_close_names_only() {
