@@ -73,7 +73,8 @@ impl std::fmt::Display for TuneError {
                     "no value from {lo:.4e} to {hi:.4e} moves a root across the target"
                 )?;
                 if let Some((a, b)) = seen_hz {
-                    write!(f, " (the roots seen lie between {a:.6} Hz and {b:.6} Hz)")?;
+                    let (a, b) = (plain_or_exp(*a), plain_or_exp(*b));
+                    write!(f, " (the roots seen lie between {a} Hz and {b} Hz)")?;
                 }
                 Ok(())
             }
@@ -115,6 +116,16 @@ impl std::fmt::Display for TuneError {
 }
 
 impl std::error::Error for TuneError {}
+
+/// Six decimals for ordinary magnitudes, scientific beyond them (1e150 Hz is not 150
+/// digits).
+fn plain_or_exp(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e9).contains(&x.abs()) {
+        format!("{x:.6}")
+    } else {
+        format!("{x:.6e}")
+    }
+}
 
 /// Relative accuracy of the placed root's frequency.
 pub const TUNE_TOL: f64 = 1e-9;
