@@ -45,17 +45,13 @@ fn every_invalid_model_fails_with_a_located_diagnostic() {
     for file in files {
         let (code, short) = check(&file, "short");
         assert_eq!(code, Some(2), "{file} must be rejected:\n{short}");
-        // Every error names file:line:col (the not-UTF-8 one in its one-line form).
+        // Every error starts with file:line:col, the not-UTF-8 one too.
         let first = short
             .lines()
             .find(|l| l.contains("error"))
             .unwrap_or_else(|| panic!("{file}: no error\n{short}"));
         // (An error inside an imported library is located in the library's file.)
-        let location = first
-            .trim_start_matches("error: ")
-            .split(": ")
-            .next()
-            .unwrap_or("");
+        let location = first.split(": ").next().unwrap_or("");
         let parts: Vec<&str> = location.rsplitn(3, ':').collect();
         let located = parts.len() == 3
             && parts[2].ends_with(".qcar")

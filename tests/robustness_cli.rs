@@ -134,24 +134,30 @@ fn a_reader_that_went_away_ends_qcar_as_sigpipe_does() {
 #[cfg(unix)]
 #[test]
 fn shell_pipes_into_head_end_quietly() {
+    // Each qcar's status goes to fd 3 (the test's stderr), as a shell reports it.
     let q = env!("CARGO_BIN_EXE_qcar");
     let out = Command::new("sh")
         .arg("-c")
         .arg(format!(
-            "'{q}' frf models/paper/quarter_car_4dof.qcar --points 20000 2>&1 | head -1; \
-             '{q}' frf tests/data/warn/floating_coordinate.qcar --points 20000 2>&1 | head -1"
+            "for m in models/paper/quarter_car_4dof.qcar tests/data/warn/floating_coordinate.qcar; do \
+               ( '{q}' frf $m --points 20000 2>&1; echo \"qcar: $?\" >&3 ) 3>&2 | head -1; \
+             done"
         ))
         .current_dir(root())
         .env("NO_COLOR", "1")
         .output()
         .unwrap();
     assert_eq!(code(&out), Some(0));
-    assert_eq!(stderr(&out), "");
+    // As SIGPIPE ends any Unix tool: status 128 + 13, and nothing on stderr.
+    assert_eq!(stderr(&out), "qcar: 141\nqcar: 141\n");
     let text = stdout(&out);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "{text}");
     assert!(lines[0].starts_with("f [Hz]"), "{text}");
-    assert!(lines[1].starts_with("Warning: `free` has no spring path"), "{text}");
+    assert!(
+        lines[1].starts_with("Warning: `free` has no spring path"),
+        "{text}"
+    );
 }
 
 #[cfg(target_os = "linux")]
