@@ -79,11 +79,19 @@ fn names_of_70000_characters_are_cut_in_tables_and_whole_in_json() {
     }
     // Tables show the first 63 characters and an ellipsis.
     let check = stdout(&qcar(&["check", model]));
-    assert!(check.contains(&format!("  {}  mass", cut(&m))), "{check:.300}");
+    assert!(
+        check.contains(&format!("  {}  mass", cut(&m))),
+        "{check:.300}"
+    );
     let poles = stdout(&qcar(&["poles", model]));
     assert!(poles.trim_end().ends_with(&cut(&m)), "{poles:.300}");
     let frf = stdout(&qcar(&["frf", model]));
-    assert!(frf.lines().next().unwrap().contains(&cut(&format!("|{o}|"))));
+    assert!(
+        frf.lines()
+            .next()
+            .unwrap()
+            .contains(&cut(&format!("|{o}|")))
+    );
     // CSV and JSON keep every name whole.
     let csv = stdout(&qcar(&["frf", model, "--format", "csv"]));
     assert!(csv.starts_with(&format!("frequency_hz,{o}_mag,")));
@@ -123,7 +131,11 @@ fn a_reader_that_went_away_ends_qcar_as_sigpipe_does() {
     assert_eq!(out.status.signal(), Some(13), "{:?}", out.status);
     assert_eq!(stderr(&out), "");
     // stderr closed: the diagnostics cannot be written (a panic, exit 101, before).
-    let out = with_closed_pipe(&["check", "tests/data/err/duplicate_name.qcar"], false, true);
+    let out = with_closed_pipe(
+        &["check", "tests/data/err/duplicate_name.qcar"],
+        false,
+        true,
+    );
     assert_eq!(out.status.signal(), Some(13), "{:?}", out.status);
     // Both, as `2>&1 | head -1` leaves them: the warnings come first.
     let warn = "tests/data/warn/floating_coordinate.qcar";
@@ -201,7 +213,9 @@ fn frequencies_where_the_dynamic_stiffness_overflows_are_refused() {
     let limit = "above 8.52e74 Hz the dynamic stiffness of quarter_car_4dof overflows double \
                  precision (w^2 M passes 1.3e154, and its responses would be NaN); end the \
                  sweep at 8.52e74 Hz or below\n";
-    let out = qcar(&["frf", model, "--from", "1e300", "--to", "1e301", "--points", "3"]);
+    let out = qcar(&[
+        "frf", model, "--from", "1e300", "--to", "1e301", "--points", "3",
+    ]);
     assert_eq!(code(&out), Some(2));
     assert_eq!(stderr(&out), format!("error: --to 1e301 Hz: {limit}"));
     // Every command with a grid.
@@ -241,7 +255,9 @@ fn frequencies_where_the_dynamic_stiffness_overflows_are_refused() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
     // Below the limit the answer is what it is: 0, not NaN.
-    let out = qcar(&["frf", model, "--from", "1e70", "--to", "1e74", "--points", "3"]);
+    let out = qcar(&[
+        "frf", model, "--from", "1e70", "--to", "1e74", "--points", "3",
+    ]);
     assert_eq!(code(&out), Some(0));
     assert!(!stdout(&out).contains("NaN") && stderr(&out).is_empty());
     // Beyond f64 altogether.
@@ -277,7 +293,14 @@ fn tune_searches_across_the_whole_range_of_f64() {
     // A dimensionless param: the scan used to reach `inf`, read back as a name.
     let lever = "models/paper/lever_isolator_sdof.qcar";
     let out = qcar(&[
-        "tune", lever, "--param", "mu", "--zero-at", "5", "--range", "1e-300..1e300",
+        "tune",
+        lever,
+        "--param",
+        "mu",
+        "--zero-at",
+        "5",
+        "--range",
+        "1e-300..1e300",
     ]);
     assert_eq!(code(&out), Some(0), "{}", stderr(&out));
     assert!(stdout(&out).contains("  mu = 0.000356792436   (was 0.001)"));
@@ -329,7 +352,12 @@ fn a_message_lists_ten_names_and_counts_the_rest() {
     text.push_str("output x = anchor\n");
     let path = dir.join("floating.qcar");
     std::fs::write(&path, text).unwrap();
-    let out = qcar(&["check", path.to_str().unwrap(), "--diagnostic-format", "short"]);
+    let out = qcar(&[
+        "check",
+        path.to_str().unwrap(),
+        "--diagnostic-format",
+        "short",
+    ]);
     let err = stderr(&out);
     let line = err.lines().next().unwrap();
     assert!(
@@ -371,7 +399,10 @@ fn every_short_diagnostic_starts_with_its_place() {
     );
     // Rich: the line, with the bad bytes shown as U+FFFD, and the hint.
     let rich = stderr(&qcar(&["check", "tests/data/err/not_utf8.qcar"]));
-    assert!(rich.contains("# A file that is not UTF-8: \u{FFFD}"), "{rich}");
+    assert!(
+        rich.contains("# A file that is not UTF-8: \u{FFFD}"),
+        "{rich}"
+    );
     assert!(rich.contains("save it as UTF-8"), "{rich}");
     // Without a place in a file: one `severity: message` line, also for an unknown case.
     let out = qcar(&[

@@ -18,7 +18,10 @@ use std::io::{ErrorKind, Write};
 /// Writes `text` to stdout, flushed.
 pub fn out(text: &str) -> Result<(), Failure> {
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == ErrorKind::BrokenPipe => reader_gone(),
         Err(e) => Err(Failure::Usage(format!("cannot write to stdout: {e}"))),
@@ -28,7 +31,9 @@ pub fn out(text: &str) -> Result<(), Failure> {
 /// Writes `text` to stderr (see the module docs for what an error does).
 pub fn err(text: &str) {
     let mut stderr = std::io::stderr().lock();
-    if let Err(e) = stderr.write_all(text.as_bytes()).and_then(|()| stderr.flush())
+    if let Err(e) = stderr
+        .write_all(text.as_bytes())
+        .and_then(|()| stderr.flush())
         && e.kind() == ErrorKind::BrokenPipe
     {
         reader_gone()

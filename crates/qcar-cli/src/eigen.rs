@@ -21,7 +21,11 @@ pub fn numerical(e: analysis::EigenError) -> Failure {
 /// that moves freely.
 pub fn singular_diagnostic(model: &Model, coords: &[usize]) -> Option<Diagnostic> {
     let first = *coords.first()?;
-    let names = name_list(coords.iter().map(|&i| format!("`{}`", model.coords[i].name)));
+    let names = name_list(
+        coords
+            .iter()
+            .map(|&i| format!("`{}`", model.coords[i].name)),
+    );
     Some(
         Diagnostic::error(
             model.coords[first].span,

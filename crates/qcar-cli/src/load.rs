@@ -164,12 +164,11 @@ impl Project {
                 // is valid, so in the text shown it is at the same offset, as U+FFFD.
                 let offset = e.utf8_error().valid_up_to();
                 let shown = String::from_utf8_lossy(e.as_bytes()).into_owned();
-                let span = qcar::syntax::Span::new(FileId::MAIN, offset, offset + '\u{FFFD}'.len_utf8());
-                let d = Diagnostic::error(
-                    span,
-                    format!("the file is not valid UTF-8 (byte {offset})"),
-                )
-                .with_hint("save it as UTF-8");
+                let span =
+                    qcar::syntax::Span::new(FileId::MAIN, offset, offset + '\u{FFFD}'.len_utf8());
+                let d =
+                    Diagnostic::error(span, format!("the file is not valid UTF-8 (byte {offset})"))
+                        .with_hint("save it as UTF-8");
                 let sources = Sources::new(path.display().to_string(), shown);
                 print_diagnostics(&sources, &[d], format);
                 return Err(Failure::Invalid);

@@ -1,8 +1,8 @@
 //! Formatting for people: significant digits, units, forms, aligned tables.
 
 use qcar::model::units::Dim;
-use std::borrow::Cow;
 use qcar::model::{LinearForm, Model};
+use std::borrow::Cow;
 
 /// `x` with `sig` significant digits, no trailing zeros, plain notation for ordinary
 /// magnitudes and scientific beyond them.
