@@ -205,6 +205,15 @@ fn a_full_stream_is_an_error_on_stdout_and_no_panic_on_stderr() {
         stderr(&out),
         "error: cannot write to stdout: No space left on device (os error 28)\n"
     );
+    // clap's help too.
+    let out = run(&["--help"], full(), Stdio::piped());
+    assert_eq!(code(&out), Some(2));
+    assert_eq!(
+        stderr(&out),
+        "error: cannot write to stdout: No space left on device (os error 28)\n"
+    );
+    let out = run(&["frf", "--points", "x"], Stdio::piped(), full());
+    assert_eq!(code(&out), Some(2));
 }
 
 #[test]
@@ -326,6 +335,35 @@ fn tune_searches_across_the_whole_range_of_f64() {
         "{err}"
     );
     assert!(!err.contains("inf") && err.len() < 300, "{err}");
+}
+
+#[test]
+fn tune_targets_out_of_reach_are_said_in_readable_numbers() {
+    let model = "models/paper/quarter_car_4dof.qcar";
+    let out = qcar(&["tune", model, "--param", "ks", "--zero-at", "1e300"]);
+    assert_eq!(code(&out), Some(1));
+    assert!(
+        stderr(&out).starts_with("error: cannot put a zero at 1e300 Hz: no value from"),
+        "{}",
+        stderr(&out)
+    );
+    let out = qcar(&[
+        "tune",
+        model,
+        "--param",
+        "ks",
+        "--peak-at",
+        "10",
+        "--band",
+        "1e300..1e301",
+    ]);
+    assert_eq!(code(&out), Some(2));
+    assert_eq!(
+        stderr(&out),
+        "error: --band 1e300..1e301 Hz lies outside the sweep (0.1 Hz .. 1000 Hz, 2000 \
+         points, log): there is no peak to measure (move the band, or the sweep with --from \
+         and --to)\n"
+    );
 }
 
 #[test]

@@ -433,7 +433,12 @@ fn main() -> ExitCode {
         signal_hook::consts::SIGXFSZ,
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     );
-    let cli = Cli::parse();
+    // clap's help, version and usage errors go through `console` too, so a full or
+    // closed stream is handled as for every other output.
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_exit(&e),
+    };
     let result = match &cli.command {
         Command::Check(args) => check::run(args),
         Command::Matrices(args) => matrices::run(args),
@@ -459,5 +464,34 @@ fn main() -> ExitCode {
             console::err(&format!("error: {message}\n"));
             ExitCode::from(1)
         }
+    }
+}
+
+/// Prints clap's help, version or usage error (coloured only on a terminal, without
+/// `NO_COLOR`) and gives its exit code: 0 for help and version, 2 for a usage error.
+fn clap_exit(e: &clap::Error) -> ExitCode {
+    use std::io::IsTerminal;
+    let terminal = if e.use_stderr() {
+        std::io::stderr().is_terminal()
+    } else {
+        std::io::stdout().is_terminal()
+    };
+    let styled = e.render();
+    let text = if terminal && std::env::var_os("NO_COLOR").is_none() {
+        styled.ansi().to_string()
+    } else {
+        styled.to_string()
+    };
+    if e.use_stderr() {
+        console::err(&text);
+        return ExitCode::from(2);
+    }
+    match console::out(&text) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Usage(message) | Failure::Numerical(message)) => {
+            console::err(&format!("error: {message}\n"));
+            ExitCode::from(2)
+        }
+        Err(Failure::Invalid) => ExitCode::from(2),
     }
 }

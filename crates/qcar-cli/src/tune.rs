@@ -36,8 +36,12 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     let (start, dim) = start_value(args, &base, range.as_ref())?;
     let range = range.map(|r| (r.lo, r.hi));
     let build = builder(&project, name, dim);
-    let tuned = tune(&build, start, range, target_hz, target)
-        .map_err(|e| Failure::Numerical(format!("cannot put a {noun} at {target_hz} Hz: {e}")))?;
+    let tuned = tune(&build, start, range, target_hz, target).map_err(|e| {
+        Failure::Numerical(format!(
+            "cannot put a {noun} at {} Hz: {e}",
+            num(target_hz, 9)
+        ))
+    })?;
     let after = build(tuned.value).map_err(Failure::Numerical)?;
     let sweep = sweep_from_args(&base, &args.sweep)?;
     let grid = sweep.frequencies_hz();
@@ -119,6 +123,14 @@ fn run_peak(
     let sweep = sweep_from_args(base, &args.sweep)?;
     let grid = sweep.frequencies_hz();
     let band = args.band.unwrap_or((sweep.from_hz, sweep.to_hz));
+    if band.0 > sweep.to_hz || band.1 < sweep.from_hz {
+        return Err(Failure::Usage(format!(
+            "--band {}..{} Hz lies outside the sweep ({sweep}): there is no peak to measure \
+             (move the band, or the sweep with --from and --to)",
+            num(band.0, 6),
+            num(band.1, 6)
+        )));
+    }
     let peak = |m: &qcar::Model| -> Result<(Vec<Extremum>, Option<Extremum>), String> {
         let x = channel_extrema(m, o, i, &grid).map_err(|e| e.to_string())?;
         let mut ch = ChannelResponse::new(m, o, i).map_err(|e| e.to_string())?;
@@ -144,9 +156,14 @@ fn run_peak(
                 num(band.1, 6)
             ))
         })?;
-    if (achieved_db - target_db).abs() > 1e-6 {
+    if achieved_db.is_nan() || (achieved_db - target_db).abs() > 1e-6 {
+        let peak = if achieved_db.is_finite() {
+            format!("the peak at {achieved_db} dB")
+        } else {
+            "the peak unbounded (an undamped resonance in the band)".to_string()
+        };
         return Err(Failure::Numerical(format!(
-            "the search for {name} stopped at {value:e} with the peak at {achieved_db} dB, not {target_db} dB"
+            "the search for {name} stopped at {value:e} with {peak}, not {target_db} dB"
         )));
     }
     let after = build(value).map_err(Failure::Numerical)?;

@@ -141,12 +141,23 @@ where
     out
 }
 
+/// The longest name [`suggest`] finds a neighbour for.
+pub const SUGGEST_CHARS: usize = 256;
+
 /// The closest candidate to `name` by edit distance, if it is close enough to suggest.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = name.chars().count().div_ceil(3).max(1);
+    let chars = name.chars().count();
+    // A generated name of thousands of characters: no suggestion (its edit distance to
+    // every candidate would cost the product of their lengths).
+    if chars > SUGGEST_CHARS {
+        return None;
+    }
+    let limit = chars.div_ceil(3).max(1);
     candidates
         .into_iter()
         .filter(|c| *c != name)
+        // The distance is at least the difference in length.
+        .filter(|c| c.len() <= 4 * (chars + limit) && c.chars().count().abs_diff(chars) <= limit)
         .map(|c| (edit_distance(name, c), c))
         .filter(|(d, _)| *d <= limit)
         // Ties go to the shortest, then the first in order: the same answer every run,
@@ -177,6 +188,17 @@ fn edit_distance(a: &str, b: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn names_past_256_characters_get_no_suggestion() {
+        let long = "x".repeat(300);
+        let other = format!("{long}y");
+        assert_eq!(suggest(&long, [other.as_str()]), None);
+        assert_eq!(
+            suggest("spring_k", ["spring_kk", &other]),
+            Some("spring_kk")
+        );
+    }
 
     #[test]
     fn name_lists_stop_after_a_few() {
