@@ -1,26 +1,22 @@
-//! Fuzz target: parse + compile arbitrary bytes, and run the analyses on whatever
-//! compiles. Any panic, crash or hang is a bug.
+//! Fuzz target: parse + compile arbitrary bytes as a model next to the paper's models,
+//! check that every diagnostic points inside its file, and run the analyses on whatever
+//! compiles. Any panic, crash, hang or `Err` (an out-of-file location) is a bug.
 //!
-//! From the repository root, with cargo-fuzz installed (`cargo install cargo-fuzz`) and a
-//! nightly toolchain (or `RUSTC_BOOTSTRAP=1` on stable):
-//! `cargo fuzz run compile fuzz/corpus fuzz/corpus_seed -- -max_total_time=120`.
-//! libFuzzer writes new inputs into the first directory (ignored by git); the second
-//! holds the shipped models as seeds.
+//! The body is `tests/common/fuzz_body.rs`, the one the stable driver `tests/fuzz.rs`
+//! runs on every `cargo test`. How to run this target (nightly, cargo-fuzz) and the
+//! stable long run: `fuzz/README.md`.
 
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 
+#[path = "../../tests/common/fuzz_body.rs"]
+mod fuzz_body;
+
 fuzz_target!(|data: &[u8]| {
-    let Ok(source) = std::str::from_utf8(data) else { return };
-    let Ok(model) = qcar::compile_str(source, &qcar::CompileOptions::default()) else { return };
-    if model.n_free > 40 {
-        return;
-    }
-    let _ = qcar::frequency_response(&model, &[0.0, 1.0, 100.0]);
-    let _ = qcar::analysis::poles(&model);
-    let _ = qcar::analysis::modes(&model);
-    if !model.outputs.is_empty() && !model.inputs.is_empty() {
-        let _ = qcar::analysis::zeros(&model, 0, 0);
+    let source = String::from_utf8_lossy(data);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/paper/fuzz_input.qcar");
+    if let Err(why) = fuzz_body::exercise(&source, &path) {
+        panic!("{why}");
     }
 });

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod fuzz_body;
+pub mod language;
 pub mod networks;
 pub mod paper;
 

@@ -11,6 +11,10 @@ use std::f64::consts::TAU;
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
+    // `--plot` must not replace the model or an import (refused before any work).
+    if let Some(path) = &args.plot {
+        crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
+    }
     if let Err(e @ qcar::analysis::EigenError::SingularPencil { .. }) =
         qcar::analysis::check_regular(model)
     {
