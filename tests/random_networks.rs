@@ -112,17 +112,31 @@ fn check_language_network(seed: u64) {
     check_against_reference(seed, &net, &model, Solver::SparseLu);
     let (m, c, k) = dense_matrices(&net);
     let nf = net.n_free;
+    let norm = |a: &dyn Fn(usize, usize) -> f64| {
+        (0..nf)
+            .flat_map(|i| (0..nf).map(move |j| (i, j)))
+            .map(|(i, j)| a(i, j).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let (nm, nc, nk) = (
+        norm(&|i, j| m[i][j]),
+        norm(&|i, j| c[i][j]),
+        norm(&|i, j| k[i][j].norm()),
+    );
     for pole in qcar::analysis::poles(&model).unwrap() {
+        // The smallest singular value of Z(s) against the size of its terms.
         let s = pole.lambda;
         let z = Mat::<c64>::from_fn(nf, nf, |i, j| s * s * m[i][j] + s * c[i][j] + k[i][j]);
-        let sv = z.singular_values().unwrap();
-        let (lo, hi) = (
-            sv.iter().copied().fold(f64::INFINITY, f64::min),
-            sv.iter().copied().fold(0.0, f64::max),
-        );
+        let lo = z
+            .singular_values()
+            .unwrap()
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        let size = s.norm().powi(2) * nm + s.norm() * nc + nk;
         assert!(
-            lo <= 1e-7 * hi,
-            "seed {seed}: the pole {s} is not a root: singular values {lo:e} / {hi:e}\n{}",
+            lo <= 1e-8 * size,
+            "seed {seed}: the pole {s} is not a root: smallest singular value {lo:e} of terms {size:e}\n{}",
             net.text
         );
     }

@@ -30,9 +30,21 @@ enum Dim {
     Number,
 }
 
-/// A literal of `v` in one of the units of `dim`.
+/// A literal of `v` in one of the units of `dim`, or as a bare number (the SI value).
 fn literal(rng: &mut Rng, v: f64, dim: Dim) -> String {
-    match (dim, rng.below(3)) {
+    let choice = rng.below(3);
+    literal_as(choice, v, dim)
+}
+
+/// A literal of `v` with a unit (unless `dim` is a pure number): an overridden param's
+/// default needs one for an override with a unit to be accepted.
+fn literal_with_unit(rng: &mut Rng, v: f64, dim: Dim) -> String {
+    let choice = rng.below(2);
+    literal_as(choice, v, dim)
+}
+
+fn literal_as(choice: usize, v: f64, dim: Dim) -> String {
+    match (dim, choice) {
         (Dim::Stiffness, 0) => format!("{:?} kN/m", v / 1000.0),
         (Dim::Stiffness, 1) => format!("{v:?} N/m"),
         (Dim::Damping, 0) => format!("{:?} kN*s/m", v / 1000.0),
@@ -79,13 +91,13 @@ impl Writer {
             }
             3 => {
                 // A wrong default that the selected case corrects.
-                let wrong = literal(&mut self.rng, 3.0 * v + 1.0, dim);
+                let wrong = literal_with_unit(&mut self.rng, 3.0 * v + 1.0, dim);
                 self.items.push(format!("param {name} = {wrong}"));
                 self.case_entries.push(format!("{name} = {lit}"));
                 name
             }
             4 => {
-                let wrong = literal(&mut self.rng, 5.0 * v + 2.0, dim);
+                let wrong = literal_with_unit(&mut self.rng, 5.0 * v + 2.0, dim);
                 self.items.push(format!("param {name} = {wrong}"));
                 // On the command line a dimensioned param needs a unit.
                 let set = match dim {
