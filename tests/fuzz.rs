@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 
 /// The seed of the run on every submission (as `PROPTEST_RNG_SEED` in `.ci/run`).
 const CI_SEED: u64 = 20261214;
-/// Inputs of the run on every submission: about 20 s in a debug build on 2 cores.
-const CI_INPUTS: u64 = 3000;
+/// Inputs of the run on every submission: about 70 s in a debug build on 2 cores.
+const CI_INPUTS: u64 = 2500;
 
 /// Words and fragments of the language that mutations insert.
 const DICTIONARY: &[&str] = &[
@@ -171,7 +171,10 @@ fn mutate(s: &mut Vec<u8>, pool: &[Vec<u8>], rng: &mut Rng) {
             let i = rng.below(n);
             s[i] = match rng.below(3) {
                 0 => s[i] ^ (1 << rng.below(8)),
-                1 => b" \n(){}[],.=+-*/^#\"\\;:0123456789aekmxz_"[rng.below(40)],
+                1 => {
+                    let printable = b" \n(){}[],.=+-*/^#\"\\;:0123456789aekmxz_";
+                    printable[rng.below(printable.len())]
+                }
                 _ => rng.next() as u8,
             };
         }
@@ -258,11 +261,12 @@ fn mutate(s: &mut Vec<u8>, pool: &[Vec<u8>], rng: &mut Rng) {
             let r = random_line(s, rng);
             let line = String::from_utf8_lossy(&s[r.clone()]).into_owned();
             let depth = [1, 2, 63, 64, 65][rng.below(5)];
+            // Loops that run more than once only a few deep: 3^64 statements is a model
+            // too big to expand, which the elaborator refuses only once it has produced
+            // 20 million of them (a hang by this driver's time limit; see fuzz/README.md).
+            let runs = if depth <= 3 { 1 + rng.below(3) } else { 1 };
             let (open, close) = match rng.below(3) {
-                0 => (
-                    format!("for i{{}} in 1 .. {} {{\n", 1 + rng.below(3)),
-                    "}\n",
-                ),
+                0 => (format!("for i{{}} in 1 .. {runs} {{\n"), "}\n"),
                 1 => ("component w{} (x) (p) {\n".to_string(), "}\n"),
                 _ => ("case c{} {\n".to_string(), "}\n"),
             };
@@ -287,7 +291,10 @@ fn mutate(s: &mut Vec<u8>, pool: &[Vec<u8>], rng: &mut Rng) {
         12 => {
             let text = String::from_utf8_lossy(s).into_owned();
             if let Some(at) = text.find(" .. ") {
-                let bound = ["1e6", "1e7", "3e7", "-1e12", "0.5"][rng.below(5)];
+                // Past the statement cap (refused at once), past the index range, odd
+                // ones; not 1e6 .. 2e7, which are valid models too big for a debug build
+                // to expand within the time limit (the long run in release finds those).
+                let bound = ["1e3", "1e4", "3e7", "1e13", "-1e12", "0.5", "1e-308"][rng.below(7)];
                 let end = text[at + 4..]
                     .find([' ', '{'])
                     .map_or(text.len(), |k| at + 4 + k);
@@ -527,7 +534,10 @@ fn hash(bytes: &[u8]) -> u64 {
 /// A directory laid out like `models/` (the input goes in `paper/`, the tire library in
 /// `lib/`), for the binary.
 fn cli_dir() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-{}", std::process::id()));
+    static COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("fuzz-{}-{n}", std::process::id()));
     std::fs::create_dir_all(dir.join("paper")).unwrap();
     std::fs::create_dir_all(dir.join("lib")).unwrap();
     std::fs::copy(
@@ -588,8 +598,12 @@ fn campaign(config: &Config) -> Vec<(Failure, PathBuf)> {
                     "{}:{}",
                     failure.kind(),
                     match &failure {
-                        Failure::Panic(m) | Failure::Wrong(m) | Failure::Cli(m) =>
-                            m.lines().next().unwrap_or("").to_string(),
+                        // One artifact per message, whatever its numbers and places.
+                        Failure::Panic(m) | Failure::Wrong(m) | Failure::Cli(m) => m
+                            .lines()
+                            .next()
+                            .unwrap_or("")
+                            .replace(|c: char| c.is_ascii_digit(), ""),
                         Failure::Hang => String::new(),
                     }
                 );
