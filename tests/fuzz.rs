@@ -24,25 +24,145 @@ const CI_INPUTS: u64 = 2500;
 
 /// Words and fragments of the language that mutations insert.
 const DICTIONARY: &[&str] = &[
-    "model", "param", "let", "input", "force", "at", "node", "mass", "point", "spring", "damper",
-    "inerter", "lever", "output", "sweep", "case", "component", "use", "for", "in", "import",
-    "vel(", "acc(", "force(", "sqrt(", "abs(", "exp(", "ln(", "sin(", "cos(", "min(", "max(",
-    "ground", "pi", "k =", "c =", "b =", "loss =", "ratio =", "mass =", "=", ",", "(", ")", "{",
-    "}", "[", "]", "[i]", "[i-1]", "[0]", "[1e12]", ".", "..", "+", "-", "*", "/", "^", "\n",
-    ";", "#", "\"", "\\\n", "0", "1", "-1", "0.5", ".5", "1e308", "1e-308", "1e400", "5.",
-    "3.3", "kg", "g", "t", "kN/m", "N/m", "N*s/m", "kN*s/m", "Hz", "kHz", "rpm", "rad/s",
-    "kg*m^2", "m", "mm", "s", "rad", "deg", "points", "log", "lin", "x", "y", "body", "road",
-    "a.b", "tire.m[1]", "tire.s[3]", "é", "\u{0}", "\u{feff}", "\r\n", "\t", "  ", "for i in 1 .. 3 {",
-    "for j in 1 .. 0 {", "component c (a, b = 1) (p, q) {", "use c u (a = 2) (x, ground)",
+    "model",
+    "param",
+    "let",
+    "input",
+    "force",
+    "at",
+    "node",
+    "mass",
+    "point",
+    "spring",
+    "damper",
+    "inerter",
+    "lever",
+    "output",
+    "sweep",
+    "case",
+    "component",
+    "use",
+    "for",
+    "in",
+    "import",
+    "vel(",
+    "acc(",
+    "force(",
+    "sqrt(",
+    "abs(",
+    "exp(",
+    "ln(",
+    "sin(",
+    "cos(",
+    "min(",
+    "max(",
+    "ground",
+    "pi",
+    "k =",
+    "c =",
+    "b =",
+    "loss =",
+    "ratio =",
+    "mass =",
+    "=",
+    ",",
+    "(",
+    ")",
+    "{",
+    "}",
+    "[",
+    "]",
+    "[i]",
+    "[i-1]",
+    "[0]",
+    "[1e12]",
+    ".",
+    "..",
+    "+",
+    "-",
+    "*",
+    "/",
+    "^",
+    "\n",
+    ";",
+    "#",
+    "\"",
+    "\\\n",
+    "0",
+    "1",
+    "-1",
+    "0.5",
+    ".5",
+    "1e308",
+    "1e-308",
+    "1e400",
+    "5.",
+    "3.3",
+    "kg",
+    "g",
+    "t",
+    "kN/m",
+    "N/m",
+    "N*s/m",
+    "kN*s/m",
+    "Hz",
+    "kHz",
+    "rpm",
+    "rad/s",
+    "kg*m^2",
+    "m",
+    "mm",
+    "s",
+    "rad",
+    "deg",
+    "points",
+    "log",
+    "lin",
+    "x",
+    "y",
+    "body",
+    "road",
+    "a.b",
+    "tire.m[1]",
+    "tire.s[3]",
+    "é",
+    "\u{0}",
+    "\u{feff}",
+    "\r\n",
+    "\t",
+    "  ",
+    "for i in 1 .. 3 {",
+    "for j in 1 .. 0 {",
+    "component c (a, b = 1) (p, q) {",
+    "use c u (a = 2) (x, ground)",
     "use chain ch (n = 3, m_total = 1 kg, k_total = 1 kN/m) (road, ground)",
-    "import \"../lib/tires.qcar\"", "case alt { ms = 1 kg }", "sweep 1 Hz .. 10 Hz, 5 points",
-    "output o = ", "mass z = 1 kg at ", "point p = ",
+    "import \"../lib/tires.qcar\"",
+    "case alt { ms = 1 kg }",
+    "sweep 1 Hz .. 10 Hz, 5 points",
+    "output o = ",
+    "mass z = 1 kg at ",
+    "point p = ",
 ];
 
 /// Replacements for a number.
 const NUMBERS: &[&str] = &[
-    "0", "-0", "1e308", "-1e308", "1e-308", "1e400", "1e-400", "9e18", "18446744073709551616",
-    "99999999999", "0.0000001", "-5", "1e12", "1e13", "4294967296", "2147483648", "0.5",
+    "0",
+    "-0",
+    "1e308",
+    "-1e308",
+    "1e-308",
+    "1e400",
+    "1e-400",
+    "9e18",
+    "18446744073709551616",
+    "99999999999",
+    "0.0000001",
+    "-5",
+    "1e12",
+    "1e13",
+    "4294967296",
+    "2147483648",
+    "0.5",
 ];
 
 struct Config {
@@ -107,7 +227,13 @@ fn seeds(extra: Option<&Path>) -> Vec<Vec<u8>> {
     }
     let root = common::repo_root();
     let mut paths = Vec::new();
-    for dir in ["fuzz/corpus_seed", "fuzz/regressions", "models", "examples", "tests/data"] {
+    for dir in [
+        "fuzz/corpus_seed",
+        "fuzz/regressions",
+        "models",
+        "examples",
+        "tests/data",
+    ] {
         walk(&root.join(dir), &mut paths);
     }
     if let Some(dir) = extra {
@@ -130,7 +256,10 @@ fn below_len(rng: &mut Rng, n: usize) -> usize {
 /// A byte range of one line of `s` (the line holding a random byte).
 fn random_line(s: &[u8], rng: &mut Rng) -> std::ops::Range<usize> {
     let at = below_len(rng, s.len()).min(s.len().saturating_sub(1));
-    let start = s[..at].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let start = s[..at]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
     let end = s[at..]
         .iter()
         .position(|&b| b == b'\n')
@@ -392,7 +521,9 @@ impl Worker {
 
     fn run(&self, input: &[u8], timeout: Duration) -> Result<Outcome, Failure> {
         self.send.send(input.to_vec()).unwrap();
-        self.recv.recv_timeout(timeout).unwrap_or(Err(Failure::Hang))
+        self.recv
+            .recv_timeout(timeout)
+            .unwrap_or(Err(Failure::Hang))
     }
 }
 
@@ -444,23 +575,24 @@ fn check_short_locations(stderr: &str, name: &str, input: &[u8]) -> Result<(), S
     for line in stderr.lines() {
         let Some(at) = line.find(name) else { continue };
         if at != 0 {
-            return Err(format!("a short diagnostic not in the form FILE:LINE:COL: {line}"));
+            return Err(format!(
+                "a short diagnostic not in the form FILE:LINE:COL: {line}"
+            ));
         }
         let rest = &line[name.len()..];
         let mut parts = rest.splitn(4, ':');
         let (_, l, c, tail) = (parts.next(), parts.next(), parts.next(), parts.next());
-        let (Some(Ok(l)), Some(Ok(c)), Some(tail)) = (
-            l.map(str::parse::<usize>),
-            c.map(str::parse::<usize>),
-            tail,
-        ) else {
-            return Err(format!("a short diagnostic not in the form FILE:LINE:COL: {line}"));
+        let (Some(Ok(l)), Some(Ok(c)), Some(tail)) =
+            (l.map(str::parse::<usize>), c.map(str::parse::<usize>), tail)
+        else {
+            return Err(format!(
+                "a short diagnostic not in the form FILE:LINE:COL: {line}"
+            ));
         };
         if !(tail.starts_with(" error: ") || tail.starts_with(" warning: ")) {
             return Err(format!("a short diagnostic with no severity: {line}"));
         }
-        let in_file =
-            l >= 1 && l <= lines.len() && c >= 1 && c <= lines[l - 1].chars().count() + 1;
+        let in_file = l >= 1 && l <= lines.len() && c >= 1 && c <= lines[l - 1].chars().count() + 1;
         if !in_file {
             return Err(format!("out-of-file location {l}:{c}: {line}"));
         }
@@ -536,8 +668,8 @@ fn hash(bytes: &[u8]) -> u64 {
 fn cli_dir() -> PathBuf {
     static COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("fuzz-{}-{n}", std::process::id()));
+    let dir =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-{}-{n}", std::process::id()));
     std::fs::create_dir_all(dir.join("paper")).unwrap();
     std::fs::create_dir_all(dir.join("lib")).unwrap();
     std::fs::copy(
@@ -575,10 +707,12 @@ fn campaign(config: &Config) -> Vec<(Failure, PathBuf)> {
         };
         count += 1;
         let mut result = worker.run(&input, config.timeout).map(Some);
-        if result.is_ok() && config.cli_every > 0 && count % config.cli_every == 0 {
-            if let Err(why) = run_cli(&input, &dir, config.timeout) {
-                result = Err(Failure::Cli(why));
-            }
+        if result.is_ok()
+            && config.cli_every > 0
+            && count.is_multiple_of(config.cli_every)
+            && let Err(why) = run_cli(&input, &dir, config.timeout)
+        {
+            result = Err(Failure::Cli(why));
         }
         match result {
             Ok(Some(outcome)) => {
@@ -624,9 +758,11 @@ fn campaign(config: &Config) -> Vec<(Failure, PathBuf)> {
                         })
                     };
                     std::fs::create_dir_all(&config.artifacts).unwrap();
-                    let path = config
-                        .artifacts
-                        .join(format!("{}-{:016x}.qcar", failure.kind(), hash(&small)));
+                    let path = config.artifacts.join(format!(
+                        "{}-{:016x}.qcar",
+                        failure.kind(),
+                        hash(&small)
+                    ));
                     std::fs::write(&path, &small).unwrap();
                     eprintln!("fuzz: {failure:?}\n  saved as {}", path.display());
                     failures.push((failure, path));

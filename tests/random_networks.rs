@@ -50,10 +50,7 @@ fn check_against_reference(seed: u64, net: &Net, model: &Model, solver: Solver) 
         "seed {seed}: singular at {:?}",
         frf.singular_hz
     );
-    let references: Vec<_> = freqs
-        .iter()
-        .map(|f| reference_responses(net, *f))
-        .collect();
+    let references: Vec<_> = freqs.iter().map(|f| reference_responses(net, *f)).collect();
     let expected =
         net.outputs.len() * (net.names.len() - net.n_free + net.force.is_some() as usize);
     assert_eq!(

@@ -320,8 +320,10 @@ pub fn generate_language(seed: u64) -> LanguageNet {
         w.items.push(format!("mass mc[{i}] = {v}"));
     }
     if n_node > 0 {
-        w.items
-            .push(format!("for i in 0 .. {} {{\n    node nd[i]\n}}", n_node - 1));
+        w.items.push(format!(
+            "for i in 0 .. {} {{\n    node nd[i]\n}}",
+            n_node - 1
+        ));
     }
     for name in &net.names[net.n_free..] {
         w.items.push(format!("input {name}"));
@@ -365,7 +367,10 @@ pub fn generate_language(seed: u64) -> LanguageNet {
                 } else {
                     w.components.insert("spr");
                     el.name = format!("{base}.s");
-                    format!("use spr {base} (stiff = {k}, eta = {loss}) {}", both(&p, &q))
+                    format!(
+                        "use spr {base} (stiff = {k}, eta = {loss}) {}",
+                        both(&p, &q)
+                    )
                 }
             }
             (Kind::Damper { c }, false) => {
@@ -414,7 +419,10 @@ pub fn generate_language(seed: u64) -> LanguageNet {
     }
 
     if let Some((a, b, m_each, k_each, loss)) = chain_line {
-        let (pa, pb) = (w.form(&a), b.as_ref().map_or("ground".into(), |b| w.form(b)));
+        let (pa, pb) = (
+            w.form(&a),
+            b.as_ref().map_or("ground".into(), |b| w.form(b)),
+        );
         if library {
             // The shipped chain: n - 1 masses of m_total / (n - 1), n springs of n * k_total.
             let m_total = w.value(m_each * chain as f64, Dim::Mass);
