@@ -110,6 +110,19 @@ fn an_output_that_is_an_input_is_refused_and_the_model_kept() {
     let out = qcar_in(&dir, None, &["plot", "m.qcar", "-o", "hard.csv"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert_eq!(std::fs::read(dir.join("m.qcar")).unwrap(), model);
+    // analyze --plot: a model named like a figure used to be replaced by its own plot
+    std::fs::write(dir.join("fig.svg"), &model).unwrap();
+    std::fs::hard_link(dir.join("m.qcar"), dir.join("hard.svg")).unwrap();
+    for (input, target) in [("fig.svg", "fig.svg"), ("m.qcar", "hard.svg")] {
+        let out = qcar_in(&dir, None, &["analyze", input, "--plot", target]);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains(&format!("{target}: this is an input of the command")),
+            "{}",
+            stderr(&out)
+        );
+        assert_eq!(std::fs::read(dir.join(input)).unwrap(), model);
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
