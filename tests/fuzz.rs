@@ -418,15 +418,16 @@ fn mutate(s: &mut Vec<u8>, pool: &[Vec<u8>], rng: &mut Rng) {
         }
         // Loop bounds made big (counted before expansion, or refused).
         12 => {
-            let text = String::from_utf8_lossy(s).into_owned();
-            if let Some(at) = text.find(" .. ") {
+            // On the bytes: a lossy text of a file that is not UTF-8 has other offsets.
+            if let Some(at) = s.windows(4).position(|w| w == b" .. ") {
                 // Past the statement cap (refused at once), past the index range, odd
                 // ones; not 1e6 .. 2e7, which are valid models too big for a debug build
                 // to expand within the time limit (the long run in release finds those).
                 let bound = ["1e3", "1e4", "3e7", "1e13", "-1e12", "0.5", "1e-308"][rng.below(7)];
-                let end = text[at + 4..]
-                    .find([' ', '{'])
-                    .map_or(text.len(), |k| at + 4 + k);
+                let end = s[at + 4..]
+                    .iter()
+                    .position(|&b| b == b' ' || b == b'{')
+                    .map_or(s.len(), |k| at + 4 + k);
                 s.splice(at + 4..end, bound.bytes());
             }
         }
