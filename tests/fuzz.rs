@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 
 /// The seed of the run on every submission (as `PROPTEST_RNG_SEED` in `.ci/run`).
 const CI_SEED: u64 = 20261214;
-/// Inputs of the run on every submission: about 70 s in a debug build on 2 cores.
-const CI_INPUTS: u64 = 2500;
+/// Inputs of the run on every submission: about 30 s in a debug build on 2 cores.
+const CI_INPUTS: u64 = 5000;
 
 /// Words and fragments of the language that mutations insert.
 const DICTIONARY: &[&str] = &[
