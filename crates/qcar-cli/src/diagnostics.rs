@@ -3,7 +3,7 @@
 
 use crate::DiagnosticFormat;
 use ariadne::{Config, IndexType, Label, Report, ReportKind};
-use qcar::syntax::{Diagnostic, FileId, Severity, line_col};
+use qcar::syntax::{Diagnostic, FileId, Severity};
 use std::io::IsTerminal;
 
 /// The texts diagnostics point into: file `FileId(i)` is `files[i]` (the model first,
@@ -42,17 +42,105 @@ impl Sources {
     }
 }
 
+/// Diagnostics the rich format shows at most; the rest are counted in one line
+/// ("and 9,800 more errors"). The short format lists every one (a line each, for tools).
+pub const MAX_SHOWN: usize = 200;
+
 pub fn print_diagnostics(sources: &Sources, diagnostics: &[Diagnostic], format: DiagnosticFormat) {
     let color = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-    let mut out = String::new();
-    for d in diagnostics {
-        out.push_str(&render(sources, d, format, color));
-    }
-    eprint!("{out}");
+    eprint!("{}", render_all(sources, diagnostics, format, color));
 }
 
-/// One diagnostic as text, without colour unless asked.
-pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color: bool) -> String {
+/// The diagnostics as text, without colour unless asked: in the rich format the first
+/// [`MAX_SHOWN`], then a line counting the rest. The sources' line index is made once.
+pub fn render_all(
+    sources: &Sources,
+    diagnostics: &[Diagnostic],
+    format: DiagnosticFormat,
+    color: bool,
+) -> String {
+    let mut all: Vec<(String, &str)> = sources
+        .files
+        .iter()
+        .map(|(name, text)| (name.clone(), text.as_str()))
+        .collect();
+    all.push(("<command line>".to_string(), &sources.command_line));
+    let mut cache = ariadne::sources(all);
+    let shown = match format {
+        DiagnosticFormat::Rich => MAX_SHOWN.min(diagnostics.len()),
+        DiagnosticFormat::Short => diagnostics.len(),
+    };
+    let mut lines = LineStarts::default();
+    let mut out = String::new();
+    for d in &diagnostics[..shown] {
+        out.push_str(&render(sources, d, format, color, &mut cache, &mut lines));
+    }
+    let rest = &diagnostics[shown..];
+    if !rest.is_empty() {
+        let errors = rest.iter().filter(|d| d.severity == Severity::Error).count();
+        let warnings = rest.len() - errors;
+        let mut parts = Vec::new();
+        for (n, what) in [(errors, "error"), (warnings, "warning")] {
+            if n > 0 {
+                let s = if n == 1 { "" } else { "s" };
+                parts.push(format!("{} more {what}{s}", thousands(n)));
+            }
+        }
+        out.push_str(&format!(
+            "and {} (only the first {MAX_SHOWN} are shown; `--diagnostic-format short` lists every one)\n",
+            parts.join(" and ")
+        ));
+    }
+    out
+}
+
+/// Where each line of a file starts, made when a short diagnostic first points into it:
+/// `line_col` of each of 10,000 diagnostics would read the file up to its offset.
+#[derive(Default)]
+struct LineStarts {
+    files: std::collections::HashMap<FileId, Vec<usize>>,
+}
+
+impl LineStarts {
+    /// 1-based line and column (in characters) of byte `offset` of `text`, as `line_col`.
+    fn line_col(&mut self, file: FileId, text: &str, offset: usize) -> (usize, usize) {
+        let starts = self.files.entry(file).or_insert_with(|| {
+            std::iter::once(0)
+                .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+                .collect()
+        });
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        let line = starts.partition_point(|&s| s <= offset);
+        let col = text[starts[line - 1]..offset].chars().count() + 1;
+        (line, col)
+    }
+}
+
+/// `9800` as `9,800`.
+fn thousands(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// One diagnostic as text, without colour unless asked; `cache` holds the sources.
+fn render(
+    sources: &Sources,
+    d: &Diagnostic,
+    format: DiagnosticFormat,
+    color: bool,
+    cache: &mut impl ariadne::Cache<String>,
+    lines: &mut LineStarts,
+) -> String {
     let Some(span) = d.span else {
         let mut s = format!("{}: {}\n", d.severity, d.message);
         for hint in &d.hints {
@@ -62,7 +150,7 @@ pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color
     };
     let (name, text) = sources.get(span.file);
     if format == DiagnosticFormat::Short {
-        let (line, col) = line_col(text, span.start as usize);
+        let (line, col) = lines.line_col(span.file, text, span.start as usize);
         return format!("{name}:{line}:{col}: {}: {}\n", d.severity, d.message);
     }
     let kind = match d.severity {
@@ -96,9 +184,6 @@ pub fn render(sources: &Sources, d: &Diagnostic, format: DiagnosticFormat, color
         report = report.with_help(hint);
     }
     let mut buf = Vec::new();
-    let mut all: Vec<(String, String)> = sources.files.clone();
-    all.push(("<command line>".to_string(), sources.command_line.clone()));
-    let cache = ariadne::sources(all);
     report
         .finish()
         .write(cache, &mut buf)

@@ -59,7 +59,7 @@ pub(crate) struct Flat<'a> {
     pub bindings: u32,
     /// Names (and instance prefixes, ending in `.`) that an elaboration error left
     /// undeclared: lowering does not report them again as unknown.
-    dropped: Vec<String>,
+    dropped: HashSet<String>,
 }
 
 /// A core statement of the elaborated model.
@@ -125,16 +125,19 @@ impl<'a> Flat<'a> {
             locals: Vec::new(),
             names: String::new(),
             bindings: 0,
-            dropped: Vec::new(),
+            dropped: HashSet::default(),
         }
     }
 
     /// Whether `name` would have been declared but for an error already reported.
     pub fn is_dropped(&self, name: &str) -> bool {
         let base = split_index(name).map_or(name, |(b, _)| b);
-        self.dropped
-            .iter()
-            .any(|d| name.starts_with(d.as_str()) && d.ends_with('.') || base == d)
+        // Looked up by its base and by each prefix ending in `.`: one probe per segment,
+        // not a scan of the dropped names for each unknown one.
+        self.dropped.contains(base)
+            || name
+                .match_indices('.')
+                .any(|(i, _)| self.dropped.contains(&name[..=i]))
     }
 
     /// The file as it is: every statement at the top level, named as written. For a file
@@ -305,7 +308,9 @@ impl<'a> Scope<'a> for BoundScope<'_, 'a> {
                 "`{name}` is not known here: an index or loop bound may use numbers, loop variables, component params and the model's params"
             ),
         );
-        if let Some(s) = suggest(&name, self.params.order.iter().copied()) {
+        if self.diags.len() < qcar_syntax::MAX_SUGGESTING
+            && let Some(s) = suggest(&name, self.params.order.iter().copied())
+        {
             d = d.with_hint(format!("did you mean `{s}`?"));
         }
         self.diags.push(d);
@@ -500,7 +505,7 @@ impl<'a> Elaborator<'a> {
             push_index(&mut text, i);
         }
         text.push('.');
-        self.flat.dropped.push(text);
+        self.flat.dropped.insert(text);
     }
 
     /// Records that the statements of a loop `body` are not expanded.
@@ -512,12 +517,12 @@ impl<'a> Elaborator<'a> {
                 let mut text = String::from(self.prefix_in(env));
                 text.push_str(&name.ident.text);
                 text.push('.');
-                self.flat.dropped.push(text);
+                self.flat.dropped.insert(text);
             }
         }
         let prefix = self.prefix_in(env).to_string();
         for d in decls {
-            self.flat.dropped.push(format!("{prefix}{}", d.text));
+            self.flat.dropped.insert(format!("{prefix}{}", d.text));
         }
     }
 
@@ -939,7 +944,7 @@ impl<'a> Elaborator<'a> {
                 span: def_name.span,
                 message: "defined here".into(),
             });
-            self.flat.dropped.push(format!("{instance_name}."));
+            self.flat.dropped.insert(format!("{instance_name}."));
             return;
         }
         for arg in args {

@@ -87,6 +87,10 @@ impl fmt::Display for Diagnostic {
     }
 }
 
+/// Diagnostics that get a "did you mean" hint from a search of the model's names; those
+/// after them do not (see [`Diagnostics::may_suggest`]). As many as the CLI shows.
+pub const MAX_SUGGESTING: usize = 200;
+
 /// Collects diagnostics while a phase keeps going after the first problem.
 #[derive(Debug, Default)]
 pub struct Diagnostics {
@@ -96,6 +100,22 @@ pub struct Diagnostics {
 impl Diagnostics {
     pub fn push(&mut self, diagnostic: Diagnostic) {
         self.items.push(diagnostic);
+    }
+
+    /// How many there are.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Whether a diagnostic pushed now may still look for a "did you mean" among many
+    /// names: the first [`MAX_SUGGESTING`] do. Each search scans every candidate, so
+    /// without this bound 10,000 unknown names among 10,000 declared ones took seconds.
+    pub fn may_suggest(&self) -> bool {
+        self.items.len() < MAX_SUGGESTING
     }
 
     pub fn has_errors(&self) -> bool {

@@ -14,7 +14,7 @@ mod oracle;
 mod parser;
 mod span;
 
-pub use diagnostic::{Diagnostic, Diagnostics, Label, Severity, suggest};
+pub use diagnostic::{Diagnostic, Diagnostics, Label, MAX_SUGGESTING, Severity, suggest};
 pub use errors::{Expected, SyntaxError};
 pub use keywords::is_keyword;
 pub use parser::{

@@ -804,7 +804,9 @@ impl<'a> Scope<'a> for Compiler<'a> {
                 _ => {
                     let mut d = Diagnostic::error(span, format!("unknown name `{text}`"));
                     let names = self.symbols.keys().chain(["ground", "pi"]);
-                    if let Some(s) = suggest(&text, names) {
+                    if self.diags.may_suggest()
+                        && let Some(s) = suggest(&text, names)
+                    {
                         d = d.with_hint(format!("did you mean `{s}`?"));
                     }
                     self.diags.push(d);

@@ -95,7 +95,9 @@ impl<'a> Compiler<'a> {
                         }
                         _ => {}
                     }
-                    if let Some(s) = suggest(name, element_of.keys().copied()) {
+                    if self.diags.may_suggest()
+                        && let Some(s) = suggest(name, element_of.keys().copied())
+                    {
                         d = d.with_hint(format!("did you mean `{s}`?"));
                     }
                     self.diags.push(d);
