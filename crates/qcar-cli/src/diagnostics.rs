@@ -77,7 +77,10 @@ pub fn render_all(
     }
     let rest = &diagnostics[shown..];
     if !rest.is_empty() {
-        let errors = rest.iter().filter(|d| d.severity == Severity::Error).count();
+        let errors = rest
+            .iter()
+            .filter(|d| d.severity == Severity::Error)
+            .count();
         let warnings = rest.len() - errors;
         let mut parts = Vec::new();
         for (n, what) in [(errors, "error"), (warnings, "warning")] {

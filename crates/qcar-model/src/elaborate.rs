@@ -33,9 +33,12 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Components nested deeper than this are refused (a component that uses itself).
 const MAX_DEPTH: usize = 64;
-/// Statements one elaboration may produce at most (a loop bound gone wrong).
+/// Statements one elaboration may produce at most (a loop bound gone wrong, or a model
+/// too large for the memory of a machine). Compiling takes about 700 bytes per statement
+/// (measured: a chain of 1,000,000 masses and 1,000,000 springs, 2,000,000 statements,
+/// peaks at 1.4 GB in `qcar check`), so a model at the limit needs about 3 GB.
 #[cfg(not(test))]
-const MAX_STATEMENTS: usize = 20_000_000;
+const MAX_STATEMENTS: usize = 4_000_000;
 /// Small in unit tests, so that a test can reach it.
 #[cfg(test)]
 const MAX_STATEMENTS: usize = 10_000;
@@ -351,6 +354,7 @@ pub(crate) fn elaborate<'a>(
         produced: 0,
         overflowed: false,
         nesting: 0,
+        count_cut: false,
         checked_loops: HashSet::default(),
         top: &file.stmts,
         top_names: None,
@@ -449,6 +453,8 @@ struct Elaborator<'a> {
     overflowed: bool,
     /// How many `for`s and `use`s are being expanded around the current statement.
     nesting: usize,
+    /// A count ([`Elaborator::count`]) stopped at its limit: its number is a lower bound.
+    count_cut: bool,
     /// The `for` statements whose variable is checked (by address).
     checked_loops: HashSet<usize>,
     /// The file's top-level statements.
@@ -722,6 +728,12 @@ impl<'a> Elaborator<'a> {
                 return;
             }
             let compound = matches!(stmt.kind, StmtKind::For { .. } | StmtKind::Use { .. });
+            // A `for` or `use` of the top level is counted before it is expanded, so that
+            // `for i in 1 .. 1e5 { for j in 1 .. 1e5 { ... } }` is refused at once, not
+            // after gigabytes.
+            if compound && self.nesting == 0 && !self.overflowed && !self.fits(stmt, env, depth) {
+                continue;
+            }
             if compound {
                 self.nesting += 1;
             }
@@ -884,11 +896,32 @@ impl<'a> Elaborator<'a> {
         env: EnvId,
         depth: usize,
     ) {
+        if let Some((body, inner)) =
+            self.bind_instance(component, name, args, ports, span, env, depth, false)
+        {
+            self.expand(body, inner, true, depth + 1);
+        }
+    }
+
+    /// The instance a `use` makes: its component's body and the environment it expands
+    /// in (`None` after an error, reported). `counting` leaves the `--set`s in place.
+    #[allow(clippy::too_many_arguments)]
+    fn bind_instance(
+        &mut self,
+        component: &'a Ident,
+        name: &'a DeclName,
+        args: &'a [ast::Arg],
+        ports: &'a [Expr],
+        span: Span,
+        env: EnvId,
+        depth: usize,
+        counting: bool,
+    ) -> Option<(&'a [Stmt], EnvId)> {
         if depth >= MAX_DEPTH {
             self.error(span, format!("components nest more than {MAX_DEPTH} deep"))
                 .hints
                 .push("does a component use itself?".into());
-            return;
+            return None;
         }
         let Some(&index) = self.components.get(component.text.as_str()) else {
             self.drop_instance(name, env);
@@ -901,7 +934,7 @@ impl<'a> Elaborator<'a> {
                 self.note_names(port);
             }
             if self.imports_failed {
-                return;
+                return None;
             }
             let names: Vec<&str> = self.components.keys().copied().collect();
             let hint = suggest(&component.text, names.iter().copied())
@@ -917,13 +950,11 @@ impl<'a> Elaborator<'a> {
                         .into(),
                 ),
             }
-            return;
+            return None;
         };
         let def = &self.defs[index as usize];
         let (def_name, def_params, def_ports, body) = (def.name, def.params, def.ports, def.body);
-        let Some(range) = self.declare(&name.ident, name.index.as_deref(), env) else {
-            return;
-        };
+        let range = self.declare(&name.ident, name.index.as_deref(), env)?;
         let instance_name = self.flat.names[range.0 as usize..range.1 as usize].to_string();
         // The instance's own name is not a statement: take it back off the names.
         self.flat.names.truncate(range.0 as usize);
@@ -945,7 +976,7 @@ impl<'a> Elaborator<'a> {
                 message: "defined here".into(),
             });
             self.flat.dropped.insert(format!("{instance_name}."));
-            return;
+            return None;
         }
         for arg in args {
             if !def_params.iter().any(|p| p.name.text == arg.name.text) {
@@ -977,7 +1008,12 @@ impl<'a> Elaborator<'a> {
         });
         for p in def_params {
             let key = format!("{instance_name}.{}", p.name.text);
-            let binding = if let Some(set) = self.sets.remove(&key) {
+            let set = if counting {
+                self.sets.get(&key).copied()
+            } else {
+                self.sets.remove(&key)
+            };
+            let binding = if let Some(set) = set {
                 self.bind(&set.value, ROOT)
             } else if let Some(arg) = args.iter().find(|a| a.name.text == p.name.text) {
                 self.bind(&arg.value, env)
@@ -1004,8 +1040,192 @@ impl<'a> Elaborator<'a> {
         }
         let visible = self.flat.instances[instance as usize].params.len() as u32;
         let inner = self.push_frame(env, FrameKind::Instance { instance, visible });
-        self.expand(body, inner, true, depth + 1);
+        Some((body, inner))
     }
+
+    /// Whether the top-level `for` or `use` `stmt` fits in the statements left; if not,
+    /// it is reported (with its count and the limit) and its names are dropped.
+    fn fits(&mut self, stmt: &'a Stmt, env: EnvId, depth: usize) -> bool {
+        let limit = (MAX_STATEMENTS - self.produced.min(MAX_STATEMENTS)) as u64;
+        let diags = std::mem::take(&mut self.diags);
+        self.count_cut = false;
+        let n = self.count(std::slice::from_ref(stmt), env, depth, limit);
+        self.diags = diags;
+        if n <= limit {
+            return true;
+        }
+        self.overflowed = true;
+        let n = if self.count_cut {
+            format!("at least {}", thousands(n))
+        } else {
+            thousands(n)
+        };
+        let mut span = stmt.span;
+        let what = match &stmt.kind {
+            StmtKind::For { to, body, .. } => {
+                self.drop_body(body, env);
+                // `for i in 1 .. n`, not the whole body.
+                span.end = to.span.end;
+                "loop"
+            }
+            StmtKind::Use { name, .. } => {
+                self.drop_instance(name, env);
+                "`use`"
+            }
+            _ => "statement",
+        };
+        self.error(
+            span,
+            format!(
+                "this {what} expands to {n} statements; a model may have at most {}",
+                thousands(MAX_STATEMENTS as u64)
+            ),
+        )
+        .hints
+        .push("make the loop bounds (or the sizes the components are given) smaller; a loop iteration with nothing in it and each `use` count as one".into());
+        false
+    }
+
+    /// How many statements `stmts` expand to in `env`, counting a loop iteration that
+    /// produces nothing and each `use` as one (each costs memory too). It stops soon after
+    /// `limit` (setting `count_cut`). Nothing is expanded and no error is kept: bounds
+    /// that fail count one, their error comes with the expansion.
+    fn count(&mut self, stmts: &'a [Stmt], env: EnvId, depth: usize, limit: u64) -> u64 {
+        let mut total: u64 = 0;
+        for stmt in stmts {
+            if total > limit {
+                self.count_cut = true;
+                break;
+            }
+            let left = limit - total;
+            total = total.saturating_add(match &stmt.kind {
+                StmtKind::Import { .. } | StmtKind::Component { .. } => 0,
+                StmtKind::For {
+                    var,
+                    from,
+                    to,
+                    body,
+                } => {
+                    let a = self
+                        .flat
+                        .index(from, env, &mut self.params, &mut self.diags);
+                    let b = self.flat.index(to, env, &mut self.params, &mut self.diags);
+                    match (a, b) {
+                        (Some(a), Some(b)) if b >= a => {
+                            let trips = (b - a) as u64 + 1;
+                            if !body
+                                .iter()
+                                .any(|s| is_compound(s) && mentions(s, &var.text))
+                            {
+                                // Every iteration expands alike: count one.
+                                let inner = self.loop_frame(env, var, a);
+                                let one = self.count(body, inner, depth, left).max(1);
+                                self.flat.frames.truncate(inner as usize);
+                                trips.saturating_mul(one)
+                            } else {
+                                let mut sum: u64 = 0;
+                                for i in a..=b {
+                                    if sum > left {
+                                        self.count_cut = true;
+                                        break;
+                                    }
+                                    let inner = self.loop_frame(env, var, i);
+                                    let one = self.count(body, inner, depth, left - sum).max(1);
+                                    self.flat.frames.truncate(inner as usize);
+                                    sum = sum.saturating_add(one);
+                                }
+                                sum
+                            }
+                        }
+                        (Some(_), Some(_)) => 0,
+                        _ => 1,
+                    }
+                }
+                StmtKind::Use {
+                    component,
+                    name,
+                    args,
+                    ports,
+                } => {
+                    let (frames, instances, bindings, names) = (
+                        self.flat.frames.len(),
+                        self.flat.instances.len(),
+                        self.flat.bindings,
+                        self.flat.names.len(),
+                    );
+                    let inner = self
+                        .bind_instance(component, name, args, ports, stmt.span, env, depth, true);
+                    let n = match inner {
+                        Some((body, inner)) => self.count(body, inner, depth + 1, left),
+                        None => 0,
+                    };
+                    self.flat.frames.truncate(frames);
+                    self.flat.instances.truncate(instances);
+                    self.flat.bindings = bindings;
+                    self.flat.names.truncate(names);
+                    n.saturating_add(1)
+                }
+                _ => 1,
+            });
+        }
+        total
+    }
+
+    fn loop_frame(&mut self, env: EnvId, var: &'a Ident, value: i64) -> EnvId {
+        self.push_frame(
+            env,
+            FrameKind::Loop {
+                var: &var.text,
+                value,
+            },
+        )
+    }
+}
+
+fn is_compound(stmt: &Stmt) -> bool {
+    matches!(stmt.kind, StmtKind::For { .. } | StmtKind::Use { .. })
+}
+
+/// Whether a `for` or `use` mentions `var` where a count depends on it: in a loop bound or
+/// a `use`'s argument, also in the loops and `use`s inside it.
+fn mentions(stmt: &Stmt, var: &str) -> bool {
+    match &stmt.kind {
+        StmtKind::For { from, to, body, .. } => {
+            expr_mentions(from, var)
+                || expr_mentions(to, var)
+                || body.iter().any(|s| mentions(s, var))
+        }
+        StmtKind::Use { args, name, .. } => {
+            args.iter().any(|a| expr_mentions(&a.value, var))
+                || name.index.as_deref().is_some_and(|e| expr_mentions(e, var))
+        }
+        _ => false,
+    }
+}
+
+fn expr_mentions(expr: &Expr, var: &str) -> bool {
+    match &expr.kind {
+        ExprKind::Number { .. } => false,
+        ExprKind::Path(path) => path.segments.iter().any(|seg| {
+            seg.name.text == var || seg.index.as_ref().is_some_and(|i| expr_mentions(i, var))
+        }),
+        ExprKind::Call { args, .. } => args.iter().any(|a| expr_mentions(a, var)),
+        ExprKind::Unary { operand, .. } => expr_mentions(operand, var),
+        ExprKind::Binary { lhs, rhs, .. } => expr_mentions(lhs, var) || expr_mentions(rhs, var),
+    }
+}
+
+/// `4000000` as `4,000,000`.
+pub(crate) fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
 }
 
 /// Appends `[i]` (without `fmt`'s machinery: names are made by the hundred thousand).

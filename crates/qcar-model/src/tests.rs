@@ -166,7 +166,7 @@ fn a_lever_of_ratio_one_keeps_no_zero_term() {
 
 #[test]
 fn the_statement_limit_is_reported_at_the_loop_that_overflows() {
-    // The limit is 10,000 statements in unit tests (20M in the program).
+    // The limit is 10,000 statements in unit tests (4M in the program).
     let source = "input road\nmass body = 1 kg\nspring s (road, body) k = 1 kN/m\noutput x = body\n\
         for i in 1 .. 200 {\n  for j in 1 .. 200 {\n    node n[1000 * i + j]\n  }\n}\nnode after\n";
     let errors: Vec<_> = compile_str(source, &CompileOptions::default())
@@ -176,12 +176,118 @@ fn the_statement_limit_is_reported_at_the_loop_that_overflows() {
         .collect();
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert!(
-        errors[0].message.contains("more than 10000 statements"),
+        errors[0].message
+            == "this loop expands to 40,000 statements; a model may have at most 10,000",
         "{}",
         errors[0].message
     );
     let line = qcar_syntax::line_col(source, errors[0].span.unwrap().start as usize).0;
     assert_eq!(line, 5, "at the outer `for`");
+}
+
+/// The errors of a model that `compile_str` refuses.
+fn errors_of(source: &str) -> Vec<Diagnostic> {
+    compile_str(source, &CompileOptions::default())
+        .expect_err("refused")
+        .into_iter()
+        .filter(Diagnostic::is_error)
+        .collect()
+}
+
+const SMALL: &str =
+    "input road\nmass body = 1 kg\nspring s (road, body) k = 1 kN/m\noutput x = body\n";
+
+#[test]
+fn nested_loops_are_counted_before_they_expand() {
+    // 1e10 statements: expanding them first ran out of memory. Counted, it is instant.
+    let t = std::time::Instant::now();
+    let errors = errors_of(&format!(
+        "{SMALL}for i in 1 .. 100000 {{\n  for j in 1 .. 100000 {{\n    mass m[100000 * i + j] = 1 kg\n  }}\n}}\n"
+    ));
+    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert_eq!(
+        errors[0].message,
+        "this loop expands to 10,000,000,000 statements; a model may have at most 10,000"
+    );
+    assert!(
+        errors[0].hints[0].contains("loop bounds"),
+        "{:?}",
+        errors[0].hints
+    );
+}
+
+#[test]
+fn empty_loops_count_and_do_not_spin() {
+    // A loop whose body produces nothing still makes a frame for each iteration.
+    let t = std::time::Instant::now();
+    let errors = errors_of(&format!(
+        "{SMALL}for i in 1 .. 10000000 {{\n  for j in 1 .. 10000000 {{\n  }}\n}}\n"
+    ));
+    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+    assert_eq!(
+        errors[0].message,
+        "this loop expands to 100,000,000,000,000 statements; a model may have at most 10,000"
+    );
+    // Small empty loops are fine.
+    compile_str(
+        &format!("{SMALL}for i in 1 .. 100 {{\n  for j in 1 .. 50 {{\n  }}\n}}\n"),
+        &CompileOptions::default(),
+    )
+    .expect("100 x 50 empty iterations fit");
+}
+
+#[test]
+fn loops_in_components_are_counted_at_the_use() {
+    let errors = errors_of(&format!(
+        "{SMALL}component chain(n) (a) {{\n  for i in 1 .. n {{\n    for j in 1 .. n {{\n      node m[i * n + j]\n    }}\n  }}\n}}\n\
+         use chain c (n = 1000) (road)\n"
+    ));
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert_eq!(
+        errors[0].message,
+        "this `use` expands to 1,000,001 statements; a model may have at most 10,000"
+    );
+    // A loop bound that depends on the outer variable is counted iteration by iteration.
+    let errors = errors_of(&format!(
+        "{SMALL}for i in 1 .. 1000 {{\n  for j in 1 .. i {{\n    node n[10000 * i + j]\n  }}\n}}\n"
+    ));
+    assert!(
+        errors[0]
+            .message
+            .starts_with("this loop expands to at least 10,"),
+        "{}",
+        errors[0].message
+    );
+    // Just under the limit it compiles: 99 * 100 nodes plus the model's statements.
+    compile_str(
+        &format!(
+            "{SMALL}for i in 1 .. 99 {{\n  for j in 1 .. 100 {{\n    mass n[1000 * i + j] = 1 kg\n  }}\n}}\n"
+        ),
+        &CompileOptions::default(),
+    )
+    .expect("9,900 masses fit");
+}
+
+#[test]
+fn many_unknown_names_compile_in_linear_time() {
+    // Each unknown name searched all 4,000 declared names for a "did you mean": quadratic.
+    let mut source = String::from(SMALL);
+    for i in 0..4_000 {
+        source.push_str(&format!("spring q{i} (zz{i}, ground) k = 1 N/m\n"));
+    }
+    let t = std::time::Instant::now();
+    let errors = compile_str(&source, &CompileOptions::default()).expect_err("unknown names");
+    let took = t.elapsed().as_secs_f64();
+    assert_eq!(errors.len(), 4_000);
+    assert_eq!(
+        errors[150].hints.len(),
+        1,
+        "the first ones get a suggestion"
+    );
+    assert!(errors[3_999].hints.is_empty(), "later ones do not");
+    // Quadratic, this took over 30 s in a debug build; linear, about 2 s.
+    assert!(took < 15.0, "{took} s");
 }
 
 #[test]
