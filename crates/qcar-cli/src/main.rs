@@ -264,7 +264,7 @@ pub struct PlotArgs {
     /// Override a param in every model: NAME=EXPR (repeatable).
     #[arg(long = "set", value_name = "NAME=EXPR")]
     pub set: Vec<String>,
-    /// One curve per value of a param: NAME=V1,V2,... or NAME=LO..HI:N[:log].
+    /// One curve per value of a param (at most 50): NAME=V1,V2,... or NAME=LO..HI:N[:log].
     #[arg(long, value_name = "NAME=VALUES")]
     pub param: Option<String>,
     /// The figure's title (default: the models' names).
@@ -434,6 +434,34 @@ pub fn emit(text: &str) -> Result<(), Failure> {
     }
 }
 
+/// Address space each worker thread is given under a limit (`ulimit -v`): its stack and
+/// the allocator's reservations. Measured on a 5-DOF model: 8 threads ran in 41 MB, 32
+/// needed 550 MB (mimalloc reserves its arenas a gigabyte at a time) and 64 aborted in 2 GB.
+const ADDRESS_SPACE_PER_THREAD: u64 = 256 << 20;
+
+/// Under a limit on the address space, as many rayon workers as fit in it (at least one,
+/// at most the cores): without a limit each core gets one, and on a machine with many
+/// cores the allocator's reservations aborted small models in 2 GB. `RAYON_NUM_THREADS`
+/// asks for a number, which is also held to what fits.
+fn limit_threads() {
+    #[cfg(unix)]
+    {
+        let Some(limit) = rustix::process::getrlimit(rustix::process::Resource::As).current else {
+            return;
+        };
+        let wanted = std::env::var("RAYON_NUM_THREADS")
+            .ok()
+            .and_then(|n| n.trim().parse::<usize>().ok())
+            .filter(|&n| n > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let fit = (limit / ADDRESS_SPACE_PER_THREAD).clamp(1, wanted as u64) as usize;
+        // An error means the pool exists already; nothing to do then.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(fit)
+            .build_global();
+    }
+}
+
 fn main() -> ExitCode {
     // A write past the file-size limit (`ulimit -f`) raises SIGXFSZ, whose default action
     // kills the process with a temporary output file left behind. With a handler the
@@ -444,6 +472,7 @@ fn main() -> ExitCode {
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     );
     let cli = Cli::parse();
+    limit_threads();
     let result = match &cli.command {
         Command::Check(args) => check::run(args),
         Command::Matrices(args) => matrices::run(args),

@@ -32,6 +32,10 @@ pub struct Figure {
     pub size: (u32, u32),
 }
 
+/// Values of `--param` a plot draws at most: each curve is kept until the figure is
+/// drawn, and more than a few dozen are not told apart anyway.
+pub const MAX_CURVES_PER_MODEL: usize = 50;
+
 pub fn run(args: &PlotArgs) -> Result<(), Failure> {
     let size = parse_size(&args.size)?;
     let set = Setting::parse_all("--set", &args.set)?;
@@ -39,6 +43,15 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         Some(param) => Some(crate::study::parse_values(param)?),
         None => None,
     };
+    if let Some(study) = &study
+        && study.values.len() > MAX_CURVES_PER_MODEL
+    {
+        return Err(Failure::Usage(format!(
+            "--param {}: {} values; a plot draws at most {MAX_CURVES_PER_MODEL} curves per model (give fewer values, or run `qcar sweep` for a table of many)",
+            study.arg,
+            study.values.len()
+        )));
+    }
     // Every model is read and every value checked before any curve is computed, so a
     // value an override refuses is a usage error at its flag before any work.
     let mut loaded = Vec::with_capacity(args.models.len());
