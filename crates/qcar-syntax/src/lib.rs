@@ -14,7 +14,9 @@ mod oracle;
 mod parser;
 mod span;
 
-pub use diagnostic::{Diagnostic, Diagnostics, LISTED_NAMES, Label, Severity, name_list, suggest};
+pub use diagnostic::{
+    Diagnostic, Diagnostics, LISTED_NAMES, Label, MAX_SUGGESTING, Severity, name_list, suggest,
+};
 pub use errors::{Expected, SyntaxError};
 pub use keywords::is_keyword;
 pub use parser::{
