@@ -28,6 +28,18 @@ pub fn out(text: &str) -> Result<(), Failure> {
     }
 }
 
+/// Streams to stdout through a buffer: `fill` writes, and the errors are those of
+/// [`out`].
+pub fn out_stream(fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<(), Failure> {
+    let stdout = std::io::stdout().lock();
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, stdout);
+    match fill(&mut w).and_then(|()| w.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == ErrorKind::BrokenPipe => reader_gone(),
+        Err(e) => Err(Failure::Usage(format!("cannot write to stdout: {e}"))),
+    }
+}
+
 /// Writes `text` to stderr (see the module docs for what an error does).
 pub fn err(text: &str) {
     let mut stderr = std::io::stderr().lock();

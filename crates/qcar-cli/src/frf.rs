@@ -9,7 +9,7 @@ use qcar::analysis::FrequencyResponse;
 use qcar::model::{Model, Spacing, Sweep, validate_sweep};
 use qcar::syntax::{name_list, suggest};
 use rayon::prelude::*;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
@@ -24,19 +24,21 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
         .filter(|(_, r)| args.output.is_empty() || args.output.contains(&r.output))
         .map(|(i, _)| i)
         .collect();
-    let text = match args.format {
-        FrfFormat::Json => json(model, &frf, &selected),
-        FrfFormat::Csv => csv(model, &frf, &selected, ','),
-        FrfFormat::Table => table(model, &frf, &selected),
+    // Streamed: the text of a long sweep is many times the size of its numbers, and is
+    // written as it is formatted, never held whole (`frf --points 1e7` in JSON needed
+    // 4.5 GB as one string).
+    if let Some(path) = &args.output_file {
+        crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
+    }
+    let fill = |w: &mut dyn Write| match args.format {
+        FrfFormat::Json => json_to(w, model, &frf, &selected),
+        FrfFormat::Csv => csv_to(w, model, &frf, &selected, ','),
+        FrfFormat::Table => table_to(w, model, &frf, &selected),
     };
     match &args.output_file {
-        Some(path) => {
-            crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
-            crate::output::write(path, text.as_bytes())?
-        }
-        None => crate::console::out(&text)?,
+        Some(path) => crate::output::write_stream(path, fill),
+        None => crate::console::out_stream(fill),
     }
-    Ok(())
 }
 
 /// Sweeps of at least this many coordinate-frequency points (about a second) show a
@@ -224,26 +226,65 @@ pub fn pick_channel(model: &Model, args: &ChannelArgs) -> Result<(usize, usize),
     qcar::analysis::channel(model, output, args.input.as_deref()).map_err(crate::eigen::numerical)
 }
 
-fn json(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {
-    let responses: Vec<serde_json::Value> = selected
-        .iter()
-        .map(|&i| {
+/// The document `{"model", "case", "frequency_hz", "responses": [{"output", "input",
+/// "re", "im"}]}` as `serde_json::to_string_pretty` writes it (the same bytes), written as
+/// it goes; a NaN (a singular frequency) is `null`, as serde_json writes it.
+fn json_to(
+    w: &mut dyn Write,
+    model: &Model,
+    frf: &FrequencyResponse,
+    selected: &[usize],
+) -> std::io::Result<()> {
+    fn string(w: &mut dyn Write, s: &str) -> std::io::Result<()> {
+        serde_json::to_writer(&mut *w, s).map_err(std::io::Error::other)
+    }
+    fn numbers(
+        w: &mut dyn Write,
+        indent: &str,
+        values: &mut dyn ExactSizeIterator<Item = f64>,
+    ) -> std::io::Result<()> {
+        if values.len() == 0 {
+            return w.write_all(b"[]");
+        }
+        w.write_all(b"[")?;
+        for (k, x) in values.enumerate() {
+            w.write_all(if k == 0 { b"\n" } else { b",\n" })?;
+            w.write_all(indent.as_bytes())?;
+            w.write_all(b"  ")?;
+            serde_json::to_writer(&mut *w, &x).map_err(std::io::Error::other)?;
+        }
+        write!(w, "\n{indent}]")
+    }
+    w.write_all(b"{\n  \"model\": ")?;
+    string(w, &model.name)?;
+    w.write_all(b",\n  \"case\": ")?;
+    match &model.case {
+        Some(case) => string(w, case)?,
+        None => w.write_all(b"null")?,
+    }
+    w.write_all(b",\n  \"frequency_hz\": ")?;
+    numbers(w, "  ", &mut frf.frequency_hz.iter().copied())?;
+    w.write_all(b",\n  \"responses\": ")?;
+    if selected.is_empty() {
+        w.write_all(b"[]")?;
+    } else {
+        w.write_all(b"[")?;
+        for (n, &i) in selected.iter().enumerate() {
             let r = &frf.responses[i];
-            serde_json::json!({
-                "output": r.output,
-                "input": r.input,
-                "re": r.values.iter().map(|v| v.re).collect::<Vec<_>>(),
-                "im": r.values.iter().map(|v| v.im).collect::<Vec<_>>(),
-            })
-        })
-        .collect();
-    let doc = serde_json::json!({
-        "model": model.name,
-        "case": model.case,
-        "frequency_hz": frf.frequency_hz,
-        "responses": responses,
-    });
-    serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+            w.write_all(if n == 0 { b"\n" } else { b",\n" })?;
+            w.write_all(b"    {\n      \"output\": ")?;
+            string(w, &r.output)?;
+            w.write_all(b",\n      \"input\": ")?;
+            string(w, &r.input)?;
+            w.write_all(b",\n      \"re\": ")?;
+            numbers(w, "      ", &mut r.values.iter().map(|v| v.re))?;
+            w.write_all(b",\n      \"im\": ")?;
+            numbers(w, "      ", &mut r.values.iter().map(|v| v.im))?;
+            w.write_all(b"\n    }")?;
+        }
+        w.write_all(b"\n  ]")?;
+    }
+    w.write_all(b"\n}\n")
 }
 
 fn column_prefix(model: &Model, r: &qcar::Response) -> String {
@@ -254,17 +295,25 @@ fn column_prefix(model: &Model, r: &qcar::Response) -> String {
     }
 }
 
-fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) -> String {
-    let mut out = String::from("frequency_hz");
+fn csv_to(
+    w: &mut dyn Write,
+    model: &Model,
+    frf: &FrequencyResponse,
+    selected: &[usize],
+    sep: char,
+) -> std::io::Result<()> {
+    let mut header = String::from("frequency_hz");
     for &i in selected {
         let p = column_prefix(model, &frf.responses[i]);
         for suffix in ["mag", "db", "phase_deg", "re", "im"] {
-            out.push_str(&format!("{sep}{p}_{suffix}"));
+            header.push_str(&format!("{sep}{p}_{suffix}"));
         }
     }
-    out.push('\n');
+    header.push('\n');
+    w.write_all(header.as_bytes())?;
     // Formatting floats is most of the time of a long sweep's CSV: rows in blocks, the
-    // blocks on all cores, joined in order (the text is the same as one thread's).
+    // blocks of a batch on all cores, written in order (the text is the same as one
+    // thread's), one batch in memory at a time.
     let sep = u8::try_from(sep).expect("an ASCII separator");
     let rows = |range: std::ops::Range<usize>| {
         let mut text = Vec::with_capacity(range.len() * (1 + 5 * selected.len()) * 22);
@@ -287,42 +336,44 @@ fn csv(model: &Model, frf: &FrequencyResponse, selected: &[usize], sep: char) ->
             }
             text.push(b'\n');
         }
-        String::from_utf8(text).expect("ASCII")
+        text
     };
     let n = frf.frequency_hz.len();
     let block = 1024;
-    let blocks: Vec<String> = (0..n.div_ceil(block))
-        .into_par_iter()
-        .map(|b| rows(b * block..((b + 1) * block).min(n)))
-        .collect();
-    out.reserve_exact(blocks.iter().map(String::len).sum());
-    for b in blocks {
-        out.push_str(&b);
+    let batch = 64;
+    let n_blocks = n.div_ceil(block);
+    for first in (0..n_blocks).step_by(batch) {
+        let blocks: Vec<Vec<u8>> = (first..(first + batch).min(n_blocks))
+            .into_par_iter()
+            .map(|b| rows(b * block..((b + 1) * block).min(n)))
+            .collect();
+        for b in blocks {
+            w.write_all(&b)?;
+        }
     }
-    out
+    Ok(())
 }
 
-fn table(model: &Model, frf: &FrequencyResponse, selected: &[usize]) -> String {
+fn table_to(
+    w: &mut dyn Write,
+    model: &Model,
+    frf: &FrequencyResponse,
+    selected: &[usize],
+) -> std::io::Result<()> {
     let mut header = vec!["f [Hz]".to_string()];
     for &i in selected {
         let p = column_prefix(model, &frf.responses[i]);
         header.extend([format!("|{p}|"), format!("{p} [dB]"), format!("{p} [deg]")]);
     }
-    let rows: Vec<Vec<String>> = frf
-        .frequency_hz
-        .iter()
-        .enumerate()
-        .map(|(k, f)| {
-            let mut row = vec![num(*f, 6)];
-            for &i in selected {
-                let v = frf.responses[i].values[k];
-                row.push(num(v.norm(), 6));
-                row.push(format!("{:.2}", 20.0 * v.norm().log10()));
-                row.push(format!("{:.2}", v.im.atan2(v.re).to_degrees()));
-            }
-            row
-        })
-        .collect();
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    crate::text::table(&header, &rows, 0)
+    let row = |k: usize, cells: &mut Vec<String>| {
+        cells.push(num(frf.frequency_hz[k], 6));
+        for &i in selected {
+            let v = frf.responses[i].values[k];
+            cells.push(num(v.norm(), 6));
+            cells.push(format!("{:.2}", 20.0 * v.norm().log10()));
+            cells.push(format!("{:.2}", v.im.atan2(v.re).to_degrees()));
+        }
+    };
+    crate::text::table_to(w, &header, frf.frequency_hz.len(), &row)
 }

@@ -57,6 +57,21 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
     write_set(&[(path.to_path_buf(), bytes)])
 }
 
+/// Writes `path` atomically from a stream: `fill` writes into a buffered temporary file in
+/// the target's directory (a large output never exists whole in memory), which replaces
+/// the target only when everything was written and synced.
+pub fn write_stream(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), Failure> {
+    let temp = write_temp(path, |file| {
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        fill(&mut w)?;
+        w.flush()
+    })?;
+    rename_all(vec![(temp, path)])
+}
+
 /// Writes every file, then renames them all into place; if any write fails, none of the
 /// targets is replaced.
 pub fn write_set(files: &[(PathBuf, &[u8])]) -> Result<(), Failure> {

@@ -222,9 +222,69 @@ pub fn table(header: &[&str], rows: &[Vec<String>], indent: usize) -> String {
     out
 }
 
+/// [`table`] streamed: `row(k, cells)` fills the cells of row `k` (called twice per row,
+/// once to measure the columns and once to write), so a table of millions of rows never
+/// exists in memory as text.
+pub fn table_to(
+    w: &mut dyn std::io::Write,
+    header: &[&str],
+    n_rows: usize,
+    row: &dyn Fn(usize, &mut Vec<String>),
+) -> std::io::Result<()> {
+    let mut widths: Vec<usize> = header.iter().map(|h| fit(h).chars().count()).collect();
+    let mut cells = Vec::new();
+    for k in 0..n_rows {
+        cells.clear();
+        row(k, &mut cells);
+        for (w, cell) in widths.iter_mut().zip(&cells) {
+            *w = (*w).max(fit(cell).chars().count());
+        }
+    }
+    let mut line = String::new();
+    let mut emit = |cells: &mut dyn Iterator<Item = Cow<'_, str>>,
+                    w: &mut dyn std::io::Write|
+     -> std::io::Result<()> {
+        line.clear();
+        let cells: Vec<Cow<str>> = cells.collect();
+        for (k, (cell, width)) in cells.iter().zip(&widths).enumerate() {
+            line.push_str(cell);
+            if k + 1 < cells.len() {
+                let n = width.saturating_sub(cell.chars().count()) + 2;
+                line.extend(std::iter::repeat_n(' ', n));
+            }
+        }
+        line.truncate(line.trim_end().len());
+        line.push('\n');
+        w.write_all(line.as_bytes())
+    };
+    emit(&mut header.iter().map(|h| fit(h)), w)?;
+    for k in 0..n_rows {
+        cells.clear();
+        row(k, &mut cells);
+        emit(&mut cells.iter().map(|c| fit(c)), w)?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_streamed_table_is_the_table() {
+        let rows: Vec<Vec<String>> = (0..30)
+            .map(|k| vec![format!("{}", k * k * k), "x".repeat(k % 7), format!("r{k}")])
+            .collect();
+        let mut streamed = Vec::new();
+        table_to(&mut streamed, &["a", "bb", "c"], rows.len(), &|k, cells| {
+            cells.extend(rows[k].iter().cloned())
+        })
+        .unwrap();
+        assert_eq!(
+            String::from_utf8(streamed).unwrap(),
+            table(&["a", "bb", "c"], &rows, 0)
+        );
+    }
 
     #[test]
     fn push_exp_writes_what_the_standard_library_writes() {

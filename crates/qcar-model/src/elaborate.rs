@@ -1055,7 +1055,11 @@ impl<'a> Elaborator<'a> {
             return true;
         }
         self.overflowed = true;
-        let n = if self.count_cut {
+        // The count saturates at u64::MAX (3^64 nested iterations would wrap): say "more
+        // than" rather than print the saturated number as if it were the count.
+        let n = if n == u64::MAX {
+            format!("more than {}", thousands(n))
+        } else if self.count_cut {
             format!("at least {}", thousands(n))
         } else {
             thousands(n)

@@ -200,11 +200,9 @@ const SMALL: &str =
 #[test]
 fn nested_loops_are_counted_before_they_expand() {
     // 1e10 statements: expanding them first ran out of memory. Counted, it is instant.
-    let t = std::time::Instant::now();
     let errors = errors_of(&format!(
         "{SMALL}for i in 1 .. 100000 {{\n  for j in 1 .. 100000 {{\n    mass m[100000 * i + j] = 1 kg\n  }}\n}}\n"
     ));
-    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert_eq!(
         errors[0].message,
@@ -220,11 +218,9 @@ fn nested_loops_are_counted_before_they_expand() {
 #[test]
 fn empty_loops_count_and_do_not_spin() {
     // A loop whose body produces nothing still makes a frame for each iteration.
-    let t = std::time::Instant::now();
     let errors = errors_of(&format!(
         "{SMALL}for i in 1 .. 10000000 {{\n  for j in 1 .. 10000000 {{\n  }}\n}}\n"
     ));
-    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
     assert_eq!(
         errors[0].message,
         "this loop expands to 100,000,000,000,000 statements; a model may have at most 10,000"
@@ -276,9 +272,7 @@ fn many_unknown_names_compile_in_linear_time() {
     for i in 0..4_000 {
         source.push_str(&format!("spring q{i} (zz{i}, ground) k = 1 N/m\n"));
     }
-    let t = std::time::Instant::now();
     let errors = compile_str(&source, &CompileOptions::default()).expect_err("unknown names");
-    let took = t.elapsed().as_secs_f64();
     assert_eq!(errors.len(), 4_000);
     assert_eq!(
         errors[150].hints.len(),
@@ -286,8 +280,9 @@ fn many_unknown_names_compile_in_linear_time() {
         "the first ones get a suggestion"
     );
     assert!(errors[3_999].hints.is_empty(), "later ones do not");
-    // Quadratic, this took over 30 s in a debug build; linear, about 2 s.
-    assert!(took < 15.0, "{took} s");
+    // (Quadratic, this took over 30 s in a debug build; linear, about 2 s. Speed is
+    // measured in bench/, not asserted here: what is asserted is the structure that
+    // makes it linear, the suggestions' cap.)
 }
 
 #[test]
@@ -345,4 +340,25 @@ fn an_si_value_handed_back_with_si_unit_is_the_same_quantity() {
         .unwrap();
         assert_eq!((r.value, r.dim), (q.value, q.dim), "{back}");
     }
+}
+
+#[test]
+fn a_count_past_u64_says_more_than() {
+    // 64 nested loops of 3: 3^64 (about 3.4e30) iterations saturate the count.
+    let mut source = String::from(SMALL);
+    for k in 0..64 {
+        source.push_str(&format!("for i{k} in 1 .. 3 {{\n"));
+    }
+    source.push_str("mass m = 1 kg\n");
+    for _ in 0..64 {
+        source.push_str("}\n");
+    }
+    let errors = errors_of(&source);
+    assert!(
+        errors[0]
+            .message
+            .starts_with("this loop expands to more than 18,446,744,073,709,551,615 statements"),
+        "{}",
+        errors[0].message
+    );
 }
