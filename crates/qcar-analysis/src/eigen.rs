@@ -101,6 +101,12 @@ pub enum EigenError {
     /// definite where the network has inertia: a negative mass or inertance.
     NotPassive,
     UnknownChannel(String),
+    /// The input has delayed followers (`input road_r = delay(road, T)`): the channel's
+    /// transfer function has `e^(-s T)` terms, and its zeros are not a polynomial's roots.
+    Delayed {
+        input: String,
+        followers: Vec<String>,
+    },
     /// The output does not respond to the input at all.
     IdenticallyZero,
 }
@@ -113,6 +119,11 @@ impl std::fmt::Display for EigenError {
                 "{n_free} free coordinates is too many for a dense eigen-analysis (limit {DENSE_EIGEN_LIMIT}); use --lowest K for the lowest roots"
             ),
             EigenError::NoConvergence(m) => write!(f, "the eigen-solver did not converge: {m}"),
+            EigenError::Delayed { input, followers } => write!(
+                f,
+                "input `{input}` is followed with a delay by {}: its responses have terms e^(-sT), so their zeros are not the roots of a polynomial and are not computed (the frequency response, peaks and notches honour the delay)",
+                crate::list_names(followers, 4)
+            ),
             EigenError::FloatingMassless => write!(
                 f,
                 "a massless coordinate is held by no spring, so it cannot be condensed"
@@ -392,6 +403,13 @@ fn physical_half(
 /// The zeros of the response of `output` to `input` (indices into the model's lists),
 /// sorted by frequency.
 pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, EigenError> {
+    let followers: Vec<String> = model.delays_of(input).map(|d| d.name.clone()).collect();
+    if !followers.is_empty() {
+        return Err(EigenError::Delayed {
+            input: model.inputs[input].name.clone(),
+            followers,
+        });
+    }
     zero_report(model, output, input).map(|r| r.zeros)
 }
 
@@ -947,8 +965,11 @@ fn input_influences(model: &Model, sys: &DenseSystem) -> Result<Vec<Vec<f64>>, E
     let lu = kr.partial_piv_lu();
     let mats = &model.matrices;
     let mut out = Vec::new();
-    for input in &model.inputs {
-        let g = match &input.kind {
+    // One influence per column the sweep solves (a delayed input's own coordinate
+    // too), folded into its source below: the static response (`w = 0`, where every
+    // delay factor is 1) to an input is the sum over its paths.
+    for kind in &crate::frf::input_columns(model) {
+        let g = match kind {
             InputKind::Force { form } => {
                 let mut g = vec![0.0; nf];
                 for &(i, v) in &form.terms {
@@ -981,6 +1002,14 @@ fn input_influences(model: &Model, sys: &DenseSystem) -> Result<Vec<Vec<f64>>, E
         };
         out.push(g);
     }
+    let n_in = model.inputs.len();
+    for (k, d) in model.delayed.iter().enumerate() {
+        let (head, tail) = out.split_at_mut(n_in);
+        for (a, b) in head[d.source].iter_mut().zip(&tail[k]) {
+            *a += b;
+        }
+    }
+    out.truncate(n_in);
     Ok(out)
 }
 

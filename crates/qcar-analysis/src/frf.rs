@@ -353,22 +353,22 @@ impl<'m> SweepSystem<'m> {
             }
         };
         let inverse = invert(&order);
-        let rho: Vec<f64> = model
-            .inputs
+        // One solve per independent input and one per delayed input: the delayed paths
+        // are added to their sources' responses in `outputs_into`.
+        let columns = input_columns(model);
+        let rho: Vec<f64> = columns
             .iter()
-            .map(|input| input_scale(&input.kind, &coord_scale))
+            .map(|kind| input_scale(kind, &coord_scale))
             .collect();
-        let rhs = model
-            .inputs
+        let rhs = columns
             .iter()
             .zip(&rho)
-            .map(|(input, &rho)| rhs_entries(model, &input.kind, &inverse, &coord_scale, rho))
+            .map(|(kind, &rho)| rhs_entries(model, kind, &inverse, &coord_scale, rho))
             .collect();
-        let input_coord = model
-            .inputs
+        let input_coord = columns
             .iter()
-            .map(|input| match input.kind {
-                InputKind::Displacement { coord } => Some(coord),
+            .map(|kind| match kind {
+                InputKind::Displacement { coord } => Some(*coord),
                 InputKind::Force { .. } => None,
             })
             .collect();
@@ -382,7 +382,7 @@ impl<'m> SweepSystem<'m> {
         // Every sweep with something to compute is refined; only a chain with no input or
         // no output keeps the unrefined two-frequency tridiagonal path.
         let refiner = (nf > 0 && !model.inputs.is_empty() && !model.outputs.is_empty())
-            .then(|| refiner(model, &inverse, &coord_scale, &rho));
+            .then(|| refiner(model, &columns, &inverse, &coord_scale, &rho));
         let fast_tridiagonal = tridiagonal && refiner.is_none();
         Ok(SweepSystem {
             model,
@@ -888,10 +888,12 @@ impl<'m> SweepSystem<'m> {
         }
     }
 
-    /// The outputs at `omega` from the solutions `x` (one column per input).
+    /// The outputs at `omega` from the solutions `x` (one column per input, then one per
+    /// delayed input, whose responses are added to their sources' with `e^(-i w T)`).
     fn outputs_into(&self, omega: f64, x_all: &[c64], out: &mut [c64]) {
         let nf = self.model.n_free;
-        let n_in = self.rhs.len();
+        let n_in = self.model.inputs.len();
+        let delayed = &self.model.delayed;
         for (o, eval) in self.outputs.iter().enumerate() {
             let gain = match eval.gain {
                 Gain::One => None,
@@ -899,7 +901,7 @@ impl<'m> SweepSystem<'m> {
                 Gain::Acceleration => Some(c64::new(-omega * omega, 0.0)),
                 Gain::Element(e) => Some(self.model.elements[e].impedance(omega)),
             };
-            for j in 0..n_in {
+            for j in 0..self.rhs.len() {
                 let x = &x_all[j * nf..(j + 1) * nf];
                 let mut acc = c64::new(0.0, 0.0);
                 for &(row, c) in &eval.free {
@@ -921,10 +923,17 @@ impl<'m> SweepSystem<'m> {
                 // from one of the scaled system's size through an intermediate that
                 // under- or overflows.
                 let f = eval.sigma * self.rho[j];
-                out[o * n_in + j] = match gain {
+                let value = match gain {
                     None => acc * f + prescribed,
                     Some(g) => acc * (g * f) + g * prescribed,
                 };
+                match j.checked_sub(n_in).map(|d| &delayed[d]) {
+                    None => out[o * n_in + j] = value,
+                    Some(d) => {
+                        let (sin, cos) = (omega * d.delay_s).sin_cos();
+                        out[o * n_in + d.source] += value * c64::new(cos, -sin);
+                    }
+                }
             }
         }
     }
@@ -1037,6 +1046,22 @@ fn equilibration(model: &Model) -> Vec<f64> {
         .collect()
 }
 
+/// What the sweep solves for: every independent input (as `Model::inputs`), then every
+/// delayed input's own coordinate (as `Model::delayed`).
+pub fn input_columns(model: &Model) -> Vec<InputKind> {
+    model
+        .inputs
+        .iter()
+        .map(|i| i.kind.clone())
+        .chain(
+            model
+                .delayed
+                .iter()
+                .map(|d| InputKind::Displacement { coord: d.coord }),
+        )
+        .collect()
+}
+
 /// `rho_j` for one input: `1 / D_p` for a displacement of coordinate `p` (so that the
 /// scaled right-hand side is a column of `D Z D`), and for a force along `f` the power of
 /// two that brings `max |D_i f_i|` into [1, 2).
@@ -1060,7 +1085,13 @@ fn input_scale(kind: &InputKind, d: &[f64]) -> f64 {
 
 /// The element forms in the engine's scaled variables (`d' = D d`, free terms by their
 /// engine row) and each force input's scaled load `D f / rho_j`.
-fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner {
+fn refiner(
+    model: &Model,
+    columns: &[InputKind],
+    inverse: &[usize],
+    d: &[f64],
+    rho: &[f64],
+) -> Refiner {
     let nf = model.n_free;
     let mut elements = Vec::with_capacity(model.elements.len());
     let mut terms = Vec::new();
@@ -1110,11 +1141,10 @@ fn refiner(model: &Model, inverse: &[usize], d: &[f64], rho: &[f64]) -> Refiner 
             end: terms.len(),
         });
     }
-    let loads = model
-        .inputs
+    let loads = columns
         .iter()
         .zip(rho)
-        .map(|(input, &rho)| match &input.kind {
+        .map(|(kind, &rho)| match kind {
             InputKind::Displacement { .. } => Vec::new(),
             InputKind::Force { form } => form
                 .terms

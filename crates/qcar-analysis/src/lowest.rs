@@ -668,8 +668,11 @@ fn input_influences(
     let mats = &model.matrices;
     let mut factor: Option<RealFactor> = None;
     let mut out = Vec::new();
-    for input in &model.inputs {
-        let g = match &input.kind {
+    // One influence per column the sweep solves (a delayed input's own coordinate
+    // too), folded into its source below: the static response (`w = 0`, where every
+    // delay factor is 1) to an input is the sum over its paths.
+    for kind in &crate::frf::input_columns(model) {
+        let g = match kind {
             InputKind::Force { form } => {
                 let mut g = vec![0.0; n];
                 for &(i, v) in &form.terms {
@@ -717,6 +720,14 @@ fn input_influences(
         };
         out.push(g);
     }
+    let n_in = model.inputs.len();
+    for (k, d) in model.delayed.iter().enumerate() {
+        let (head, tail) = out.split_at_mut(n_in);
+        for (a, b) in head[d.source].iter_mut().zip(&tail[k]) {
+            *a += b;
+        }
+    }
+    out.truncate(n_in);
     Ok(out)
 }
 

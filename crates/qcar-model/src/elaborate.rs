@@ -400,7 +400,7 @@ pub(crate) fn needs_elaboration(stmts: &[Stmt]) -> bool {
 
 fn decl_name(stmt: &Stmt) -> Option<&DeclName> {
     match &stmt.kind {
-        StmtKind::Input { name }
+        StmtKind::Input { name, .. }
         | StmtKind::Node { name }
         | StmtKind::Force { name, .. }
         | StmtKind::Mass { name, .. }

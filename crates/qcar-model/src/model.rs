@@ -21,7 +21,11 @@ pub struct Model {
     pub coords: Vec<Coordinate>,
     pub n_free: usize,
     pub elements: Vec<Element>,
+    /// The independent inputs: every response is to one of them.
     pub inputs: Vec<Input>,
+    /// Inputs that follow another with a delay (`input road_r = delay(road_f, TIME)`):
+    /// not independent, their paths are part of the responses to their source.
+    pub delayed: Vec<DelayedInput>,
     pub outputs: Vec<Output>,
     pub sweep: Sweep,
     pub params: Vec<ParamValue>,
@@ -43,6 +47,11 @@ impl Model {
 
     pub fn coord_index(&self, name: &str) -> Option<usize> {
         self.coords.iter().position(|c| c.name == name)
+    }
+
+    /// The delayed inputs that follow input `input` (an index into `inputs`).
+    pub fn delays_of(&self, input: usize) -> impl Iterator<Item = &DelayedInput> {
+        self.delayed.iter().filter(move |d| d.source == input)
     }
 
     pub fn output(&self, name: &str) -> Option<&Output> {
@@ -246,6 +255,21 @@ pub enum InputKind {
 pub struct Input {
     pub name: String,
     pub kind: InputKind,
+    pub span: Span,
+}
+
+/// A prescribed displacement that is the input `source` delayed by `delay_s` seconds:
+/// the response to `source` at `w` is the sum of the paths through its own coordinate and
+/// through `coord` times `e^(-i w delay_s)`.
+#[derive(Debug, Clone)]
+pub struct DelayedInput {
+    pub name: String,
+    /// The prescribed coordinate (an index into `Model::coords`).
+    pub coord: usize,
+    /// The independent input it follows (an index into `Model::inputs`; a delay of a
+    /// delayed input is followed back to its independent source, the delays summed).
+    pub source: usize,
+    pub delay_s: f64,
     pub span: Span,
 }
 

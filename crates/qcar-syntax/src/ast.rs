@@ -75,8 +75,11 @@ pub enum StmtKind {
     Param { name: Ident, value: Expr },
     /// `let NAME = EXPR`
     Let { name: Ident, value: Expr },
-    /// `input NAME`
-    Input { name: DeclName },
+    /// `input NAME`, or `input NAME = delay(SOURCE, TIME)` (a delayed copy of another input)
+    Input {
+        name: DeclName,
+        value: Option<Expr>,
+    },
     /// `force NAME at FORM`
     Force { name: DeclName, at: Expr },
     /// `node NAME`

@@ -534,9 +534,15 @@ impl<'s> Parser<'s> {
                 let (name, value) = self.name_equals_expr()?;
                 StmtKind::Let { name, value }
             }
-            StmtKeyword::Input => StmtKind::Input {
-                name: self.decl_name()?,
-            },
+            StmtKeyword::Input => {
+                let name = self.decl_name()?;
+                // `input NAME = delay(SOURCE, TIME)`: the model judges the expression.
+                let value = match self.eat("=") {
+                    Some(_) => Some(self.expr()?),
+                    None => None,
+                };
+                StmtKind::Input { name, value }
+            }
             StmtKeyword::Node => StmtKind::Node {
                 name: self.decl_name()?,
             },

@@ -11,6 +11,7 @@
 //! Architecture invariant: lowering never expands loops or components and never
 //! re-evaluates a param; it reads the flat statements and the params' values.
 
+mod delays;
 mod elements;
 mod outputs;
 mod sweep;
@@ -218,6 +219,8 @@ pub(crate) struct Compiler<'a> {
     pub diags: Diagnostics,
     /// Scratch space for the concrete text of a name being resolved.
     name_buf: String,
+    /// `input NAME = delay(..)`: the declared coordinate and its expression.
+    delays: Vec<(usize, &'a ast::Expr, EnvId)>,
 }
 
 impl<'a> Compiler<'a> {
@@ -238,6 +241,7 @@ impl<'a> Compiler<'a> {
             active: Vec::new(),
             diags,
             name_buf: String::new(),
+            delays: Vec::new(),
         }
     }
 
@@ -254,10 +258,13 @@ impl<'a> Compiler<'a> {
                     self.let_order.push(text);
                     (name, Decl::Let(value, env))
                 }
-                StmtKind::Input { name } => (
-                    &name.ident,
-                    self.add_coord(text, name.span, CoordKind::Input, None),
-                ),
+                StmtKind::Input { name, value } => {
+                    let decl = self.add_coord(text, name.span, CoordKind::Input, None);
+                    if let Some(value) = value {
+                        self.delays.push((self.coords.len() - 1, value, env));
+                    }
+                    (&name.ident, decl)
+                }
                 StmtKind::Node { name } => (
                     &name.ident,
                     self.add_coord(text, name.span, CoordKind::Node, None),
@@ -632,16 +639,18 @@ impl<'a> Compiler<'a> {
         };
         let n_free = coords.iter().filter(|c| c.kind != CoordKind::Input).count();
 
+        let delays = self.delays(n_free);
         let mut inputs: Vec<Input> = coords
             .iter()
             .enumerate()
-            .filter(|(_, c)| c.kind == CoordKind::Input)
+            .filter(|&(i, c)| c.kind == CoordKind::Input && !delays.contains_key(&i))
             .map(|(i, c)| Input {
                 name: c.name.clone(),
                 kind: InputKind::Displacement { coord: i },
                 span: c.span,
             })
             .collect();
+        let delayed = delays::delayed_inputs(&coords, &inputs, &delays);
         inputs.extend(forces);
 
         if self.diags.has_errors() {
@@ -698,6 +707,7 @@ impl<'a> Compiler<'a> {
             n_free,
             elements,
             inputs,
+            delayed,
             outputs,
             sweep: sweep.unwrap_or(Sweep::DEFAULT),
             params,

@@ -105,6 +105,7 @@ impl Lower {
             },
             Rule::input_stmt => StmtKind::Input {
                 name: self.decl_name(next())?,
+                value: inner.next().map(|p| self.expr(p)).transpose()?,
             },
             Rule::force_stmt => StmtKind::Force {
                 name: self.decl_name(next())?,
