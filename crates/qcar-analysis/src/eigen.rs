@@ -403,19 +403,25 @@ fn physical_half(
 /// The zeros of the response of `output` to `input` (indices into the model's lists),
 /// sorted by frequency.
 pub fn zeros(model: &Model, output: usize, input: usize) -> Result<Vec<Zero>, EigenError> {
-    let followers: Vec<String> = model.delays_of(input).map(|d| d.name.clone()).collect();
-    if !followers.is_empty() {
-        return Err(EigenError::Delayed {
-            input: model.inputs[input].name.clone(),
-            followers,
-        });
-    }
     zero_report(model, output, input).map(|r| r.zeros)
 }
 
 /// [`zeros`] with the pole-zero pairs that cancel.
 pub fn zero_report(model: &Model, output: usize, input: usize) -> Result<ZeroReport, EigenError> {
     EigenSystem::new(model)?.zero_report(output, input)
+}
+
+/// Refuses a channel whose input has delayed followers: its transfer function is not
+/// rational.
+fn undelayed(model: &Model, input: usize) -> Result<(), EigenError> {
+    let followers: Vec<String> = model.delays_of(input).map(|d| d.name.clone()).collect();
+    if followers.is_empty() {
+        return Ok(());
+    }
+    Err(EigenError::Delayed {
+        input: model.inputs[input].name.clone(),
+        followers,
+    })
 }
 
 /// One model's reduced pencil and (once computed) all the roots of `det P`, shared by
@@ -453,6 +459,7 @@ impl<'m> EigenSystem<'m> {
 
     /// [`zero_report`].
     pub fn zero_report(&mut self, output: usize, input: usize) -> Result<ZeroReport, EigenError> {
+        undelayed(self.model, input)?;
         let mut cache = self.roots.clone();
         let r = zero_report_in(self.model, &self.red, output, input, &mut cache);
         if self.roots.is_none() {

@@ -14,6 +14,7 @@ mod frf;
 mod lowest;
 mod ordering;
 mod peaks;
+pub mod ride;
 mod pencil;
 mod solve1d;
 mod tune;

@@ -16,6 +16,7 @@ mod output;
 mod peaks;
 mod plot;
 mod quantity;
+mod ride;
 mod study;
 mod text;
 mod tune;
@@ -69,6 +70,42 @@ enum Command {
     Sweep(StudyArgs),
     /// Draw responses (transmissibility, Bode) or a pole-zero map to SVG or PNG.
     Plot(PlotArgs),
+    /// RMS of the outputs on an ISO 8608 random road at a speed (ISO 2631-1 weighting).
+    Ride(RideArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RideArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// The road: an ISO 8608 class A..H (geometric mean Gd(n0) = 16e-6 * 4^k m^3, n0 = 0.1
+    /// cycle/m), or Gd(n0) itself in m^3 (`64e-6m^3`).
+    #[arg(long, value_name = "CLASS|GD0")]
+    pub road: String,
+    /// The road's waviness w, Gd(n) ~ n^-w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// The speed (`20m/s`, `72km/h`), a list (`10m/s,20m/s`) or a range LO..HI:N
+    /// (`10m/s..40m/s:7`): one row per speed. The model's param `speed`, if it has one,
+    /// takes each value.
+    #[arg(long, value_name = "V")]
+    pub speed: String,
+    /// The band of the RMS (default: the model's sweep), e.g. 0.5..80Hz; `all` for 0 Hz
+    /// to infinity.
+    #[arg(long, value_name = "LO..HI")]
+    pub band: Option<String>,
+    /// Weight an acceleration output by ISO 2631-1 Wk (vertical) or Wd (horizontal):
+    /// OUTPUT=wk|wd|none (repeatable).
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
+    /// Only this output (repeatable; names a channel of the model); default all.
+    #[arg(long)]
+    pub output: Vec<String>,
+    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
+    pub format: FrfFormat,
+    /// Write to this file instead of stdout.
+    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
+    pub output_file: Option<PathBuf>,
 }
 
 /// The frequency grid, overriding the model's `sweep`.
@@ -454,6 +491,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => tune::run(args),
         Command::Sweep(args) => study::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Ride(args) => ride::run(args),
         Command::Poles(args) => eigen::run_poles(args),
         Command::Zeros(args) => eigen::run_zeros(args),
         Command::Modes(args) => eigen::run_modes(args),

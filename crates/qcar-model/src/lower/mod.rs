@@ -618,6 +618,13 @@ impl<'a> Compiler<'a> {
             }
         }
 
+        // Before the unused-param check: a delay may be a param's only use.
+        let n_prescribed = self
+            .coords
+            .iter()
+            .filter(|c| c.kind == CoordKind::Input)
+            .count();
+        let delays = self.delays(self.coords.len() - n_prescribed);
         self.warn_unused_params();
 
         let coords: Vec<Coordinate> = {
@@ -639,7 +646,6 @@ impl<'a> Compiler<'a> {
         };
         let n_free = coords.iter().filter(|c| c.kind != CoordKind::Input).count();
 
-        let delays = self.delays(n_free);
         let mut inputs: Vec<Input> = coords
             .iter()
             .enumerate()
