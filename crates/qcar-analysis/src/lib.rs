@@ -2,7 +2,8 @@
 //! bandwidth-reducing order, or faer's sparse LU with one symbolic factorisation, the
 //! frequencies split across threads), poles, zeros and modes (dense, faer's QZ and self-adjoint
 //! eigen-solvers), the lowest modes and poles of a model of any size (sparse shift-invert
-//! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response.
+//! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response; the ISO 2631-1
+//! whole-body vibration weightings and comfort reactions (`iso2631`).
 //!
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
@@ -11,6 +12,7 @@ mod band;
 mod compare;
 mod eigen;
 mod frf;
+pub mod iso2631;
 mod lowest;
 mod ordering;
 mod peaks;
@@ -32,6 +34,7 @@ pub use frf::{
     SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem, SweepWorkspace, frequency_response,
     frequency_response_with, output_row,
 };
+pub use iso2631::{Weighting, comfort_reaction};
 pub use lowest::{ANALYZE_LOWEST, LowestPoles, lowest_modes, lowest_poles};
 pub use peaks::{
     AXIS_TOL, AxisRoot, COINCIDENT, ChannelResponse, ChannelRoots, Extremum, ExtremumKind,
