@@ -11,7 +11,7 @@
 //! - The half car with `delay`: heave and pitch acceleration against the integral of
 //!   `|H_f + H_r e^(-i w L / v)|^2 S(f)` with `H_f`, `H_r` from a hand-built 4-DOF system.
 
-use qcar::analysis::ride::{Road, RideRequest, ride_rms};
+use qcar::analysis::ride::{RideRequest, Road, ride_rms};
 use qcar::c64;
 use qcar::faer::Mat;
 use qcar::faer::linalg::solvers::Solve;
@@ -134,9 +134,15 @@ fn quarter_car_on_white_road_velocity_matches_the_lyapunov_equation() {
         let road = Road::class(class).unwrap();
         let got = rms_of(&model, road, v, (0.0, f64::INFINITY));
         let exact = quarter_car_exact(road, v).map(f64::sqrt);
-        for (name, (g, e)) in ["body_acc", "travel", "tyre"].iter().zip(got.iter().zip(exact)) {
+        for (name, (g, e)) in ["body_acc", "travel", "tyre"]
+            .iter()
+            .zip(got.iter().zip(exact))
+        {
             let rel = (g - e).abs() / e;
-            assert!(rel < 1e-8, "{name} class {class} at {v} m/s: {g} vs exact {e} ({rel:e})");
+            assert!(
+                rel < 1e-8,
+                "{name} class {class} at {v} m/s: {g} vs exact {e} ({rel:e})"
+            );
         }
     }
 }
@@ -145,9 +151,24 @@ fn quarter_car_on_white_road_velocity_matches_the_lyapunov_equation() {
 fn scaling_laws_of_the_road() {
     // The mean square is linear in Gd(n0); at waviness 2 also linear in the speed.
     let model = compile(QUARTER);
-    let b = rms_of(&model, Road::class('B').unwrap(), 20.0, (0.0, f64::INFINITY));
-    let c = rms_of(&model, Road::class('C').unwrap(), 20.0, (0.0, f64::INFINITY));
-    let b2 = rms_of(&model, Road::class('B').unwrap(), 80.0, (0.0, f64::INFINITY));
+    let b = rms_of(
+        &model,
+        Road::class('B').unwrap(),
+        20.0,
+        (0.0, f64::INFINITY),
+    );
+    let c = rms_of(
+        &model,
+        Road::class('C').unwrap(),
+        20.0,
+        (0.0, f64::INFINITY),
+    );
+    let b2 = rms_of(
+        &model,
+        Road::class('B').unwrap(),
+        80.0,
+        (0.0, f64::INFINITY),
+    );
     for k in 0..3 {
         assert!((c[k] / b[k] - 2.0).abs() < 1e-8);
         assert!((b2[k] / b[k] - 2.0).abs() < 1e-8);
@@ -285,7 +306,11 @@ fn half_car_with_the_wheelbase_delay_matches_an_independent_integration() {
     for v in [10.0, 25.0] {
         let text = HALF.replace("speed  = 20 m/s", &format!("speed  = {v} m/s"));
         let model = compile(&text);
-        assert_eq!(model.inputs.len(), 1, "a delayed input is not an independent input");
+        assert_eq!(
+            model.inputs.len(),
+            1,
+            "a delayed input is not an independent input"
+        );
         assert_eq!(model.delayed.len(), 1);
         let band = (0.3, 40.0);
         let got = rms_of(&model, road, v, band);
@@ -306,7 +331,12 @@ fn half_car_with_the_wheelbase_delay_matches_an_independent_integration() {
         }
         for (k, name) in ["heave_acc", "pitch_acc"].iter().enumerate() {
             let rel = (got[k] - reference[k]).abs() / reference[k];
-            assert!(rel < 1e-8, "{name} at {v} m/s: {} vs {} ({rel:e})", got[k], reference[k]);
+            assert!(
+                rel < 1e-8,
+                "{name} at {v} m/s: {} vs {} ({rel:e})",
+                got[k],
+                reference[k]
+            );
             assert!((in_phase[k] - reference[k]).abs() > 1e-3 * reference[k]);
         }
     }

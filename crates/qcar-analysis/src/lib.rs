@@ -16,8 +16,8 @@ pub mod iso2631;
 mod lowest;
 mod ordering;
 mod peaks;
-pub mod ride;
 mod pencil;
+pub mod ride;
 mod solve1d;
 mod tune;
 

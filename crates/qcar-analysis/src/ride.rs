@@ -80,12 +80,20 @@ pub enum RideError {
     /// The model has no displacement input for the road to drive.
     NoRoadInput,
     /// The network is singular at a frequency of the band (an undamped resonance).
-    Singular { frequency_hz: f64 },
+    Singular {
+        frequency_hz: f64,
+    },
     /// The integral does not settle: the PSD of `output` does not decay at an end of the
     /// band that reaches 0 Hz or infinity, or it is not integrable.
-    Diverges { output: String, towards: &'static str },
+    Diverges {
+        output: String,
+        towards: &'static str,
+    },
     /// The integration did not reach its accuracy within [`MAX_PIECES`] pieces.
-    Inaccurate { output: String, relative_error: f64 },
+    Inaccurate {
+        output: String,
+        relative_error: f64,
+    },
 }
 
 impl std::fmt::Display for RideError {
@@ -131,15 +139,24 @@ pub struct RideRms {
     pub relative_error: f64,
 }
 
-/// What to integrate: outputs with optional weightings `|W(f)|` (a function of Hz).
+/// A frequency weighting's gain `|W(f)|` as a function of Hz.
+pub type Gain<'a> = &'a (dyn Fn(f64) -> f64 + Sync);
+
+/// What to integrate: outputs (indices into `Model::outputs`) with optional weightings.
 pub struct RideRequest<'a> {
-    pub outputs: Vec<(usize, Option<&'a (dyn Fn(f64) -> f64 + Sync)>)>,
+    pub outputs: Vec<(usize, Option<Gain<'a>>)>,
 }
 
 impl std::fmt::Debug for RideRequest<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let list: Vec<(usize, bool)> = self.outputs.iter().map(|(o, w)| (*o, w.is_some())).collect();
-        f.debug_struct("RideRequest").field("outputs", &list).finish()
+        let list: Vec<(usize, bool)> = self
+            .outputs
+            .iter()
+            .map(|(o, w)| (*o, w.is_some()))
+            .collect();
+        f.debug_struct("RideRequest")
+            .field("outputs", &list)
+            .finish()
     }
 }
 
@@ -336,10 +353,18 @@ pub fn ride_rms(
         if !total[k].is_finite() {
             return Err(RideError::Diverges {
                 output: name,
-                towards: if band_hz.0 == 0.0 { "0 Hz" } else { "infinite frequency" },
+                towards: if band_hz.0 == 0.0 {
+                    "0 Hz"
+                } else {
+                    "infinite frequency"
+                },
             });
         }
-        let rel = if total[k] > 0.0 { error[k] / total[k] } else { 0.0 };
+        let rel = if total[k] > 0.0 {
+            error[k] / total[k]
+        } else {
+            0.0
+        };
         if rel > RIDE_RTOL * 10.0 {
             // Most of the error in the pieces that reach 0 Hz or infinity: the integral
             // does not settle there.

@@ -9,7 +9,7 @@ use crate::quantity;
 use crate::text::{num, table};
 use crate::{Failure, FrfFormat, RideArgs};
 use qcar::analysis::iso2631::{Weighting, comfort_reaction};
-use qcar::analysis::ride::{Road, RideRequest, ride_rms};
+use qcar::analysis::ride::{RideRequest, Road, ride_rms};
 use qcar::model::units::{Dim, Exps};
 use qcar::model::{Model, OutputKind};
 
@@ -102,7 +102,7 @@ fn parse_road(text: &str, waviness: Option<f64>) -> Result<Road, Failure> {
             ))
         })?;
         let volume = Exps([0, 3, 0]);
-        if !q.quantity.dim.fits(volume) || !(q.quantity.value > 0.0) {
+        if !q.quantity.dim.fits(volume) || q.quantity.value.is_nan() || q.quantity.value <= 0.0 {
             return Err(Failure::Usage(format!(
                 "--road {t}: Gd(n0) is a positive displacement PSD in m^3 (m^2 per cycle/m), e.g. 64e-6m^3; or give a class A..H"
             )));
@@ -161,11 +161,18 @@ fn parse_band(text: &str) -> Result<(f64, f64), Failure> {
 
 /// `OUTPUT=wk|wd|none`.
 fn parse_weight(text: &str) -> Result<(String, Option<Weighting>), Failure> {
-    let usage = |why: &str| Failure::Usage(format!("--weight {text}: {why} (expected OUTPUT=wk, OUTPUT=wd or OUTPUT=none)"));
+    let usage = |why: &str| {
+        Failure::Usage(format!(
+            "--weight {text}: {why} (expected OUTPUT=wk, OUTPUT=wd or OUTPUT=none)"
+        ))
+    };
     let (name, w) = text.split_once('=').ok_or_else(|| usage("no `=`"))?;
     let w = match w.trim() {
         "none" => None,
-        other => Some(Weighting::parse(other).ok_or_else(|| usage(&format!("unknown weighting `{other}`")))?),
+        other => Some(
+            Weighting::parse(other)
+                .ok_or_else(|| usage(&format!("unknown weighting `{other}`")))?,
+        ),
     };
     Ok((name.trim().to_string(), w))
 }
@@ -191,6 +198,8 @@ pub fn output_unit(model: &Model, kind: &OutputKind) -> String {
     }
 }
 
+type GainFn = Box<dyn Fn(f64) -> f64 + Sync>;
+
 /// One output's row.
 #[derive(Debug, Clone)]
 pub struct RideRow {
@@ -213,11 +222,9 @@ pub fn rows_at(
             wanted.push((o, case.weighting(model, &output.name)?));
         }
     }
-    let gains: Vec<Option<Box<dyn Fn(f64) -> f64 + Sync>>> = wanted
+    let gains: Vec<Option<GainFn>> = wanted
         .iter()
-        .map(|(_, w)| {
-            w.map(|w| Box::new(move |f: f64| w.gain(f)) as Box<dyn Fn(f64) -> f64 + Sync>)
-        })
+        .map(|(_, w)| w.map(|w| Box::new(move |f: f64| w.gain(f)) as GainFn))
         .collect();
     let request = RideRequest {
         outputs: wanted
@@ -258,7 +265,11 @@ pub fn run(args: &RideArgs) -> Result<(), Failure> {
     for (name, _) in &case.weights {
         crate::frf::check_outputs(model, std::slice::from_ref(name))?;
     }
-    if !model.inputs.iter().any(|i| matches!(i.kind, qcar::model::InputKind::Displacement { .. })) {
+    if !model
+        .inputs
+        .iter()
+        .any(|i| matches!(i.kind, qcar::model::InputKind::Displacement { .. }))
+    {
         return Err(Failure::Usage(format!(
             "`{}` has no displacement input for the road to drive (a road moves an `input`)",
             model.name
@@ -333,10 +344,14 @@ fn human(label: &str, model: &Model, case: &RoadCase, blocks: &[Block]) -> Strin
                 r.output.clone(),
                 num(r.rms, 5),
                 r.unit.clone(),
-                r.weighting.map_or("none".to_string(), |w| w.name().to_string()),
+                r.weighting
+                    .map_or("none".to_string(), |w| w.name().to_string()),
             ];
             if weighted {
-                row.push(r.weighting.map_or(String::new(), |_| comfort_reaction(r.rms).to_string()));
+                row.push(
+                    r.weighting
+                        .map_or(String::new(), |_| comfort_reaction(r.rms).to_string()),
+                );
             }
             rows.push(row);
         }

@@ -196,7 +196,9 @@ impl<'a> Cx<'a, '_> {
         let declared = self.p.stmts.iter().find_map(|s| {
             let (n, what) = match &s.kind {
                 StmtKind::Let { name, .. } => (name, "a let"),
-                StmtKind::Input { name, .. } | StmtKind::Node { name } => (&name.ident, "a coordinate"),
+                StmtKind::Input { name, .. } | StmtKind::Node { name } => {
+                    (&name.ident, "a coordinate")
+                }
                 StmtKind::Mass { name, at: None, .. } => (&name.ident, "a coordinate"),
                 StmtKind::Mass { name, .. } | StmtKind::Element { name, .. } => {
                     (&name.ident, "an element")

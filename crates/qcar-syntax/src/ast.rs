@@ -76,10 +76,7 @@ pub enum StmtKind {
     /// `let NAME = EXPR`
     Let { name: Ident, value: Expr },
     /// `input NAME`, or `input NAME = delay(SOURCE, TIME)` (a delayed copy of another input)
-    Input {
-        name: DeclName,
-        value: Option<Expr>,
-    },
+    Input { name: DeclName, value: Option<Expr> },
     /// `force NAME at FORM`
     Force { name: DeclName, at: Expr },
     /// `node NAME`

@@ -122,9 +122,9 @@ pub(super) fn delayed_inputs(
     let mut out: Vec<DelayedInput> = delays
         .iter()
         .filter_map(|(&coord, &(source, delay_s))| {
-            let source = inputs
-                .iter()
-                .position(|i| matches!(i.kind, InputKind::Displacement { coord: c } if c == source))?;
+            let source = inputs.iter().position(
+                |i| matches!(i.kind, InputKind::Displacement { coord: c } if c == source),
+            )?;
             Some(DelayedInput {
                 name: coords[coord].name.clone(),
                 coord,
