@@ -120,7 +120,13 @@ fn trim_stmt(s: &mut Stmt, lx: &Lexer<'_>) {
             trim_ident(name, lx);
             trim_expr(value, lx);
         }
-        StmtKind::Input { name } | StmtKind::Node { name } => trim_decl(name, lx),
+        StmtKind::Input { name, value } => {
+            trim_decl(name, lx);
+            if let Some(v) = value {
+                trim_expr(v, lx);
+            }
+        }
+        StmtKind::Node { name } => trim_decl(name, lx),
         StmtKind::Force { name, at } => {
             trim_decl(name, lx);
             trim_expr(at, lx);
