@@ -402,6 +402,16 @@ fn poles_zeros_and_modes_tables_of_every_shipped_model() {
         for output in &outputs {
             for input in &inputs {
                 let out = qcar(&["zeros", &model, "--output", output, "--input", input]);
+                // An input with delayed followers has e^(-sT) terms: its zeros are refused
+                // (exit 1, one line naming the followers), and the refusal is snapshotted.
+                if stderr(&out).contains("is followed with a delay by") {
+                    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+                    text.push_str(&format!(
+                        "$ qcar zeros {model} --output {output} --input {input}\n{}\n",
+                        stderr(&out)
+                    ));
+                    continue;
+                }
                 assert!(
                     out.status.success(),
                     "qcar zeros {model} {output}/{input}: {}",
