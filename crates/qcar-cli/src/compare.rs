@@ -1,9 +1,14 @@
 //! `qcar compare A B`: where A's |T| is below B's, and at least `--factor` times below,
 //! with band edges found by root finding on the exact responses.
+//!
+//! With `--road` and `--speed`, also the ride RMS of A and of B on that road for every
+//! output both models have, and their ratio: a design with lower |T| in one channel may
+//! still ride worse. A model's param `speed` takes `--speed`, for the |T| comparison too.
 
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
-use crate::text::num;
+use crate::ride::{RideRow, RoadCase, rows_at};
+use crate::text::{num, table as grid_table};
 use crate::{CompareArgs, Failure, TableFormat};
 use qcar::analysis::{Band, Comparison, RatioPoint, SingularPoint, compare_channels};
 
@@ -23,7 +28,13 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
     let pa = open(&args.a, "--set-a", &args.set_a)?;
     let pb = open(&args.b, "--set-b", &args.set_b)?;
     let (la, lb) = (pa.load()?, pb.load()?);
-    let (ma, mb) = (&la.model, &lb.model);
+    let ride = ride_case(args)?;
+    // At `--speed`, a model's param `speed` takes it (for |T| too).
+    let at = |p: &Project, m: &qcar::model::Model| match &ride {
+        Some((case, v)) => case.compile_at(p, m, *v),
+        None => Ok(m.clone()),
+    };
+    let (ma, mb) = (&at(&pa, &la.model)?, &at(&pb, &lb.model)?);
     let (oa, ia) = pick_channel(ma, &args.channel)?;
     let (ob, ib) = pick_channel(mb, &args.channel)?;
     let sweep = sweep_from_args(ma.sweep, &args.sweep)?;
@@ -32,11 +43,189 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::Numerical(e.to_string()))?;
     let (name_a, name_b) = (pa.label(ma), pb.label(mb));
     let channel = format!("{} / {}", ma.outputs[oa].name, ma.inputs[ia].name);
+    let ride = match ride {
+        Some((mut case, v)) => {
+            case.band_hz.get_or_insert((sweep.from_hz, sweep.to_hz));
+            Some(ride_rows(&case, v, ma, mb)?)
+        }
+        None => None,
+    };
     let text = match args.format {
-        TableFormat::Json => json(&name_a, &name_b, &channel, &result),
-        TableFormat::Table => table(&name_a, &name_b, &channel, &sweep.to_string(), &result),
+        TableFormat::Json => {
+            let mut doc = json(&name_a, &name_b, &channel, &result);
+            if let Some(r) = &ride {
+                doc["ride"] = ride_json(r);
+            }
+            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+        }
+        TableFormat::Table => {
+            let mut out = table(&name_a, &name_b, &channel, &sweep.to_string(), &result);
+            if let Some(r) = &ride {
+                out.push_str(&ride_table(r));
+            }
+            out
+        }
     };
     crate::emit(&text)
+}
+
+/// `--road`, `--speed` and the rest, or `None` without `--road`.
+fn ride_case(args: &CompareArgs) -> Result<Option<(RoadCase, f64)>, Failure> {
+    let Some(road) = &args.road else {
+        for (flag, given) in [
+            ("--speed", args.speed.is_some()),
+            ("--waviness", args.waviness.is_some()),
+            ("--ride-band", args.ride_band.is_some()),
+            ("--weight", !args.weight.is_empty()),
+        ] {
+            if given {
+                return Err(Failure::Usage(format!(
+                    "{flag} goes with --road (the ride RMS of A and B on a random road, e.g. --road B --speed 20m/s)"
+                )));
+            }
+        }
+        return Ok(None);
+    };
+    let case = RoadCase::without_speeds(
+        road,
+        args.waviness,
+        args.ride_band.as_deref(),
+        "--ride-band",
+        &args.weight,
+    )?;
+    let speed = args.speed.as_deref().ok_or_else(|| {
+        Failure::Usage(format!(
+            "--road {road} needs --speed (one speed, e.g. 20m/s)"
+        ))
+    })?;
+    Ok(Some((case, RoadCase::one_speed(speed)?)))
+}
+
+/// The ride comparison: road, speed, band and the rows of A and of B (outputs of both).
+struct RideComparison {
+    case: RoadCase,
+    speed: f64,
+    /// (A's row, B's row) per common output, in A's order.
+    rows: Vec<(RideRow, RideRow)>,
+}
+
+fn ride_rows(
+    case: &RoadCase,
+    v: f64,
+    ma: &qcar::model::Model,
+    mb: &qcar::model::Model,
+) -> Result<RideComparison, Failure> {
+    let common: Vec<String> = ma
+        .outputs
+        .iter()
+        .filter(|o| mb.output(&o.name).is_some())
+        .map(|o| o.name.clone())
+        .collect();
+    if common.is_empty() {
+        return Err(Failure::Usage(format!(
+            "--road: `{}` and `{}` have no output of the same name to compare on the road",
+            ma.name, mb.name
+        )));
+    }
+    for (name, _) in &case.weights {
+        if !common.contains(name) {
+            return Err(Failure::Usage(format!(
+                "--weight {name}=...: `{name}` is not an output of both models (common outputs: {})",
+                common.join(", ")
+            )));
+        }
+    }
+    for m in [ma, mb] {
+        crate::ride::check_road_input(m)?;
+        case.check_weights(m)?;
+    }
+    let band_flag = |e: Failure| match e {
+        Failure::Numerical(m) => Failure::Numerical(m.replace("--band LO..HI", "--ride-band LO..HI")),
+        other => other,
+    };
+    let a = rows_at(case, ma, &common, v).map_err(band_flag)?;
+    let b = rows_at(case, mb, &common, v).map_err(band_flag)?;
+    let rows = a
+        .into_iter()
+        .map(|ra| {
+            let rb = b
+                .iter()
+                .find(|r| r.output == ra.output)
+                .expect("the output is in both")
+                .clone();
+            (ra, rb)
+        })
+        .collect();
+    Ok(RideComparison {
+        case: case.clone(),
+        speed: v,
+        rows,
+    })
+}
+
+fn ride_json(r: &RideComparison) -> serde_json::Value {
+    let (lo, hi) = r.case.band_hz.expect("the comparison sets the band");
+    let outputs: Vec<serde_json::Value> = r
+        .rows
+        .iter()
+        .map(|(a, b)| {
+            serde_json::json!({
+                "name": a.output,
+                "unit": a.unit,
+                "weighting": a.weighting.map(|w| w.name()),
+                "rms_a": a.rms,
+                "rms_b": b.rms,
+                "ratio": finite(a.rms / b.rms),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "road": {
+            "class": r.case.road.class.map(|c| c.to_string()),
+            "gd0_m3": r.case.road.gd0_m3,
+            "n0_cycles_per_m": qcar::analysis::ride::N0_CYCLES_PER_M,
+            "waviness": r.case.road.waviness,
+        },
+        "speed_m_s": r.speed,
+        "band_hz": [lo, if hi.is_finite() { serde_json::json!(hi) } else { serde_json::json!("inf") }],
+        "outputs": outputs,
+    })
+}
+
+fn ride_table(r: &RideComparison) -> String {
+    let band = r.case.band_hz.expect("the comparison sets the band");
+    let mut out = format!(
+        "\nride RMS on {}, at {} m/s, band {}:\n",
+        crate::ride::road_text(&r.case.road),
+        num(r.speed, 6),
+        crate::ride::band_text(band)
+    );
+    let body: Vec<Vec<String>> = r
+        .rows
+        .iter()
+        .map(|(a, b)| {
+            let ratio = a.rms / b.rms;
+            vec![
+                a.output.clone(),
+                num(a.rms, 5),
+                num(b.rms, 5),
+                a.unit.clone(),
+                a.weighting
+                    .map_or("none".to_string(), |w| w.name().to_string()),
+                if ratio.is_finite() {
+                    num(ratio, 5)
+                } else {
+                    "unbounded".to_string()
+                },
+            ]
+        })
+        .collect();
+    out.push_str(&grid_table(
+        &["output", "rms A", "rms B", "unit", "weighting", "A/B"],
+        &body,
+        2,
+    ));
+    out
 }
 
 fn bands_json(bands: &[Band]) -> serde_json::Value {
@@ -81,8 +270,8 @@ fn singular_json(points: &[SingularPoint]) -> serde_json::Value {
         .collect()
 }
 
-fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> String {
-    let doc = serde_json::json!({
+fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> serde_json::Value {
+    serde_json::json!({
         "a": a,
         "b": b,
         "channel": channel,
@@ -93,8 +282,7 @@ fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> String {
         "min_ratio": point_json(&c.min_ratio),
         "singular": singular_json(&c.singular),
         "classified": c.classified,
-    });
-    serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+    })
 }
 
 fn band_text(b: &Band) -> String {

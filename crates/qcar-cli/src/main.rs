@@ -192,6 +192,24 @@ pub struct CompareArgs {
     /// The frequency grid (default: model A's sweep).
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// Also the ride RMS of A and B on this road (ISO 8608 class A..H or Gd(n0) in m^3)
+    /// for each output both models have; needs --speed.
+    #[arg(long, value_name = "CLASS|GD0")]
+    pub road: Option<String>,
+    /// The road's waviness w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// One speed for the ride RMS (`20m/s`); a model's param `speed` takes it (also for
+    /// the comparison of |T|).
+    #[arg(long, value_name = "V")]
+    pub speed: Option<String>,
+    /// The band of the ride RMS (default: the comparison's sweep, model A's or --from/--to),
+    /// e.g. 0.5..80Hz, or `all` for 0 Hz to infinity.
+    #[arg(long, value_name = "LO..HI")]
+    pub ride_band: Option<String>,
+    /// Weight an acceleration output by ISO 2631-1: OUTPUT=wk|wd|none (repeatable).
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
@@ -240,7 +258,7 @@ pub struct StudyArgs {
     #[arg(long, value_name = "NAME=VALUES")]
     pub param: String,
     /// What to report per value (comma-separated): low-peak, max, peaks, notches, zeros,
-    /// poles. Default: all.
+    /// poles, ride. Default: all but ride.
     #[arg(long, value_delimiter = ',', value_enum)]
     pub metric: Vec<Metric>,
     /// The band of `max`, `peaks` and `notches` (default: the whole sweep), e.g. 100..250Hz.
@@ -256,8 +274,31 @@ pub struct StudyArgs {
     /// CSV: leave out the header line (to append shards).
     #[arg(long)]
     pub no_header: bool,
-    #[command(flatten)]
-    pub channel: ChannelArgs,
+    /// The output (default: the model's only output). `--metric ride` takes several
+    /// (repeatable; default all outputs); the other metrics take one.
+    #[arg(long)]
+    pub output: Vec<String>,
+    /// The input (default: the model's only input); not used by `ride`, whose road drives
+    /// every independent input.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// `ride`: the road, an ISO 8608 class A..H or Gd(n0) in m^3 (`64e-6m^3`).
+    #[arg(long, value_name = "CLASS|GD0")]
+    pub road: Option<String>,
+    /// `ride`: the road's waviness w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// `ride`: one speed (`20m/s`, `72km/h`); the model's param `speed`, if it has one,
+    /// takes it for every metric. Not needed when the study's param is `speed`.
+    #[arg(long, value_name = "V")]
+    pub speed: Option<String>,
+    /// `ride`: the band of the RMS (default: the sweep), e.g. 0.5..80Hz, or `all` for 0 Hz
+    /// to infinity. (`--band` is the band of max, peaks and notches.)
+    #[arg(long, value_name = "LO..HI")]
+    pub ride_band: Option<String>,
+    /// `ride`: weight an acceleration output by ISO 2631-1, OUTPUT=wk|wd|none (repeatable).
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
     #[command(flatten)]
     pub sweep: SweepArgs,
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
@@ -278,6 +319,8 @@ pub enum Metric {
     Zeros,
     /// The model's poles (natural frequency and damping ratio).
     Poles,
+    /// The RMS of each output on a random road (--road, --speed, --ride-band, --weight).
+    Ride,
 }
 
 #[derive(Args, Debug)]

@@ -37,15 +37,50 @@ impl RoadCase {
         band: Option<&str>,
         weights: &[String],
     ) -> Result<RoadCase, Failure> {
+        let mut case = RoadCase::without_speeds(road, waviness, band, "--band", weights)?;
+        case.speeds = parse_speeds(speed)?;
+        Ok(case)
+    }
+
+    /// The road, band and weights, with no speed yet (a study whose param is the speed;
+    /// a command with one speed). `band_flag` names the band's flag in messages.
+    pub fn without_speeds(
+        road: &str,
+        waviness: Option<f64>,
+        band: Option<&str>,
+        band_flag: &str,
+        weights: &[String],
+    ) -> Result<RoadCase, Failure> {
         Ok(RoadCase {
             road: parse_road(road, waviness)?,
-            speeds: parse_speeds(speed)?,
-            band_hz: band.map(parse_band).transpose()?,
+            speeds: Vec::new(),
+            band_hz: band.map(|b| parse_band(b, band_flag)).transpose()?,
             weights: weights
                 .iter()
                 .map(|w| parse_weight(w))
                 .collect::<Result<_, _>>()?,
         })
+    }
+
+    /// One speed (`--speed` of a study or a comparison): a list or a range is refused.
+    pub fn one_speed(text: &str) -> Result<f64, Failure> {
+        let speeds = parse_speeds(text)?;
+        match speeds.as_slice() {
+            [(v, _)] => Ok(*v),
+            _ => Err(usage_speed(
+                text,
+                "give one speed here (e.g. 20m/s); `qcar ride` takes lists and ranges",
+            )),
+        }
+    }
+
+    /// The output names `--weight` gives, each checked against `model`.
+    pub fn check_weights(&self, model: &Model) -> Result<(), Failure> {
+        for (name, _) in &self.weights {
+            crate::frf::check_outputs(model, std::slice::from_ref(name))?;
+            self.weighting(model, name)?;
+        }
+        Ok(())
     }
 
     /// The weighting of output `name` (`--weight`), checked against its kind.
@@ -77,15 +112,34 @@ impl RoadCase {
         if model.param("speed").is_none() {
             return Ok(model.clone());
         }
-        let setting = Setting::value_of(
-            "--speed",
-            &format!("{v} m/s"),
-            "speed",
-            quantity::si_text(v, Dim::Known(VELOCITY)),
-            format!("{} m/s", num(v, 6)),
-        );
-        Ok(project.compile(&[setting], false)?.model)
+        Ok(project.compile(&[speed_setting(v)], false)?.model)
     }
+}
+
+/// The override of the model's param `speed` by `--speed` (SI value `v`, m/s).
+pub fn speed_setting(v: f64) -> Setting {
+    Setting::value_of(
+        "--speed",
+        &format!("{v} m/s"),
+        "speed",
+        quantity::si_text(v, Dim::Known(VELOCITY)),
+        format!("{} m/s", num(v, 6)),
+    )
+}
+
+/// Refuses a model with no displacement input: the road has nothing to drive.
+pub fn check_road_input(model: &Model) -> Result<(), Failure> {
+    if !model
+        .inputs
+        .iter()
+        .any(|i| matches!(i.kind, qcar::model::InputKind::Displacement { .. }))
+    {
+        return Err(Failure::Usage(format!(
+            "`{}` has no displacement input for the road to drive (a road moves an `input`)",
+            model.name
+        )));
+    }
+    Ok(())
 }
 
 /// `--road A..H` or a `Gd(n0)` in m^3 (`64e-6`, `64e-6 m^3`).
@@ -152,11 +206,11 @@ fn usage_speed(text: &str, why: &str) -> Failure {
 }
 
 /// `--band LO..HI` in Hz, or `all` (0 Hz to infinity).
-fn parse_band(text: &str) -> Result<(f64, f64), Failure> {
+fn parse_band(text: &str, flag: &str) -> Result<(f64, f64), Failure> {
     if text.trim() == "all" {
         return Ok((0.0, f64::INFINITY));
     }
-    quantity::parse_band_hz(text).map_err(|why| Failure::Usage(format!("--band {text}: {why}")))
+    quantity::parse_band_hz(text).map_err(|why| Failure::Usage(format!("{flag} {text}: {why}")))
 }
 
 /// `OUTPUT=wk|wd|none`.
@@ -265,16 +319,7 @@ pub fn run(args: &RideArgs) -> Result<(), Failure> {
     for (name, _) in &case.weights {
         crate::frf::check_outputs(model, std::slice::from_ref(name))?;
     }
-    if !model
-        .inputs
-        .iter()
-        .any(|i| matches!(i.kind, qcar::model::InputKind::Displacement { .. }))
-    {
-        return Err(Failure::Usage(format!(
-            "`{}` has no displacement input for the road to drive (a road moves an `input`)",
-            model.name
-        )));
-    }
+    check_road_input(model)?;
     let mut blocks = Vec::new();
     for (v, shown) in &case.speeds {
         let at = case.compile_at(&project, model, *v)?;
@@ -299,7 +344,7 @@ pub fn run(args: &RideArgs) -> Result<(), Failure> {
 
 type Block = (f64, String, Vec<RideRow>);
 
-fn road_text(road: &Road) -> String {
+pub fn road_text(road: &Road) -> String {
     match road.class {
         Some(c) => format!(
             "ISO 8608 class {c} (Gd(n0) = {} m^3, n0 = 0.1 cycle/m, w = {})",
@@ -314,7 +359,7 @@ fn road_text(road: &Road) -> String {
     }
 }
 
-fn band_text(band: (f64, f64)) -> String {
+pub fn band_text(band: (f64, f64)) -> String {
     let hi = if band.1.is_infinite() {
         "inf".to_string()
     } else {

@@ -3,12 +3,18 @@
 //! the low-frequency band, the zeros and the poles. Values run in parallel (rayon) and
 //! come out in order; `--shard K/N` runs one contiguous block of them, so a study splits
 //! across the array jobs of a batch scheduler.
+//!
+//! `--metric ride` adds the RMS of outputs on a random road (`--road`, `--speed`,
+//! `--ride-band`, `--weight`), computed as `qcar ride` does (crate::ride::rows_at). The
+//! model's param `speed` takes `--speed`, for every metric; a study of the param `speed`
+//! itself drives the road at each value.
 
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::quantity;
+use crate::ride::{RideRow, RoadCase, output_unit, rows_at};
 use crate::text::{num, quantity as with_unit, table};
-use crate::{Failure, FrfFormat, Metric, StudyArgs};
+use crate::{ChannelArgs, Failure, FrfFormat, Metric, StudyArgs};
 use qcar::analysis::{
     ChannelResponse, ChannelRoots, EigenError, Extremum, ExtremumKind, SEED_LIMIT,
     channel_extrema_seeded, oscillatory_hz, poles, zeros,
@@ -31,12 +37,124 @@ struct Row {
     zeros_hz: Result<Vec<f64>, String>,
     /// (natural frequency [Hz], damping ratio).
     poles: Result<Vec<(f64, f64)>, String>,
+    /// `ride`: one row per output.
+    ride: Vec<RideRow>,
+}
+
+impl Row {
+    /// A value with no FRF metric (a study of `ride` alone).
+    fn bare(index: usize, value: f64, shown: String) -> Row {
+        Row {
+            index,
+            value,
+            shown,
+            low_peak: None,
+            max: None,
+            peaks: Vec::new(),
+            notches: Vec::new(),
+            zeros_hz: Ok(Vec::new()),
+            poles: Ok(Vec::new()),
+            ride: Vec::new(),
+        }
+    }
+}
+
+/// `--metric ride`: the road case and which outputs.
+struct RideStudy {
+    case: RoadCase,
+    /// `--speed` in m/s; `None` when the study's param is `speed`.
+    speed: Option<f64>,
+    /// Output names (checked), in the model's order.
+    outputs: Vec<String>,
+    /// Their units and weightings, for headers.
+    columns: Vec<(String, String, Option<qcar::analysis::iso2631::Weighting>)>,
+}
+
+impl RideStudy {
+    fn new(
+        args: &StudyArgs,
+        base: &Model,
+        param: &str,
+        sweep_band: (f64, f64),
+    ) -> Result<RideStudy, Failure> {
+        let road = args.road.as_deref().ok_or_else(|| {
+            Failure::Usage(
+                "--metric ride needs --road (an ISO 8608 class A..H, or Gd(n0) in m^3 such as 64e-6m^3)"
+                    .to_string(),
+            )
+        })?;
+        let mut case = RoadCase::without_speeds(
+            road,
+            args.waviness,
+            args.ride_band.as_deref(),
+            "--ride-band",
+            &args.weight,
+        )?;
+        case.band_hz.get_or_insert(sweep_band);
+        let speed = match (&args.speed, param == "speed") {
+            (Some(text), false) => Some(RoadCase::one_speed(text)?),
+            (None, true) => None,
+            (Some(text), true) => {
+                return Err(Failure::Usage(format!(
+                    "--speed {text}: the study's param is `speed`, whose values are the speeds; leave out --speed"
+                )));
+            }
+            (None, false) => {
+                return Err(Failure::Usage(
+                    "--metric ride needs --speed (one speed, e.g. 20m/s), or a study of the param `speed`"
+                        .to_string(),
+                ));
+            }
+        };
+        crate::ride::check_road_input(base)?;
+        crate::frf::check_outputs(base, &args.output)?;
+        case.check_weights(base)?;
+        let outputs: Vec<String> = base
+            .outputs
+            .iter()
+            .filter(|o| args.output.is_empty() || args.output.contains(&o.name))
+            .map(|o| o.name.clone())
+            .collect();
+        let columns = base
+            .outputs
+            .iter()
+            .filter(|o| outputs.contains(&o.name))
+            .map(|o| {
+                Ok((
+                    o.name.clone(),
+                    output_unit(base, &o.kind),
+                    case.weighting(base, &o.name)?,
+                ))
+            })
+            .collect::<Result<_, Failure>>()?;
+        Ok(RideStudy {
+            case,
+            speed,
+            outputs,
+            columns,
+        })
+    }
+
+    /// The speed of one value of the study, m/s.
+    fn speed_of(&self, model: &Model, shown: &str) -> Result<f64, Failure> {
+        if let Some(v) = self.speed {
+            return Ok(v);
+        }
+        let p = model.param("speed").ok_or_else(|| {
+            Failure::Usage("--param speed: the model has no param `speed`".to_string())
+        })?;
+        if !(p.value.is_finite() && p.value > 0.0) {
+            return Err(Failure::Usage(format!(
+                "--param speed = {shown}: a speed is positive"
+            )));
+        }
+        Ok(p.value)
+    }
 }
 
 pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     let project = Project::from_args(&args.model)?;
     let base = project.load()?.model;
-    let (o, i) = pick_channel(&base, &args.channel)?;
     let study = parse_values(&args.param)?;
     let name = study.name.clone();
     let all = study.values.len();
@@ -62,6 +180,51 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
         args.metric.clone()
     };
     let wants = |m: Metric| metrics.contains(&m);
+    let frf_wanted = metrics.iter().any(|&m| m != Metric::Ride);
+    let ride = if wants(Metric::Ride) {
+        Some(RideStudy::new(
+            args,
+            &base,
+            &name,
+            (sweep.from_hz, sweep.to_hz),
+        )?)
+    } else {
+        for (flag, given) in [
+            ("--road", args.road.is_some()),
+            ("--speed", args.speed.is_some()),
+            ("--waviness", args.waviness.is_some()),
+            ("--ride-band", args.ride_band.is_some()),
+            ("--weight", !args.weight.is_empty()),
+        ] {
+            if given {
+                return Err(Failure::Usage(format!(
+                    "{flag} goes with --metric ride (e.g. --metric ride or --metric max,ride)"
+                )));
+            }
+        }
+        None
+    };
+    let channel = if frf_wanted {
+        if args.output.len() > 1 {
+            return Err(Failure::Usage(format!(
+                "--output {}: low-peak, max, peaks, notches, zeros and poles take one output; several go with --metric ride alone",
+                args.output.join(" --output ")
+            )));
+        }
+        let channel = ChannelArgs {
+            output: args.output.first().cloned(),
+            input: args.input.clone(),
+        };
+        Some(pick_channel(&base, &channel)?)
+    } else {
+        None
+    };
+    // The model's param `speed` takes `--speed` (not when the study sets it).
+    let speed_setting = ride
+        .as_ref()
+        .and_then(|r| r.speed)
+        .filter(|_| base.param("speed").is_some())
+        .map(crate::ride::speed_setting);
 
     // A study of more than a few values shows its progress, on a terminal only.
     let bar = crate::frf::progress_bar(last - first >= 8, last - first, &name, "values");
@@ -69,7 +232,9 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
         .into_par_iter()
         .map(|index| -> Result<Row, Failure> {
             let given = &study.values[index];
-            let model = project.compile(&[study.setting(index)], false)?.model;
+            let mut settings = vec![study.setting(index)];
+            settings.extend(speed_setting.clone());
+            let model = project.compile(&settings, false)?.model;
             // The value the model took; a component's param (`tire.k`) is not in the
             // model's list, and then the value is the range's or the list's constant.
             let param = model.param(&name).map(|p| (p.value, p.dim));
@@ -87,21 +252,34 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
                 None if value.is_nan() => given.text.clone(),
                 None => with_unit(value, dim),
             };
-            let row = row(
-                &model,
-                index,
-                (value, shown),
-                o,
-                i,
-                &grid,
-                band,
-                args.low_band,
-                &wants,
-            );
+            let mut row = match channel {
+                Some((o, i)) => row(
+                    &model,
+                    index,
+                    (value, shown.clone()),
+                    o,
+                    i,
+                    &grid,
+                    band,
+                    args.low_band,
+                    &wants,
+                )?,
+                None => Row::bare(index, value, shown.clone()),
+            };
+            if let Some(r) = &ride {
+                let v = r.speed_of(&model, &shown)?;
+                row.ride = rows_at(&r.case, &model, &r.outputs, v).map_err(|e| match e {
+                    Failure::Numerical(m) => Failure::Numerical(format!(
+                        "{name} = {shown}: {}",
+                        m.replace("--band LO..HI", "--ride-band LO..HI")
+                    )),
+                    other => other,
+                })?;
+            }
             if let Some(bar) = &bar {
                 bar.inc(1);
             }
-            row
+            Ok(row)
         })
         .collect::<Result<_, _>>()?;
     if let Some(bar) = &bar {
@@ -109,16 +287,26 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     }
 
     let text = match args.format {
-        FrfFormat::Json => json(&name, &project.label(&base), all, &rows, &wants),
-        FrfFormat::Csv => csv(&rows, &wants, !args.no_header),
+        FrfFormat::Json => json(
+            &name,
+            &project.label(&base),
+            all,
+            &rows,
+            &wants,
+            ride.as_ref(),
+        ),
+        FrfFormat::Csv => csv(&rows, &wants, ride.as_ref(), !args.no_header),
         FrfFormat::Table => {
-            let mut out = format!(
-                "{}: {} / {}, {name} over {} values",
-                project.label(&base),
-                base.outputs[o].name,
-                base.inputs[i].name,
-                all
-            );
+            let mut out = match channel {
+                Some((o, i)) => format!(
+                    "{}: {} / {}, {name} over {} values",
+                    project.label(&base),
+                    base.outputs[o].name,
+                    base.inputs[i].name,
+                    all
+                ),
+                None => format!("{}: {name} over {} values", project.label(&base), all),
+            };
             if args.shard.is_some() {
                 out.push_str(&format!(" (this shard: {}..{})", first + 1, last));
             }
@@ -129,7 +317,18 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
                 num(args.low_band.0, 6),
                 num(args.low_band.1, 6)
             ));
-            out.push_str(&human(&name, &rows, &wants));
+            if let Some(r) = &ride {
+                let speed = match r.speed {
+                    Some(v) => format!("at {} m/s", num(v, 6)),
+                    None => "at each speed".to_string(),
+                };
+                out.push_str(&format!(
+                    "ride: RMS on {}, {speed}, band {}\n\n",
+                    crate::ride::road_text(&r.case.road),
+                    crate::ride::band_text(r.case.band(&base))
+                ));
+            }
+            out.push_str(&human(&name, &rows, &wants, ride.as_ref()));
             out
         }
     };
@@ -207,6 +406,7 @@ fn row(
         notches: in_band(ExtremumKind::Notch),
         zeros_hz,
         poles,
+        ride: Vec::new(),
     })
 }
 
@@ -415,6 +615,7 @@ fn json(
     total: usize,
     rows: &[Row],
     wants: &impl Fn(Metric) -> bool,
+    ride: Option<&RideStudy>,
 ) -> String {
     let rows: Vec<serde_json::Value> = rows
         .iter()
@@ -449,15 +650,42 @@ fn json(
                     Err(e) => serde_json::json!({ "error": e }),
                 };
             }
+            if ride.is_some() {
+                v["ride"] = r
+                    .ride
+                    .iter()
+                    .map(|o| {
+                        serde_json::json!({
+                            "name": o.output,
+                            "rms": o.rms,
+                            "unit": o.unit,
+                            "weighting": o.weighting.map(|w| w.name()),
+                        })
+                    })
+                    .collect();
+            }
             v
         })
         .collect();
-    let doc = serde_json::json!({
+    let mut doc = serde_json::json!({
         "param": name,
         "model": model,
         "values": total,
         "rows": rows,
     });
+    if let Some(r) = ride {
+        let (lo, hi) = r.case.band_hz.expect("the study sets the band");
+        doc["ride"] = serde_json::json!({
+            "road": {
+                "class": r.case.road.class.map(|c| c.to_string()),
+                "gd0_m3": r.case.road.gd0_m3,
+                "n0_cycles_per_m": qcar::analysis::ride::N0_CYCLES_PER_M,
+                "waviness": r.case.road.waviness,
+            },
+            "speed_m_s": r.speed,
+            "band_hz": [lo, if hi.is_finite() { serde_json::json!(hi) } else { serde_json::json!("inf") }],
+        });
+    }
     serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
 }
 
@@ -465,7 +693,12 @@ fn hz_list(list: impl Iterator<Item = f64>, sep: &str) -> String {
     list.map(|f| num(f, 7)).collect::<Vec<_>>().join(sep)
 }
 
-fn csv(rows: &[Row], wants: &impl Fn(Metric) -> bool, header: bool) -> String {
+fn csv(
+    rows: &[Row],
+    wants: &impl Fn(Metric) -> bool,
+    ride: Option<&RideStudy>,
+    header: bool,
+) -> String {
     let mut head = vec!["index".to_string(), "value".to_string()];
     for (m, key) in [(Metric::LowPeak, "low_peak"), (Metric::Max, "max")] {
         if wants(m) {
@@ -481,6 +714,9 @@ fn csv(rows: &[Row], wants: &impl Fn(Metric) -> bool, header: bool) -> String {
         if wants(m) {
             head.push(key.to_string());
         }
+    }
+    if let Some(r) = ride {
+        head.extend(r.columns.iter().map(|(name, _, _)| format!("rms_{name}")));
     }
     let mut out = String::new();
     if header {
@@ -519,13 +755,19 @@ fn csv(rows: &[Row], wants: &impl Fn(Metric) -> bool, header: bool) -> String {
                 Err(_) => "error".into(),
             });
         }
+        cells.extend(r.ride.iter().map(|o| format!("{:e}", o.rms)));
         out.push_str(&cells.join(","));
         out.push('\n');
     }
     out
 }
 
-fn human(name: &str, rows: &[Row], wants: &impl Fn(Metric) -> bool) -> String {
+fn human(
+    name: &str,
+    rows: &[Row],
+    wants: &impl Fn(Metric) -> bool,
+    ride: Option<&RideStudy>,
+) -> String {
     let mut header = vec![name.to_string()];
     let peak_cell = |e: &Option<Extremum>| match e {
         Some(e) if e.singular => format!("unbounded @ {} Hz", num(e.frequency_hz, 5)),
@@ -553,6 +795,12 @@ fn human(name: &str, rows: &[Row], wants: &impl Fn(Metric) -> bool) -> String {
         if wants(m) {
             header.push(title.to_string());
         }
+    }
+    if let Some(r) = ride {
+        header.extend(r.columns.iter().map(|(name, unit, w)| match w {
+            Some(w) => format!("rms {}({name}) [{unit}]", w.name()),
+            None => format!("rms {name} [{unit}]"),
+        }));
     }
     let body: Vec<Vec<String>> = rows
         .iter()
@@ -583,6 +831,7 @@ fn human(name: &str, rows: &[Row], wants: &impl Fn(Metric) -> bool) -> String {
                     Err(e) => format!("({e})"),
                 });
             }
+            cells.extend(r.ride.iter().map(|o| num(o.rms, 5)));
             cells
         })
         .collect();
