@@ -76,7 +76,9 @@ fn half_car_at(v: f64) -> qcar::Model {
 
 #[test]
 fn json_of_one_speed_has_its_shape_and_the_library_values() {
-    let doc = json_of(&["ride", HALF, "--road", "B", "--speed", "20m/s", "--format", "json"]);
+    let doc = json_of(&[
+        "ride", HALF, "--road", "B", "--speed", "20m/s", "--format", "json",
+    ]);
     assert_eq!(doc["model"], "half_car_delay");
     assert!(doc.get("case").is_some(), "{doc}");
     assert_eq!(doc["road"]["class"], "B");
@@ -84,12 +86,25 @@ fn json_of_one_speed_has_its_shape_and_the_library_values() {
     assert_eq!(doc["road"]["waviness"].as_f64(), Some(2.0));
     assert_eq!(doc["speed_m_s"].as_f64(), Some(20.0));
     let outputs = doc["outputs"].as_array().unwrap();
-    let names: Vec<&str> = outputs.iter().map(|o| o["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = outputs
+        .iter()
+        .map(|o| o["name"].as_str().unwrap())
+        .collect();
     assert_eq!(
         names,
-        ["heave_acc", "pitch_acc", "travel_f", "travel_r", "tyre_f_load", "tyre_r_load"]
+        [
+            "heave_acc",
+            "pitch_acc",
+            "travel_f",
+            "travel_r",
+            "tyre_f_load",
+            "tyre_r_load"
+        ]
     );
-    let units: Vec<&str> = outputs.iter().map(|o| o["unit"].as_str().unwrap()).collect();
+    let units: Vec<&str> = outputs
+        .iter()
+        .map(|o| o["unit"].as_str().unwrap())
+        .collect();
     assert_eq!(units, ["m/s^2", "rad/s^2", "m", "m", "N", "N"]);
     assert!(outputs.iter().all(|o| o["weighting"].is_null()));
     let lib = library_rms(&half_car_at(20.0), Road::class('B').unwrap(), 20.0);
@@ -103,10 +118,20 @@ fn json_of_one_speed_has_its_shape_and_the_library_values() {
 #[test]
 fn a_range_of_speeds_gives_a_list_and_the_speed_param_follows() {
     let doc = json_of(&[
-        "ride", HALF, "--road", "B", "--speed", "10m/s..40m/s:4", "--format", "json",
+        "ride",
+        HALF,
+        "--road",
+        "B",
+        "--speed",
+        "10m/s..40m/s:4",
+        "--format",
+        "json",
     ]);
     let docs = doc.as_array().expect("one document per speed");
-    let speeds: Vec<f64> = docs.iter().map(|d| d["speed_m_s"].as_f64().unwrap()).collect();
+    let speeds: Vec<f64> = docs
+        .iter()
+        .map(|d| d["speed_m_s"].as_f64().unwrap())
+        .collect();
     assert_eq!(speeds, [10.0, 20.0, 30.0, 40.0]);
     for d in docs {
         let v = d["speed_m_s"].as_f64().unwrap();
@@ -126,12 +151,34 @@ fn the_speed_param_takes_speed_not_its_written_value() {
     let at_10 = library_rms(&half_car_at(10.0), Road::class('B').unwrap(), 10.0);
     let stale = library_rms(&half_car_at(20.0), Road::class('B').unwrap(), 10.0);
     for (k, (name, rms)) in cli.iter().enumerate() {
-        assert!(close(*rms, at_10[k], 1e-12), "{name}: {rms} vs {}", at_10[k]);
+        assert!(
+            close(*rms, at_10[k], 1e-12),
+            "{name}: {rms} vs {}",
+            at_10[k]
+        );
     }
-    assert!(!close(cli[0].1, stale[0], 1e-2), "heave: {} vs {}", cli[0].1, stale[0]);
-    assert!(!close(cli[1].1, stale[1], 1e-2), "pitch: {} vs {}", cli[1].1, stale[1]);
+    assert!(
+        !close(cli[0].1, stale[0], 1e-2),
+        "heave: {} vs {}",
+        cli[0].1,
+        stale[0]
+    );
+    assert!(
+        !close(cli[1].1, stale[1], 1e-2),
+        "pitch: {} vs {}",
+        cli[1].1,
+        stale[1]
+    );
     // `--speed` wins over a `--set speed=...` (the road and the delay agree).
-    let set = ride_json(&[HALF, "--set", "speed=30m/s", "--road", "B", "--speed", "10m/s"]);
+    let set = ride_json(&[
+        HALF,
+        "--set",
+        "speed=30m/s",
+        "--road",
+        "B",
+        "--speed",
+        "10m/s",
+    ]);
     assert_eq!(set, cli);
 }
 
@@ -140,7 +187,8 @@ fn class_c_is_twice_class_b_and_rms_goes_as_the_root_of_speed() {
     // Gd(n0) of class C is 4 times class B's: the RMS doubles. At waviness 2 the temporal
     // PSD is Gd(n0) n0^2 v / f^2: four times the speed doubles the RMS (the quarter car has
     // no speed-dependent delay).
-    let rms = |road: &str, speed: &str| ride_json(&[QUARTER, "--road", road, "--speed", speed])[0].1;
+    let rms =
+        |road: &str, speed: &str| ride_json(&[QUARTER, "--road", road, "--speed", speed])[0].1;
     let (b, c) = (rms("B", "20m/s"), rms("C", "20m/s"));
     assert!(close(c / b, 2.0, 1e-9), "C/B = {}", c / b);
     let (slow, fast) = (rms("B", "10m/s"), rms("B", "40m/s"));
@@ -157,8 +205,20 @@ fn class_c_is_twice_class_b_and_rms_goes_as_the_root_of_speed() {
 #[test]
 fn csv_has_a_header_and_one_row_per_speed_and_output() {
     let out = qcar(&[
-        "ride", HALF, "--road", "B", "--speed", "10m/s,20m/s", "--output", "heave_acc",
-        "--output", "travel_f", "--weight", "heave_acc=wk", "--format", "csv",
+        "ride",
+        HALF,
+        "--road",
+        "B",
+        "--speed",
+        "10m/s,20m/s",
+        "--output",
+        "heave_acc",
+        "--output",
+        "travel_f",
+        "--weight",
+        "heave_acc=wk",
+        "--format",
+        "csv",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
@@ -179,12 +239,24 @@ fn csv_has_a_header_and_one_row_per_speed_and_output() {
             (20.0, "travel_f", "m", "none"),
         ]
     );
-    // The unweighted travel at 20 m/s is the JSON's.
-    let json = ride_json(&[HALF, "--road", "B", "--speed", "20m/s", "--output", "travel_f"]);
-    assert_eq!(cells[3][2].parse::<f64>().unwrap(), json[0].1);
+    // The unweighted travel at 20 m/s is the JSON's (to the integration's tolerance: the
+    // adaptive pieces are shared by the outputs asked together).
+    let json = ride_json(&[
+        HALF, "--road", "B", "--speed", "20m/s", "--output", "travel_f",
+    ]);
+    let travel: f64 = cells[3][2].parse().unwrap();
+    assert!(close(travel, json[0].1, 1e-9), "{travel} vs {}", json[0].1);
     // Wk lowers the heave acceleration of a car body (it attenuates above ~8 Hz and below
     // ~1 Hz but not in the body's band): it changes the value.
-    let raw = ride_json(&[HALF, "--road", "B", "--speed", "20m/s", "--output", "heave_acc"]);
+    let raw = ride_json(&[
+        HALF,
+        "--road",
+        "B",
+        "--speed",
+        "20m/s",
+        "--output",
+        "heave_acc",
+    ]);
     assert_ne!(cells[2][2].parse::<f64>().unwrap(), raw[0].1);
 }
 
@@ -205,7 +277,10 @@ fn usage_errors_name_the_flag() {
         usage(&a)
     };
     let e = with(&["--weight", "travel_f=wk"]);
-    assert!(e.contains("--weight travel_f=wk") && e.contains("`travel_f` is in m"), "{e}");
+    assert!(
+        e.contains("--weight travel_f=wk") && e.contains("`travel_f` is in m"),
+        "{e}"
+    );
     let e = with(&["--output", "heave"]);
     assert!(e.contains("unknown output `heave`"), "{e}");
     let e = with(&["--weight", "heave_acc=wz"]);
@@ -215,7 +290,10 @@ fn usage_errors_name_the_flag() {
         assert!(e.contains(&format!("--road {road}")), "{e}");
     }
     let e = usage(&["ride", HALF, "--road", "B", "--speed", "20"]);
-    assert!(e.contains("--speed 20") && e.contains("unit of speed"), "{e}");
+    assert!(
+        e.contains("--speed 20") && e.contains("unit of speed"),
+        "{e}"
+    );
     let e = usage(&["ride", HALF, "--road", "B", "--speed", "0m/s"]);
     assert!(e.contains("--speed 0m/s") && e.contains("positive"), "{e}");
 }
@@ -224,7 +302,9 @@ fn usage_errors_name_the_flag() {
 fn a_psd_that_diverges_towards_0_hz_is_a_numerical_failure() {
     // The body displacement follows the road at low frequency, whose displacement PSD at
     // waviness 2 goes as 1/f^2: no finite mean square from 0 Hz.
-    let out = qcar(&["ride", QUARTER, "--road", "B", "--speed", "20m/s", "--band", "all"]);
+    let out = qcar(&[
+        "ride", QUARTER, "--road", "B", "--speed", "20m/s", "--band", "all",
+    ]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("does not converge towards 0 Hz"), "{err}");
@@ -236,7 +316,9 @@ fn output_file_is_written_whole() {
     let dir = std::env::temp_dir().join(format!("qcar-ride-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("ride.json");
-    let args = ["ride", HALF, "--road", "B", "--speed", "20m/s", "--format", "json"];
+    let args = [
+        "ride", HALF, "--road", "B", "--speed", "20m/s", "--format", "json",
+    ];
     let mut with_file = args.to_vec();
     let p = path.to_str().unwrap();
     with_file.extend(["-o", p]);
@@ -270,7 +352,13 @@ fn sweep_ride(args: &[&str]) -> (Value, Vec<(f64, Vec<(String, f64)>)>) {
 fn a_study_of_ride_equals_ride_at_each_value() {
     // The half car has a param `speed`: --speed sets it for every value of --param kf.
     let (doc, rows) = sweep_ride(&[
-        HALF, "--param", "kf=15kN/m,22kN/m", "--road", "B", "--speed", "10m/s",
+        HALF,
+        "--param",
+        "kf=15kN/m,22kN/m",
+        "--road",
+        "B",
+        "--speed",
+        "10m/s",
     ]);
     assert_eq!(doc["ride"]["speed_m_s"].as_f64(), Some(10.0));
     assert_eq!(doc["ride"]["road"]["class"], "B");
@@ -287,13 +375,34 @@ fn a_study_of_ride_equals_ride_at_each_value() {
 #[test]
 fn a_study_of_speed_drives_the_road_at_each_value() {
     let (doc, rows) = sweep_ride(&[
-        HALF, "--param", "speed=10m/s,30m/s", "--road", "C", "--output", "heave_acc",
-        "--output", "pitch_acc", "--weight", "heave_acc=wk",
+        HALF,
+        "--param",
+        "speed=10m/s,30m/s",
+        "--road",
+        "C",
+        "--output",
+        "heave_acc",
+        "--output",
+        "pitch_acc",
+        "--weight",
+        "heave_acc=wk",
     ]);
     assert!(doc["ride"]["speed_m_s"].is_null());
     let direct = json_of(&[
-        "ride", HALF, "--road", "C", "--speed", "10m/s,30m/s", "--output", "heave_acc",
-        "--output", "pitch_acc", "--weight", "heave_acc=wk", "--format", "json",
+        "ride",
+        HALF,
+        "--road",
+        "C",
+        "--speed",
+        "10m/s,30m/s",
+        "--output",
+        "heave_acc",
+        "--output",
+        "pitch_acc",
+        "--weight",
+        "heave_acc=wk",
+        "--format",
+        "json",
     ]);
     let direct = direct.as_array().unwrap();
     for ((value, ride), d) in rows.iter().zip(direct) {
@@ -301,31 +410,61 @@ fn a_study_of_speed_drives_the_road_at_each_value() {
         assert_eq!(ride, &rms_list(&d["outputs"]));
     }
     let e = usage(&[
-        "sweep", HALF, "--param", "speed=10m/s,30m/s", "--metric", "ride", "--road", "C",
-        "--speed", "20m/s",
+        "sweep",
+        HALF,
+        "--param",
+        "speed=10m/s,30m/s",
+        "--metric",
+        "ride",
+        "--road",
+        "C",
+        "--speed",
+        "20m/s",
     ]);
-    assert!(e.contains("--speed 20m/s") && e.contains("param is `speed`"), "{e}");
+    assert!(
+        e.contains("--speed 20m/s") && e.contains("param is `speed`"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_study_shows_ride_next_to_the_frf_metrics_in_csv_and_table() {
     let out = qcar(&[
-        "sweep", QUARTER, "--param", "cs=1kN*s/m,3kN*s/m", "--metric", "max,ride", "--road",
-        "B", "--speed", "20m/s", "--format", "csv",
+        "sweep",
+        QUARTER,
+        "--param",
+        "cs=1kN*s/m,3kN*s/m",
+        "--metric",
+        "max,ride",
+        "--road",
+        "B",
+        "--speed",
+        "20m/s",
+        "--format",
+        "csv",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], "index,value,max_hz,max_mag,max_db,rms_T");
-    let direct = |cs: &str| {
-        ride_json(&[QUARTER, "--set", cs, "--road", "B", "--speed", "20m/s"])[0].1
-    };
+    let direct =
+        |cs: &str| ride_json(&[QUARTER, "--set", cs, "--road", "B", "--speed", "20m/s"])[0].1;
     let last = |l: &str| l.rsplit(',').next().unwrap().parse::<f64>().unwrap();
-    assert_eq!(last(lines[1]), direct("cs=1kN*s/m"));
-    assert_eq!(last(lines[2]), direct("cs=3kN*s/m"));
+    for (line, cs) in [(lines[1], "cs=1kN*s/m"), (lines[2], "cs=3kN*s/m")] {
+        let (a, b) = (last(line), direct(cs));
+        assert!(close(a, b, 1e-12), "{cs}: {a} vs {b}");
+    }
     let out = qcar(&[
-        "sweep", QUARTER, "--param", "cs=1kN*s/m,3kN*s/m", "--metric", "ride", "--road", "B",
-        "--speed", "20m/s",
+        "sweep",
+        QUARTER,
+        "--param",
+        "cs=1kN*s/m,3kN*s/m",
+        "--metric",
+        "ride",
+        "--road",
+        "B",
+        "--speed",
+        "20m/s",
     ]);
     let table = stdout(&out);
     assert!(table.contains("rms T [m]"), "{table}");
@@ -334,24 +473,64 @@ fn a_study_shows_ride_next_to_the_frf_metrics_in_csv_and_table() {
     let e = usage(&["sweep", QUARTER, "--param", "cs=1kN*s/m", "--road", "B"]);
     assert!(e.contains("--road goes with --metric ride"), "{e}");
     let e = usage(&[
-        "sweep", HALF, "--param", "kf=15kN/m", "--metric", "max,ride", "--road", "B", "--speed",
-        "20m/s", "--output", "heave_acc", "--output", "pitch_acc",
+        "sweep",
+        HALF,
+        "--param",
+        "kf=15kN/m",
+        "--metric",
+        "max,ride",
+        "--road",
+        "B",
+        "--speed",
+        "20m/s",
+        "--output",
+        "heave_acc",
+        "--output",
+        "pitch_acc",
     ]);
     assert!(e.contains("take one output"), "{e}");
     let e = usage(&[
-        "sweep", QUARTER, "--param", "cs=1kN*s/m", "--metric", "ride", "--road", "B", "--speed",
+        "sweep",
+        QUARTER,
+        "--param",
+        "cs=1kN*s/m",
+        "--metric",
+        "ride",
+        "--road",
+        "B",
+        "--speed",
         "10m/s,20m/s",
     ]);
-    assert!(e.contains("--speed 10m/s,20m/s") && e.contains("one speed"), "{e}");
-    let e = usage(&["sweep", QUARTER, "--param", "cs=1kN*s/m", "--metric", "ride", "--road", "B"]);
+    assert!(
+        e.contains("--speed 10m/s,20m/s") && e.contains("one speed"),
+        "{e}"
+    );
+    let e = usage(&[
+        "sweep",
+        QUARTER,
+        "--param",
+        "cs=1kN*s/m",
+        "--metric",
+        "ride",
+        "--road",
+        "B",
+    ]);
     assert!(e.contains("needs --speed"), "{e}");
 }
 
 #[test]
 fn a_study_without_ride_of_a_model_with_a_speed_param_still_works() {
     let doc = json_of(&[
-        "sweep", HALF, "--param", "speed=10m/s,20m/s", "--output", "heave_acc", "--metric",
-        "max", "--format", "json",
+        "sweep",
+        HALF,
+        "--param",
+        "speed=10m/s,20m/s",
+        "--output",
+        "heave_acc",
+        "--metric",
+        "max",
+        "--format",
+        "json",
     ]);
     let rows = doc["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2);
@@ -363,19 +542,50 @@ fn a_study_without_ride_of_a_model_with_a_speed_param_still_works() {
 #[test]
 fn compare_reports_the_ride_of_both_models() {
     let doc = json_of(&[
-        "compare", HALF, HALF, "--set-a", "cf=1.2kN*s/m", "--output", "heave_acc", "--road", "B",
-        "--speed", "15m/s", "--weight", "heave_acc=wk", "--format", "json",
+        "compare",
+        HALF,
+        HALF,
+        "--set-a",
+        "cf=1.2kN*s/m",
+        "--output",
+        "heave_acc",
+        "--road",
+        "B",
+        "--speed",
+        "15m/s",
+        "--weight",
+        "heave_acc=wk",
+        "--format",
+        "json",
     ]);
     let ride = &doc["ride"];
     assert_eq!(ride["speed_m_s"].as_f64(), Some(15.0));
     let outputs = ride["outputs"].as_array().unwrap();
     assert_eq!(outputs.len(), 6);
     let a = json_of(&[
-        "ride", HALF, "--set", "cf=1.2kN*s/m", "--road", "B", "--speed", "15m/s", "--weight",
-        "heave_acc=wk", "--format", "json",
+        "ride",
+        HALF,
+        "--set",
+        "cf=1.2kN*s/m",
+        "--road",
+        "B",
+        "--speed",
+        "15m/s",
+        "--weight",
+        "heave_acc=wk",
+        "--format",
+        "json",
     ]);
     let b = json_of(&[
-        "ride", HALF, "--road", "B", "--speed", "15m/s", "--weight", "heave_acc=wk", "--format",
+        "ride",
+        HALF,
+        "--road",
+        "B",
+        "--speed",
+        "15m/s",
+        "--weight",
+        "heave_acc=wk",
+        "--format",
         "json",
     ]);
     let (a, b) = (rms_list(&a["outputs"]), rms_list(&b["outputs"]));
@@ -390,14 +600,39 @@ fn compare_reports_the_ride_of_both_models() {
     // Softer damping: more suspension travel.
     assert!(outputs[2]["ratio"].as_f64().unwrap() > 1.0);
     let out = qcar(&[
-        "compare", HALF, HALF, "--set-a", "cf=1.2kN*s/m", "--output", "heave_acc", "--road", "B",
-        "--speed", "15m/s",
+        "compare",
+        HALF,
+        HALF,
+        "--set-a",
+        "cf=1.2kN*s/m",
+        "--output",
+        "heave_acc",
+        "--road",
+        "B",
+        "--speed",
+        "15m/s",
     ]);
     let table = stdout(&out);
     assert!(table.contains("ride RMS on ISO 8608 class B"), "{table}");
     assert!(table.contains("rms A") && table.contains("A/B"), "{table}");
-    let e = usage(&["compare", HALF, HALF, "--output", "heave_acc", "--speed", "15m/s"]);
+    let e = usage(&[
+        "compare",
+        HALF,
+        HALF,
+        "--output",
+        "heave_acc",
+        "--speed",
+        "15m/s",
+    ]);
     assert!(e.contains("--speed goes with --road"), "{e}");
-    let e = usage(&["compare", HALF, HALF, "--output", "heave_acc", "--road", "B"]);
+    let e = usage(&[
+        "compare",
+        HALF,
+        HALF,
+        "--output",
+        "heave_acc",
+        "--road",
+        "B",
+    ]);
     assert!(e.contains("needs --speed"), "{e}");
 }

@@ -140,7 +140,9 @@ fn ride_rows(
         case.check_weights(m)?;
     }
     let band_flag = |e: Failure| match e {
-        Failure::Numerical(m) => Failure::Numerical(m.replace("--band LO..HI", "--ride-band LO..HI")),
+        Failure::Numerical(m) => {
+            Failure::Numerical(m.replace("--band LO..HI", "--ride-band LO..HI"))
+        }
         other => other,
     };
     let a = rows_at(case, ma, &common, v).map_err(band_flag)?;

@@ -80,7 +80,7 @@ pub struct RideArgs {
     pub model: ModelArgs,
     /// The road: an ISO 8608 class A..H (geometric mean Gd(n0) = 16e-6 * 4^k m^3, n0 = 0.1
     /// cycle/m), or Gd(n0) itself in m^3 (`64e-6m^3`).
-    #[arg(long, value_name = "CLASS|GD0")]
+    #[arg(long, value_name = "CLASS|GD0", allow_hyphen_values = true)]
     pub road: String,
     /// The road's waviness w, Gd(n) ~ n^-w (default 2).
     #[arg(long, value_name = "W")]
@@ -194,7 +194,7 @@ pub struct CompareArgs {
     pub sweep: SweepArgs,
     /// Also the ride RMS of A and B on this road (ISO 8608 class A..H or Gd(n0) in m^3)
     /// for each output both models have; needs --speed.
-    #[arg(long, value_name = "CLASS|GD0")]
+    #[arg(long, value_name = "CLASS|GD0", allow_hyphen_values = true)]
     pub road: Option<String>,
     /// The road's waviness w (default 2).
     #[arg(long, value_name = "W")]
@@ -283,7 +283,7 @@ pub struct StudyArgs {
     #[arg(long)]
     pub input: Option<String>,
     /// `ride`: the road, an ISO 8608 class A..H or Gd(n0) in m^3 (`64e-6m^3`).
-    #[arg(long, value_name = "CLASS|GD0")]
+    #[arg(long, value_name = "CLASS|GD0", allow_hyphen_values = true)]
     pub road: Option<String>,
     /// `ride`: the road's waviness w (default 2).
     #[arg(long, value_name = "W")]

@@ -374,6 +374,20 @@ fn human(label: &str, model: &Model, case: &RoadCase, blocks: &[Block]) -> Strin
         road_text(&case.road),
         band_text(case.band(model))
     );
+    let forces: Vec<&str> = model
+        .inputs
+        .iter()
+        .filter(|i| matches!(i.kind, qcar::model::InputKind::Force { .. }))
+        .map(|i| i.name.as_str())
+        .collect();
+    if !forces.is_empty() {
+        out.push_str(&format!(
+            "(force input{} {} {} not driven by the road: zero here)\n",
+            if forces.len() == 1 { "" } else { "s" },
+            forces.join(", "),
+            if forces.len() == 1 { "is" } else { "are" }
+        ));
+    }
     let weighted = blocks
         .iter()
         .any(|(_, _, rows)| rows.iter().any(|r| r.weighting.is_some()));
