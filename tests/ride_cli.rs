@@ -334,7 +334,10 @@ fn output_file_is_written_whole() {
 }
 
 /// `sweep --metric ride --format json`: per row (value, [(name, rms)]).
-fn sweep_ride(args: &[&str]) -> (Value, Vec<(f64, Vec<(String, f64)>)>) {
+/// A study's row: the param's SI value, (output, rms) of each output.
+type RideRow = (f64, Vec<(String, f64)>);
+
+fn sweep_ride(args: &[&str]) -> (Value, Vec<RideRow>) {
     let mut all = vec!["sweep"];
     all.extend_from_slice(args);
     all.extend(["--metric", "ride", "--format", "json"]);
