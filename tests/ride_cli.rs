@@ -639,3 +639,28 @@ fn compare_reports_the_ride_of_both_models() {
     ]);
     assert!(e.contains("needs --speed"), "{e}");
 }
+
+#[test]
+fn the_table_notes_force_inputs_the_road_does_not_drive() {
+    let dir = std::env::temp_dir().join(format!("qcar-ride-force-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("pushed.qcar");
+    let text =
+        model_text(QUARTER).replace("output T = body", "force push at body\noutput T = body");
+    std::fs::write(&path, text).unwrap();
+    let p = path.to_str().unwrap();
+    let out = qcar(&["ride", p, "--road", "B", "--speed", "20m/s"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = stdout(&out);
+    assert!(
+        table.contains("(force input push is not driven by the road: zero here)"),
+        "{table}"
+    );
+    // The force changes nothing: the RMS is the quarter car's.
+    let with = ride_json(&[p, "--road", "B", "--speed", "20m/s"]);
+    let without = ride_json(&[QUARTER, "--road", "B", "--speed", "20m/s"]);
+    assert!(close(with[0].1, without[0].1, 1e-12));
+    let plain = stdout(&qcar(&["ride", QUARTER, "--road", "B", "--speed", "20m/s"]));
+    assert!(!plain.contains("force input"), "{plain}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
