@@ -290,11 +290,31 @@ pub struct PlotArgs {
     pub output_file: PathBuf,
     #[arg(long, value_enum, default_value_t = PlotKind::Transmissibility)]
     pub kind: PlotKind,
-    /// The magnitude axis: dB, linear, or logarithmic |T|.
+    /// The magnitude axis: dB, linear, or logarithmic |T| (`--kind psd` is always log-log).
     #[arg(long, value_enum, default_value_t = Scale::Db)]
     pub scale: Scale,
-    #[command(flatten)]
-    pub channel: ChannelArgs,
+    /// The output (default: the model's only output). `--kind psd`: repeatable, default
+    /// all outputs.
+    #[arg(long)]
+    pub output: Vec<String>,
+    /// The input (default: the model's only input). Not for `--kind psd`, where the road
+    /// drives every independent displacement input.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// `--kind psd`: the road, an ISO 8608 class A..H or Gd(n0) in m^3 (`64e-6m^3`).
+    #[arg(long, value_name = "CLASS|GD0")]
+    pub road: Option<String>,
+    /// `--kind psd`: the road's waviness w, Gd(n) ~ n^-w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// `--kind psd`: the speed, one value (`20m/s`, `72km/h`); the model's param `speed`,
+    /// if it has one, takes it.
+    #[arg(long, value_name = "V")]
+    pub speed: Option<String>,
+    /// `--kind psd`: draw the ISO 2631-1 weighted PSD |W|^2 S of an acceleration output
+    /// instead of S: OUTPUT=wk|wd|none (repeatable). Only the weighted curve is drawn.
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
     /// The case for a model named without `@CASE`.
     #[arg(long)]
     pub case: Option<String>,
@@ -325,6 +345,9 @@ pub enum PlotKind {
     Bode,
     /// Poles (x) and zeros (o) in the s-plane, in Hz.
     Polezero,
+    /// The PSD of outputs on a random road (--road, --speed), log-log, one curve per
+    /// model and output.
+    Psd,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,11 +1,15 @@
 //! `qcar plot`: figures with plotters, as SVG or PNG. Transmissibility (|T| against a
 //! log-frequency axis), Bode (magnitude and phase) and the pole-zero map, one curve or
-//! marker set per model, with a legend. Text uses DejaVu Sans, compiled in, so a PNG
-//! renders the same on a machine without fonts.
+//! marker set per model, with a legend; the response PSD on a random road (log-log), one
+//! curve per model and output. Text uses DejaVu Sans, compiled in, so a PNG renders the
+//! same on a machine without fonts.
 
-use crate::frf::{pick_channel, sweep_from_args};
+use crate::frf::{check_outputs, pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
-use crate::{Failure, PlotArgs, PlotKind, Scale, SweepArgs};
+use crate::ride::{RoadCase, output_unit, speed_setting};
+use crate::{ChannelArgs, Failure, PlotArgs, PlotKind, Scale, SweepArgs};
+use qcar::analysis::iso2631::Weighting;
+use qcar::analysis::ride::{RideError, RidePsd, Road};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use qcar::analysis::{poles, zeros};
@@ -21,6 +25,11 @@ pub struct Curve {
     /// Poles and zeros, in Hz (`s / 2 pi`), for the pole-zero map.
     pub poles_hz: Vec<c64>,
     pub zeros_hz: Vec<c64>,
+    /// `--kind psd`: the PSD at each frequency, in `unit`; NaN where the network is
+    /// singular (not drawn, nor are zeros on the log axis).
+    pub psd: Vec<f64>,
+    /// `--kind psd`: the PSD's unit, e.g. `(m/s^2)^2/Hz`.
+    pub unit: String,
 }
 
 pub struct Figure {
@@ -34,11 +43,30 @@ pub struct Figure {
 
 pub fn run(args: &PlotArgs) -> Result<(), Failure> {
     let size = parse_size(&args.size)?;
+    let road = road_of(args)?;
+    if road.is_none() && args.output.len() > 1 {
+        return Err(Failure::Usage(format!(
+            "--output {}: this kind draws one channel; several outputs are for --kind psd",
+            args.output.join(" --output ")
+        )));
+    }
+    let channel = ChannelArgs {
+        output: args.output.first().cloned(),
+        input: args.input.clone(),
+    };
     let set = Setting::parse_all("--set", &args.set)?;
     let study = match &args.param {
         Some(param) => Some(crate::study::parse_values(param)?),
         None => None,
     };
+    if road.is_some()
+        && let Some(study) = &study
+        && study.name == "speed"
+    {
+        return Err(Failure::Usage(
+            "--param speed: --kind psd takes the speed from --speed; vary another param".into(),
+        ));
+    }
     // Every model is read and every value checked before any curve is computed, so a
     // value an override refuses is a usage error at its flag before any work.
     let mut loaded = Vec::with_capacity(args.models.len());
@@ -53,7 +81,11 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         let read = project.load()?;
         inputs.extend(read.sources.paths());
         let model = read.model;
-        let (o, i) = pick_channel(&model, &args.channel)?;
+        // The channel, or for a PSD the outputs with their weightings.
+        let (pick, outputs) = match &road {
+            None => (pick_channel(&model, &channel)?, Vec::new()),
+            Some((case, _, _)) => ((0, 0), psd_outputs(&model, case, &args.output)?),
+        };
         // One curve per value of the param, for the models that have it.
         let varied = study
             .as_ref()
@@ -61,30 +93,64 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         if let Some(study) = varied {
             study.check(&project)?;
         }
-        loaded.push((project, model, (o, i), varied));
+        loaded.push((project, model, pick, outputs, varied));
     }
     crate::output::refuse_inputs(std::slice::from_ref(&args.output_file), &inputs)?;
-    let varied_any = loaded.iter().any(|l| l.3.is_some());
+    let varied_any = loaded.iter().any(|l| l.4.is_some());
+    // PSD curves are named by output alone when one model draws them all once.
+    let prefixed = args.models.len() > 1 || varied_any;
     let mut curves = Vec::new();
     let mut channel_name = String::new();
-    for (project, model, (o, i), varied) in &loaded {
+    for (project, model, (o, i), outputs, varied) in &loaded {
         let (o, i) = (*o, *i);
-        channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
+        if road.is_none() {
+            channel_name = format!("{} / {}", model.outputs[o].name, model.inputs[i].name);
+        }
+        // The curves of `model` (compiled with `extra` on top of `--set`, for a value of
+        // --param) labelled `label`.
+        let draw = |compiled: &qcar::Model, label: String| -> Result<Vec<Curve>, Failure> {
+            match &road {
+                None => Ok(vec![curve(compiled, label, o, i, &args.sweep, args.kind)?]),
+                Some((case, v, _)) => {
+                    let sweep = sweep_from_args(compiled.sweep, &args.sweep)?;
+                    let prefix = prefixed.then_some(label.as_str());
+                    psd_curves(
+                        compiled,
+                        prefix,
+                        outputs,
+                        case.road,
+                        *v,
+                        &sweep.frequencies_hz(),
+                    )
+                }
+            }
+        };
+        // The speed sets the model's param `speed`, when it has one.
+        let speed = road
+            .as_ref()
+            .filter(|_| model.param("speed").is_some())
+            .map(|(_, v, _)| speed_setting(*v));
         let Some(study) = varied else {
+            let at = match &speed {
+                Some(setting) => project.compile(std::slice::from_ref(setting), false)?.model,
+                None => model.clone(),
+            };
             let label = project.label(model);
-            curves.push(curve(model, label, o, i, &args.sweep, args.kind)?);
+            curves.extend(draw(&at, label)?);
             continue;
         };
         let name = &study.name;
         for (k, value) in study.values.iter().enumerate() {
-            let varied = project.compile(&[study.setting(k)], false)?.model;
+            let mut settings = vec![study.setting(k)];
+            settings.extend(speed.clone());
+            let varied = project.compile(&settings, false)?.model;
             let shown = match (&value.shown, varied.param(name)) {
                 (Some(shown), _) => shown.clone(),
                 (None, Some(p)) => crate::text::quantity(p.value, p.dim),
                 (None, None) => value.text.clone(),
             };
             let label = format!("{} {name}={shown}", project.label(&varied));
-            curves.push(curve(&varied, label, o, i, &args.sweep, args.kind)?);
+            curves.extend(draw(&varied, label)?);
         }
     }
     if let Some(param) = &args.param
@@ -94,6 +160,18 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         return Err(Failure::Usage(format!(
             "--param {param}: none of the models has a param `{name}`"
         )));
+    }
+    if road.is_some() {
+        // One unit on the axis, or each curve's in the legend.
+        let units: Vec<&str> = curves.iter().map(|c| c.unit.as_str()).collect();
+        channel_name = if units.iter().all(|u| *u == units[0]) {
+            format!("PSD [{}]", units.first().copied().unwrap_or("1/Hz"))
+        } else {
+            for c in &mut curves {
+                c.label = format!("{} [{}]", c.label, c.unit);
+            }
+            "PSD [unit^2/Hz, see legend]".to_string()
+        };
     }
     let title = args.title.clone().unwrap_or_else(|| {
         let mut names: Vec<String> = Vec::new();
@@ -114,6 +192,13 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         if let Some(param) = &args.param {
             title.push_str(&format!(", {}", param.replace('=', " = ")));
         }
+        if let Some((case, _, shown)) = &road {
+            let road = match case.road.class {
+                Some(c) => format!("class {c} road"),
+                None => format!("road Gd(n0) = {} m^3", crate::text::num(case.road.gd0_m3, 4)),
+            };
+            title.push_str(&format!(", {road} at {shown}"));
+        }
         title
     });
     let figure = Figure {
@@ -125,6 +210,39 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         size,
     };
     write(&figure, &args.output_file)
+}
+
+/// The outputs of a PSD (`--output`, default all) with their `--weight`, checked against
+/// the model.
+fn psd_outputs(
+    model: &qcar::Model,
+    case: &RoadCase,
+    names: &[String],
+) -> Result<Vec<(usize, Option<Weighting>)>, Failure> {
+    check_outputs(model, names)?;
+    for (name, _) in &case.weights {
+        check_outputs(model, std::slice::from_ref(name))?;
+    }
+    if !model
+        .inputs
+        .iter()
+        .any(|i| matches!(i.kind, qcar::model::InputKind::Displacement { .. }))
+    {
+        return Err(no_road_input(model));
+    }
+    if model.outputs.is_empty() {
+        return Err(Failure::Usage(format!(
+            "{} has no outputs: add an `output` line",
+            model.name
+        )));
+    }
+    let mut out = Vec::new();
+    for (o, output) in model.outputs.iter().enumerate() {
+        if names.is_empty() || names.contains(&output.name) {
+            out.push((o, case.weighting(model, &output.name)?));
+        }
+    }
+    Ok(out)
 }
 
 /// The response of channel (o, i) of `model` on its sweep (or the overridden one), and
@@ -160,7 +278,116 @@ pub fn curve(
         values,
         poles_hz,
         zeros_hz,
+        psd: Vec::new(),
+        unit: String::new(),
     })
+}
+
+/// The road of `--kind psd` and its one speed (m/s, and as shown); `None` for the other
+/// kinds, which refuse the road's flags.
+fn road_of(args: &PlotArgs) -> Result<Option<(RoadCase, f64, String)>, Failure> {
+    if args.kind != PlotKind::Psd {
+        let given = [
+            ("--road", args.road.is_some()),
+            ("--speed", args.speed.is_some()),
+            ("--waviness", args.waviness.is_some()),
+            ("--weight", !args.weight.is_empty()),
+        ];
+        if let Some((flag, _)) = given.iter().find(|(_, on)| *on) {
+            return Err(Failure::Usage(format!(
+                "{flag}: only `--kind psd` draws a road response (add --kind psd, or drop {flag})"
+            )));
+        }
+        return Ok(None);
+    }
+    let (Some(road), Some(speed)) = (&args.road, &args.speed) else {
+        let missing = if args.road.is_none() {
+            "--road"
+        } else {
+            "--speed"
+        };
+        return Err(Failure::Usage(format!(
+            "--kind psd needs {missing}: the PSD is of a road at a speed, e.g. --road B --speed 20m/s"
+        )));
+    };
+    if let Some(input) = &args.input {
+        return Err(Failure::Usage(format!(
+            "--input {input}: --kind psd sums over every displacement input the road drives; drop --input"
+        )));
+    }
+    let case = RoadCase::from_args(road, args.waviness, speed, None, &args.weight)?;
+    if case.speeds.len() != 1 {
+        return Err(Failure::Usage(format!(
+            "--speed {speed}: --kind psd draws one speed; give one value, e.g. 20m/s (`qcar ride` takes a list)"
+        )));
+    }
+    let (v, shown) = case.speeds[0].clone();
+    Ok(Some((case, v, shown)))
+}
+
+/// `m` -> `m^2/Hz`, `m/s^2` -> `(m/s^2)^2/Hz`.
+pub fn psd_unit(unit: &str) -> String {
+    if unit.contains(['/', '*']) {
+        format!("({unit})^2/Hz")
+    } else {
+        format!("{unit}^2/Hz")
+    }
+}
+
+/// The response PSDs of `outputs` (indices into `Model::outputs`, each with its optional
+/// ISO 2631-1 weighting) of `model` on `road` at `speed_m_s`, on `frequency_hz`: one curve
+/// per output, `RidePsd::psd` times `|W(f)|^2` when weighted, NaN where the network is
+/// singular. Labels are the output's name (after `prefix` and a space, when given) and
+/// the weighting.
+pub fn psd_curves(
+    model: &qcar::Model,
+    prefix: Option<&str>,
+    outputs: &[(usize, Option<Weighting>)],
+    road: Road,
+    speed_m_s: f64,
+    frequency_hz: &[f64],
+) -> Result<Vec<Curve>, Failure> {
+    let ride = RidePsd::new(model, road, speed_m_s).map_err(|e| match e {
+        RideError::NoRoadInput => no_road_input(model),
+        other => Failure::Numerical(other.to_string()),
+    })?;
+    let table = ride.psd(frequency_hz);
+    let mut curves = Vec::with_capacity(outputs.len());
+    for &(o, w) in outputs {
+        let output = &model.outputs[o];
+        let psd = table
+            .iter()
+            .zip(frequency_hz)
+            .map(|(row, &f)| match row {
+                Some(row) => row[o] * w.map_or(1.0, |w| w.gain(f).powi(2)),
+                None => f64::NAN,
+            })
+            .collect();
+        let mut label = match prefix {
+            Some(prefix) => format!("{prefix} {}", output.name),
+            None => output.name.clone(),
+        };
+        if let Some(w) = w {
+            label.push_str(&format!(" ({} weighted)", w.name()));
+        }
+        curves.push(Curve {
+            label,
+            frequency_hz: frequency_hz.to_vec(),
+            values: Vec::new(),
+            poles_hz: Vec::new(),
+            zeros_hz: Vec::new(),
+            psd,
+            unit: psd_unit(&output_unit(model, &output.kind)),
+        });
+    }
+    Ok(curves)
+}
+
+fn no_road_input(model: &qcar::Model) -> Failure {
+    Failure::Usage(format!(
+        "`{}` has no displacement input for the road to drive (a road moves an `input`)",
+        model.name
+    ))
 }
 
 /// Writes the figure; the extension picks SVG or PNG.
@@ -268,6 +495,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> DrawR
             phase_panel(&bottom, fig)?;
         }
         PlotKind::Polezero => pole_zero_panel(&root, fig)?,
+        PlotKind::Psd => psd_panel(&root, fig)?,
     }
     root.present()
 }
@@ -414,6 +642,61 @@ where
         .draw()
 }
 
+/// The PSD runs of each curve between `lo` and infinity: a singular point (NaN), a zero
+/// and a value below the axis break the line, so nothing is drawn outside the frame.
+fn psd_runs(c: &Curve, lo: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for (&f, &y) in c.frequency_hz.iter().zip(&c.psd) {
+        if f > 0.0 && y.is_finite() && y >= lo {
+            out.last_mut().expect("never empty").push((f, y));
+        } else if !out.last().expect("never empty").is_empty() {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
+}
+
+fn psd_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
+    let drawn = fig.curves.iter().flat_map(|c| psd_runs(c, f64::MIN_POSITIVE));
+    let (mut f0, mut f1, mut lo, mut hi) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+    for (f, y) in drawn.flatten() {
+        (f0, f1, lo, hi) = (f0.min(f), f1.max(f), lo.min(y), hi.max(y));
+    }
+    if !(f0 < f1) {
+        (f0, f1) = if f0.is_finite() {
+            (f0 * 0.5, f0 * 2.0)
+        } else {
+            (0.1, 100.0)
+        };
+    }
+    if !(lo < hi) {
+        (lo, hi) = if lo.is_finite() {
+            (lo * 0.1, lo * 10.0)
+        } else {
+            (1e-3, 1.0)
+        };
+    }
+    // Deep notches would squash the rest: keep 14 decades below the top.
+    let lo = lo.max(hi * 1e-14) / 1.5;
+    let hi = hi * 1.5;
+    let all: Vec<Vec<Vec<(f64, f64)>>> = fig.curves.iter().map(|c| psd_runs(c, lo)).collect();
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d((f0..f1).log_scale(), (lo..hi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency [Hz]")
+        .y_desc(fig.y_label.as_str())
+        .x_label_formatter(&|x| axis_number(*x))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    curves(&mut chart, fig, &all, true)
+}
+
 fn phase_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
     let (f0, f1) = frequency_range(fig);
     let all: Vec<Vec<Vec<(f64, f64)>>> = fig
@@ -509,4 +792,65 @@ fn pole_zero_panel<DB: DrawingBackend>(
 /// Axis numbers as an engineer writes them: 0.1, 1, 10, 100, 1000.
 fn axis_number(x: f64) -> String {
     crate::text::num(x, 3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(path: &str) -> qcar::Model {
+        let file = format!("{}/../../{path}", env!("CARGO_MANIFEST_DIR"));
+        let source = std::fs::read_to_string(file).unwrap();
+        qcar::compile_str(&source, &qcar::CompileOptions::default()).unwrap()
+    }
+
+    /// The curves' values are `|H|^2 G(f)` (times `|W|^2` when weighted) from the
+    /// frequency response and the road's temporal PSD, computed here independently; the
+    /// half car's rear input is the delayed front one, folded into the front's response.
+    #[test]
+    fn psd_curves_are_the_response_squared_times_the_road() {
+        let model = model("models/ride/half_car_delay.qcar");
+        let road = Road::class('C').unwrap();
+        let v = 20.0;
+        let f = [0.3, 1.1, 1.7, 8.0, 12.5, 40.0];
+        let heave = model.outputs.iter().position(|o| o.name == "heave_acc").unwrap();
+        let travel = model.outputs.iter().position(|o| o.name == "travel_r").unwrap();
+        let curves = psd_curves(
+            &model,
+            Some("car"),
+            &[(heave, Some(Weighting::Wk)), (travel, None)],
+            road,
+            v,
+            &f,
+        )
+        .unwrap();
+        assert_eq!(curves.len(), 2);
+        assert_eq!(curves[0].label, "car heave_acc (Wk weighted)");
+        assert_eq!(curves[0].unit, "(m/s^2)^2/Hz");
+        assert_eq!(curves[1].label, "car travel_r");
+        assert_eq!(curves[1].unit, "m^2/Hz");
+        assert_eq!(model.inputs.len(), 1, "the rear input is delayed, not independent");
+        let frf = qcar::frequency_response(&model, &f).unwrap();
+        for (k, &fk) in f.iter().enumerate() {
+            let g = road.gd0_m3 * (fk / v / 0.1).powf(-road.waviness) / v;
+            let h = |o: usize| frf.responses[o].values[k].norm_sqr();
+            let wk = Weighting::Wk.response(fk).norm_sqr();
+            let expected = [h(heave) * g * wk, h(travel) * g];
+            for (c, e) in curves.iter().zip(expected) {
+                assert!(
+                    (c.psd[k] / e - 1.0).abs() < 1e-9,
+                    "{} at {fk} Hz: {} vs {e}",
+                    c.label,
+                    c.psd[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn psd_units_are_squared_per_hertz() {
+        assert_eq!(psd_unit("m"), "m^2/Hz");
+        assert_eq!(psd_unit("N*m"), "(N*m)^2/Hz");
+        assert_eq!(psd_unit("rad/s^2"), "(rad/s^2)^2/Hz");
+    }
 }

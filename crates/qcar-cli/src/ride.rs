@@ -77,15 +77,19 @@ impl RoadCase {
         if model.param("speed").is_none() {
             return Ok(model.clone());
         }
-        let setting = Setting::value_of(
-            "--speed",
-            &format!("{v} m/s"),
-            "speed",
-            quantity::si_text(v, Dim::Known(VELOCITY)),
-            format!("{} m/s", num(v, 6)),
-        );
-        Ok(project.compile(&[setting], false)?.model)
+        Ok(project.compile(&[speed_setting(v)], false)?.model)
     }
+}
+
+/// The override of a model's param `speed` by `--speed` at `v` m/s.
+pub fn speed_setting(v: f64) -> Setting {
+    Setting::value_of(
+        "--speed",
+        &format!("{v} m/s"),
+        "speed",
+        quantity::si_text(v, Dim::Known(VELOCITY)),
+        format!("{} m/s", num(v, 6)),
+    )
 }
 
 /// `--road A..H` or a `Gd(n0)` in m^3 (`64e-6`, `64e-6 m^3`).
