@@ -18,7 +18,12 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 fn ok(args: &[&str]) {
     let out = qcar(args);
-    assert!(out.status.success(), "qcar {}: {}", args.join(" "), stderr(&out));
+    assert!(
+        out.status.success(),
+        "qcar {}: {}",
+        args.join(" "),
+        stderr(&out)
+    );
 }
 
 fn usage_error(args: &[&str], needle: &str) {
@@ -129,7 +134,10 @@ fn psd_curve_matches_the_response_times_the_road() {
             })
             .unwrap();
         let f_drawn = fx(px);
-        let h = qcar::frequency_response(&model, &[f_drawn]).unwrap().responses[0].values[0];
+        let h = qcar::frequency_response(&model, &[f_drawn])
+            .unwrap()
+            .responses[0]
+            .values[0];
         let expected = h.norm_sqr() * road.temporal_psd(f_drawn, 20.0);
         // Pixels are whole numbers: a pixel is about 1/35 of a decade here.
         let error = (fy(py) / expected).log10().abs();
@@ -175,8 +183,19 @@ fn psd_draws_one_curve_per_model_and_output_with_weighting() {
     // An output named must be in every model, as for the other kinds.
     usage_error(
         &[
-            "plot", HALF, QUARTER, "--kind", "psd", "--road", "B", "--speed", "20m/s", "--output",
-            "heave_acc", "-o", "x.svg",
+            "plot",
+            HALF,
+            QUARTER,
+            "--kind",
+            "psd",
+            "--road",
+            "B",
+            "--speed",
+            "20m/s",
+            "--output",
+            "heave_acc",
+            "-o",
+            "x.svg",
         ],
         "unknown output `heave_acc`",
     );
@@ -219,16 +238,33 @@ fn psd_usage_errors() {
     fn with<'a>(base: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
         [base, extra].concat()
     }
-    usage_error(&with(&base, &["--kind", "psd", "--speed", "20m/s"]), "--kind psd needs --road");
-    usage_error(&with(&base, &["--kind", "psd", "--road", "B"]), "--kind psd needs --speed");
     usage_error(
-        &with(&base, &["--kind", "psd", "--road", "B", "--speed", "10m/s,20m/s"]),
+        &with(&base, &["--kind", "psd", "--speed", "20m/s"]),
+        "--kind psd needs --road",
+    );
+    usage_error(
+        &with(&base, &["--kind", "psd", "--road", "B"]),
+        "--kind psd needs --speed",
+    );
+    usage_error(
+        &with(
+            &base,
+            &["--kind", "psd", "--road", "B", "--speed", "10m/s,20m/s"],
+        ),
         "draws one speed",
     );
     usage_error(&with(&base, &["--road", "B"]), "--road: only `--kind psd`");
-    usage_error(&with(&base, &["--kind", "bode", "--speed", "20m/s"]), "--speed: only `--kind psd`");
     usage_error(
-        &with(&base, &["--kind", "psd", "--road", "B", "--speed", "20m/s", "--weight", "T=wk"]),
+        &with(&base, &["--kind", "bode", "--speed", "20m/s"]),
+        "--speed: only `--kind psd`",
+    );
+    usage_error(
+        &with(
+            &base,
+            &[
+                "--kind", "psd", "--road", "B", "--speed", "20m/s", "--weight", "T=wk",
+            ],
+        ),
         "translational accelerations",
     );
     usage_error(

@@ -8,10 +8,10 @@ use crate::frf::{check_outputs, pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::ride::{RoadCase, output_unit, speed_setting};
 use crate::{ChannelArgs, Failure, PlotArgs, PlotKind, Scale, SweepArgs};
-use qcar::analysis::iso2631::Weighting;
-use qcar::analysis::ride::{RideError, RidePsd, Road};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use qcar::analysis::iso2631::Weighting;
+use qcar::analysis::ride::{RideError, RidePsd, Road};
 use qcar::analysis::{poles, zeros};
 use qcar::c64;
 use std::f64::consts::TAU;
@@ -195,7 +195,10 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         if let Some((case, _, shown)) = &road {
             let road = match case.road.class {
                 Some(c) => format!("class {c} road"),
-                None => format!("road Gd(n0) = {} m^3", crate::text::num(case.road.gd0_m3, 4)),
+                None => format!(
+                    "road Gd(n0) = {} m^3",
+                    crate::text::num(case.road.gd0_m3, 4)
+                ),
             };
             title.push_str(&format!(", {road} at {shown}"));
         }
@@ -658,19 +661,22 @@ fn psd_runs(c: &Curve, lo: f64) -> Vec<Vec<(f64, f64)>> {
 }
 
 fn psd_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
-    let drawn = fig.curves.iter().flat_map(|c| psd_runs(c, f64::MIN_POSITIVE));
+    let drawn = fig
+        .curves
+        .iter()
+        .flat_map(|c| psd_runs(c, f64::MIN_POSITIVE));
     let (mut f0, mut f1, mut lo, mut hi) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
     for (f, y) in drawn.flatten() {
         (f0, f1, lo, hi) = (f0.min(f), f1.max(f), lo.min(y), hi.max(y));
     }
-    if !(f0 < f1) {
+    if f0 >= f1 {
         (f0, f1) = if f0.is_finite() {
             (f0 * 0.5, f0 * 2.0)
         } else {
             (0.1, 100.0)
         };
     }
-    if !(lo < hi) {
+    if lo >= hi {
         (lo, hi) = if lo.is_finite() {
             (lo * 0.1, lo * 10.0)
         } else {
@@ -813,8 +819,16 @@ mod tests {
         let road = Road::class('C').unwrap();
         let v = 20.0;
         let f = [0.3, 1.1, 1.7, 8.0, 12.5, 40.0];
-        let heave = model.outputs.iter().position(|o| o.name == "heave_acc").unwrap();
-        let travel = model.outputs.iter().position(|o| o.name == "travel_r").unwrap();
+        let heave = model
+            .outputs
+            .iter()
+            .position(|o| o.name == "heave_acc")
+            .unwrap();
+        let travel = model
+            .outputs
+            .iter()
+            .position(|o| o.name == "travel_r")
+            .unwrap();
         let curves = psd_curves(
             &model,
             Some("car"),
@@ -829,7 +843,11 @@ mod tests {
         assert_eq!(curves[0].unit, "(m/s^2)^2/Hz");
         assert_eq!(curves[1].label, "car travel_r");
         assert_eq!(curves[1].unit, "m^2/Hz");
-        assert_eq!(model.inputs.len(), 1, "the rear input is delayed, not independent");
+        assert_eq!(
+            model.inputs.len(),
+            1,
+            "the rear input is delayed, not independent"
+        );
         let frf = qcar::frequency_response(&model, &f).unwrap();
         for (k, &fk) in f.iter().enumerate() {
             let g = road.gd0_m3 * (fk / v / 0.1).powf(-road.waviness) / v;
