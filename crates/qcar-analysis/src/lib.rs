@@ -2,7 +2,8 @@
 //! bandwidth-reducing order, or faer's sparse LU with one symbolic factorisation, the
 //! frequencies split across threads), poles, zeros and modes (dense, faer's QZ and self-adjoint
 //! eigen-solvers), the lowest modes and poles of a model of any size (sparse shift-invert
-//! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response.
+//! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response; the ISO 2631-1
+//! whole-body vibration weightings and comfort reactions (`iso2631`).
 //!
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
@@ -11,10 +12,12 @@ mod band;
 mod compare;
 mod eigen;
 mod frf;
+pub mod iso2631;
 mod lowest;
 mod ordering;
 mod peaks;
 mod pencil;
+pub mod ride;
 mod solve1d;
 mod tune;
 
@@ -32,6 +35,7 @@ pub use frf::{
     Overflowing, Response, SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem,
     SweepWorkspace, frequency_response, frequency_response_with, max_frequency_hz, output_row,
 };
+pub use iso2631::{Weighting, comfort_reaction};
 pub use lowest::{ANALYZE_LOWEST, LowestPoles, lowest_modes, lowest_poles};
 pub use peaks::{
     AXIS_TOL, AxisRoot, COINCIDENT, ChannelResponse, ChannelRoots, Extremum, ExtremumKind,
@@ -42,3 +46,14 @@ pub use solve1d::{bisect_sign, brent_min, brent_root};
 pub use tune::{
     TUNE_TOL, TuneError, TuneTarget, Tuned, oscillatory_hz, root_frequencies, tune, tune_measure,
 };
+
+/// `` `a`, `b` and `c` `` for a message: at most `max` names, then "and N more".
+pub(crate) fn list_names(names: &[String], max: usize) -> String {
+    let quoted: Vec<String> = names.iter().take(max).map(|n| format!("`{n}`")).collect();
+    match (names.len(), quoted.as_slice()) {
+        (_, []) => String::new(),
+        (1, [one]) => one.clone(),
+        (n, shown) if n > max => format!("{} and {} more", shown.join(", "), n - max),
+        (_, [init @ .., last]) => format!("{} and {last}", init.join(", ")),
+    }
+}

@@ -20,6 +20,7 @@ mod output;
 mod peaks;
 mod plot;
 mod quantity;
+mod ride;
 mod study;
 mod text;
 mod tune;
@@ -73,6 +74,42 @@ enum Command {
     Sweep(StudyArgs),
     /// Draw responses (transmissibility, Bode) or a pole-zero map to SVG or PNG.
     Plot(PlotArgs),
+    /// RMS of the outputs on an ISO 8608 random road at a speed (ISO 2631-1 weighting).
+    Ride(RideArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RideArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// The road: an ISO 8608 class A..H (geometric mean Gd(n0) = 16e-6 * 4^k m^3, n0 = 0.1
+    /// cycle/m), or Gd(n0) itself in m^3 (`64e-6m^3`).
+    #[arg(long, value_name = "CLASS|GD0", allow_hyphen_values = true)]
+    pub road: String,
+    /// The road's waviness w, Gd(n) ~ n^-w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// The speed (`20m/s`, `72km/h`), a list (`10m/s,20m/s`) or a range LO..HI:N
+    /// (`10m/s..40m/s:7`): one row per speed. The model's param `speed`, if it has one,
+    /// takes each value.
+    #[arg(long, value_name = "V")]
+    pub speed: String,
+    /// The band of the RMS (default: the model's sweep), e.g. 0.5..80Hz; `all` for 0 Hz
+    /// to infinity.
+    #[arg(long, value_name = "LO..HI")]
+    pub band: Option<String>,
+    /// Weight an acceleration output by ISO 2631-1 Wk (vertical) or Wd (horizontal):
+    /// OUTPUT=wk|wd|none (repeatable).
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
+    /// Only this output (repeatable; names a channel of the model); default all.
+    #[arg(long)]
+    pub output: Vec<String>,
+    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
+    pub format: FrfFormat,
+    /// Write to this file instead of stdout.
+    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
+    pub output_file: Option<PathBuf>,
 }
 
 /// The frequency grid, overriding the model's `sweep`.
@@ -159,6 +196,24 @@ pub struct CompareArgs {
     /// The frequency grid (default: model A's sweep).
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// Also the ride RMS of A and B on this road (ISO 8608 class A..H or Gd(n0) in m^3)
+    /// for each output both models have; needs --speed.
+    #[arg(long, value_name = "CLASS|GD0", allow_hyphen_values = true)]
+    pub road: Option<String>,
+    /// The road's waviness w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// One speed for the ride RMS (`20m/s`); a model's param `speed` takes it (also for
+    /// the comparison of |T|).
+    #[arg(long, value_name = "V")]
+    pub speed: Option<String>,
+    /// The band of the ride RMS (default: the comparison's sweep, model A's or --from/--to),
+    /// e.g. 0.5..80Hz, or `all` for 0 Hz to infinity.
+    #[arg(long, value_name = "LO..HI")]
+    pub ride_band: Option<String>,
+    /// Weight an acceleration output by ISO 2631-1: OUTPUT=wk|wd|none (repeatable).
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
@@ -207,7 +262,7 @@ pub struct StudyArgs {
     #[arg(long, value_name = "NAME=VALUES")]
     pub param: String,
     /// What to report per value (comma-separated): low-peak, max, peaks, notches, zeros,
-    /// poles. Default: all.
+    /// poles, ride. Default: all but ride.
     #[arg(long, value_delimiter = ',', value_enum)]
     pub metric: Vec<Metric>,
     /// The band of `max`, `peaks` and `notches` (default: the whole sweep), e.g. 100..250Hz.
@@ -223,8 +278,31 @@ pub struct StudyArgs {
     /// CSV: leave out the header line (to append shards).
     #[arg(long)]
     pub no_header: bool,
-    #[command(flatten)]
-    pub channel: ChannelArgs,
+    /// The output (default: the model's only output). `--metric ride` takes several
+    /// (repeatable; default all outputs); the other metrics take one.
+    #[arg(long)]
+    pub output: Vec<String>,
+    /// The input (default: the model's only input); not used by `ride`, whose road drives
+    /// every independent input.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// `ride`: the road, an ISO 8608 class A..H or Gd(n0) in m^3 (`64e-6m^3`).
+    #[arg(long, value_name = "CLASS|GD0", allow_hyphen_values = true)]
+    pub road: Option<String>,
+    /// `ride`: the road's waviness w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// `ride`: one speed (`20m/s`, `72km/h`); the model's param `speed`, if it has one,
+    /// takes it for every metric. Not needed when the study's param is `speed`.
+    #[arg(long, value_name = "V")]
+    pub speed: Option<String>,
+    /// `ride`: the band of the RMS (default: the sweep), e.g. 0.5..80Hz, or `all` for 0 Hz
+    /// to infinity. (`--band` is the band of max, peaks and notches.)
+    #[arg(long, value_name = "LO..HI")]
+    pub ride_band: Option<String>,
+    /// `ride`: weight an acceleration output by ISO 2631-1, OUTPUT=wk|wd|none (repeatable).
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
     #[command(flatten)]
     pub sweep: SweepArgs,
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
@@ -245,6 +323,8 @@ pub enum Metric {
     Zeros,
     /// The model's poles (natural frequency and damping ratio).
     Poles,
+    /// The RMS of each output on a random road (--road, --speed, --ride-band, --weight).
+    Ride,
 }
 
 #[derive(Args, Debug)]
@@ -257,11 +337,31 @@ pub struct PlotArgs {
     pub output_file: PathBuf,
     #[arg(long, value_enum, default_value_t = PlotKind::Transmissibility)]
     pub kind: PlotKind,
-    /// The magnitude axis: dB, linear, or logarithmic |T|.
+    /// The magnitude axis: dB, linear, or logarithmic |T| (`--kind psd` is always log-log).
     #[arg(long, value_enum, default_value_t = Scale::Db)]
     pub scale: Scale,
-    #[command(flatten)]
-    pub channel: ChannelArgs,
+    /// The output (default: the model's only output). `--kind psd`: repeatable, default
+    /// all outputs.
+    #[arg(long)]
+    pub output: Vec<String>,
+    /// The input (default: the model's only input). Not for `--kind psd`, where the road
+    /// drives every independent displacement input.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// `--kind psd`: the road, an ISO 8608 class A..H or Gd(n0) in m^3 (`64e-6m^3`).
+    #[arg(long, value_name = "CLASS|GD0")]
+    pub road: Option<String>,
+    /// `--kind psd`: the road's waviness w, Gd(n) ~ n^-w (default 2).
+    #[arg(long, value_name = "W")]
+    pub waviness: Option<f64>,
+    /// `--kind psd`: the speed, one value (`20m/s`, `72km/h`); the model's param `speed`,
+    /// if it has one, takes it.
+    #[arg(long, value_name = "V")]
+    pub speed: Option<String>,
+    /// `--kind psd`: draw the ISO 2631-1 weighted PSD |W|^2 S of an acceleration output
+    /// instead of S: OUTPUT=wk|wd|none (repeatable). Only the weighted curve is drawn.
+    #[arg(long, value_name = "OUTPUT=W")]
+    pub weight: Vec<String>,
     /// The case for a model named without `@CASE`.
     #[arg(long)]
     pub case: Option<String>,
@@ -292,6 +392,9 @@ pub enum PlotKind {
     Bode,
     /// Poles (x) and zeros (o) in the s-plane, in Hz.
     Polezero,
+    /// The PSD of outputs on a random road (--road, --speed), log-log, one curve per
+    /// model and output.
+    Psd,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -478,6 +581,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => tune::run(args),
         Command::Sweep(args) => study::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Ride(args) => ride::run(args),
         Command::Poles(args) => eigen::run_poles(args),
         Command::Zeros(args) => eigen::run_zeros(args),
         Command::Modes(args) => eigen::run_modes(args),
