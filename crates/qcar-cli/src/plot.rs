@@ -125,7 +125,7 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
             match &road {
                 None => Ok(vec![curve(compiled, label, o, i, &args.sweep, args.kind)?]),
                 Some((case, v, _)) => {
-                    let sweep = sweep_from_args(&compiled, &args.sweep)?;
+                    let sweep = sweep_from_args(compiled, &args.sweep)?;
                     let prefix = prefixed.then_some(label.as_str());
                     psd_curves(
                         compiled,
