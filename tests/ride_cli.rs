@@ -169,8 +169,9 @@ fn the_speed_param_takes_speed_not_its_written_value() {
         cli[1].1,
         stale[1]
     );
-    // `--speed` wins over a `--set speed=...` (the road and the delay agree).
-    let set = ride_json(&[
+    // A `--set speed=...` beside `--speed` would be silently overridden: refused.
+    let out = qcar(&[
+        "ride",
         HALF,
         "--set",
         "speed=30m/s",
@@ -179,7 +180,12 @@ fn the_speed_param_takes_speed_not_its_written_value() {
         "--speed",
         "10m/s",
     ]);
-    assert_eq!(set, cli);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("--set speed=30m/s: the param `speed` takes the value of --speed"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]

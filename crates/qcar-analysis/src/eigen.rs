@@ -1046,7 +1046,16 @@ pub fn channel(
         Some(name) => inputs
             .iter()
             .position(|x| *x == name)
-            .ok_or_else(|| unknown("input", name, &inputs))?,
+            .ok_or_else(|| match model.delayed.iter().find(|d| d.name == name) {
+                Some(d) => EigenError::UnknownChannel(format!(
+                    "`{name}` is a delayed copy of input `{}` (by {} s), not an independent input: the responses to `{}` include its path; name `--input {}`",
+                    model.inputs[d.source].name,
+                    d.delay_s,
+                    model.inputs[d.source].name,
+                    model.inputs[d.source].name
+                )),
+                None => unknown("input", name, &inputs),
+            })?,
         None if inputs.len() == 1 => 0,
         None if inputs.is_empty() => {
             return Err(EigenError::UnknownChannel(

@@ -105,6 +105,24 @@ pub fn report(model: &Model) -> String {
         })
         .collect();
     out.push_str(&table(&["name", "kind", "at"], &rows, 2));
+    if !model.delayed.is_empty() {
+        out.push_str(&format!(
+            "\ndelayed inputs: {} (not independent: each follows its source)\n",
+            model.delayed.len()
+        ));
+        let rows: Vec<Vec<String>> = model
+            .delayed
+            .iter()
+            .map(|d| {
+                vec![
+                    d.name.clone(),
+                    model.inputs[d.source].name.clone(),
+                    format!("{} s", crate::text::num(d.delay_s, 8)),
+                ]
+            })
+            .collect();
+        out.push_str(&table(&["name", "follows", "delay"], &rows, 2));
+    }
 
     out.push_str(&format!("\noutputs: {}\n", model.outputs.len()));
     let rows: Vec<Vec<String>> = model

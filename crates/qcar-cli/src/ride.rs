@@ -320,6 +320,17 @@ pub fn run(args: &RideArgs) -> Result<(), Failure> {
         crate::frf::check_outputs(model, std::slice::from_ref(name))?;
     }
     check_road_input(model)?;
+    if model.param("speed").is_some()
+        && let Some(set) = args
+            .model
+            .set
+            .iter()
+            .find(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == "speed"))
+    {
+        return Err(Failure::Usage(format!(
+            "--set {set}: the param `speed` takes the value of --speed in `qcar ride`; give the speed once, with --speed"
+        )));
+    }
     let mut blocks = Vec::new();
     for (v, shown) in &case.speeds {
         let at = case.compile_at(&project, model, *v)?;
