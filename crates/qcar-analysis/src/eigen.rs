@@ -122,7 +122,7 @@ impl std::fmt::Display for EigenError {
             EigenError::Delayed { input, followers } => write!(
                 f,
                 "input `{input}` is followed with a delay by {}: its responses have terms e^(-sT), so their zeros are not the roots of a polynomial and are not computed (the frequency response, peaks and notches honour the delay)",
-                crate::list_names(followers, 4)
+                qcar_syntax::name_list(followers.iter().map(|f| format!("`{f}`")))
             ),
             EigenError::FloatingMassless => write!(
                 f,

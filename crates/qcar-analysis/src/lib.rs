@@ -46,14 +46,3 @@ pub use solve1d::{bisect_sign, brent_min, brent_root};
 pub use tune::{
     TUNE_TOL, TuneError, TuneTarget, Tuned, oscillatory_hz, root_frequencies, tune, tune_measure,
 };
-
-/// `` `a`, `b` and `c` `` for a message: at most `max` names, then "and N more".
-pub(crate) fn list_names(names: &[String], max: usize) -> String {
-    let quoted: Vec<String> = names.iter().take(max).map(|n| format!("`{n}`")).collect();
-    match (names.len(), quoted.as_slice()) {
-        (_, []) => String::new(),
-        (1, [one]) => one.clone(),
-        (n, shown) if n > max => format!("{} and {} more", shown.join(", "), n - max),
-        (_, [init @ .., last]) => format!("{} and {last}", init.join(", ")),
-    }
-}
