@@ -86,7 +86,10 @@ pub fn render_all(
         for (n, what) in [(errors, "error"), (warnings, "warning")] {
             if n > 0 {
                 let s = if n == 1 { "" } else { "s" };
-                parts.push(format!("{} more {what}{s}", thousands(n)));
+                parts.push(format!(
+                    "{} more {what}{s}",
+                    qcar::model::thousands(n as u64)
+                ));
             }
         }
         out.push_str(&format!(
@@ -120,19 +123,6 @@ impl LineStarts {
         let col = text[starts[line - 1]..offset].chars().count() + 1;
         (line, col)
     }
-}
-
-/// `9800` as `9,800`.
-fn thousands(n: usize) -> String {
-    let digits = n.to_string();
-    let mut out = String::new();
-    for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
 }
 
 /// One diagnostic as text, without colour unless asked; `cache` holds the sources.

@@ -1219,8 +1219,8 @@ fn expr_mentions(expr: &Expr, var: &str) -> bool {
     }
 }
 
-/// `4000000` as `4,000,000`.
-pub(crate) fn thousands(n: u64) -> String {
+/// `4000000` as `4,000,000` (for messages: the model's and the command line's).
+pub fn thousands(n: u64) -> String {
     let digits = n.to_string();
     let mut out = String::new();
     for (i, c) in digits.chars().enumerate() {

@@ -22,6 +22,7 @@ pub use assembly::assemble;
 pub use compile::{
     CompileOptions, Override, compile, compile_with_loader, eval_constant, frequency_hz,
 };
+pub use elaborate::thousands;
 pub use eval::{Form, Quantity, Value};
 pub use form::LinearForm;
 pub use imports::SourceLoader;
