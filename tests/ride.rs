@@ -360,3 +360,32 @@ fn a_diverging_band_is_refused_not_printed() {
     );
     assert!(r.is_err(), "{r:?}");
 }
+
+#[test]
+fn a_model_in_huge_or_tiny_units_gives_the_same_ride() {
+    // Every coefficient times 1e150 (or 1e-150): displacements and accelerations are the
+    // same, forces scale with the coefficients; the squares of the forces pass the
+    // largest double at 1e150 unless the road's PSD is applied before squaring.
+    let model = compile(QUARTER);
+    let road = Road::class('B').unwrap();
+    let base = rms_of(&model, road, 20.0, (0.1, 100.0));
+    for s in [1e150, 1e-150] {
+        let text = QUARTER
+            .replace("= 454 kg", &format!("= 454 kg * {s:e}"))
+            .replace("= 45.4 kg", &format!("= 45.4 kg * {s:e}"))
+            .replace("= 176 kN/m", &format!("= 176 kN/m * {s:e}"))
+            .replace("= 22 kN/m", &format!("= 22 kN/m * {s:e}"))
+            .replace("= 2.2 kN*s/m", &format!("= 2.2 kN*s/m * {s:e}"));
+        let scaled = rms_of(&compile(&text), road, 20.0, (0.1, 100.0));
+        for k in 0..2 {
+            assert!(
+                (scaled[k] / base[k] - 1.0).abs() < 1e-8,
+                "{s:e} {k}: {scaled:?} {base:?}"
+            );
+        }
+        assert!(
+            (scaled[2] / (base[2] * s) - 1.0).abs() < 1e-8,
+            "{s:e}: {scaled:?}"
+        );
+    }
+}

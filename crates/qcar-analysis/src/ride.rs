@@ -89,6 +89,11 @@ pub enum RideError {
         output: String,
         towards: &'static str,
     },
+    /// The mean square of `output` on a finite band passes the largest double (a model
+    /// in units some 1e150 times SI).
+    Overflow {
+        output: String,
+    },
     /// The integration did not reach its accuracy within [`MAX_PIECES`] pieces.
     Inaccurate {
         output: String,
@@ -110,6 +115,10 @@ impl std::fmt::Display for RideError {
             RideError::Diverges { output, towards } => write!(
                 f,
                 "the mean square of `{output}` does not converge towards {towards}: its PSD does not decay there; give a band with --band LO..HI"
+            ),
+            RideError::Overflow { output } => write!(
+                f,
+                "the mean square of `{output}` passes the largest double (1.8e308) on this band: its values are too large for double precision; write the model in smaller units"
             ),
             RideError::Inaccurate {
                 output,
@@ -228,10 +237,19 @@ impl<'m> RidePsd<'m> {
             // exactly at 0 by the integration, which uses open rules).
             0.0
         };
+        // `(|H| sqrt(G))^2`, not `|H|^2 G`: a force of a model in large units squares past
+        // the largest double before the road's small PSD would bring it back.
+        let root_g = g.sqrt();
         for (o, v) in out.iter_mut().enumerate() {
             let row = &ws.responses[o * self.n_inputs..(o + 1) * self.n_inputs];
-            let sum: f64 = self.driven.iter().map(|&i| row[i].norm_sqr()).sum();
-            *v = sum * g;
+            *v = self
+                .driven
+                .iter()
+                .map(|&i| {
+                    let a = row[i].norm() * root_g;
+                    a * a
+                })
+                .sum();
         }
         true
     }
@@ -350,6 +368,9 @@ pub fn ride_rms(
     let mut out = Vec::with_capacity(n);
     for (k, (o, _)) in request.outputs.iter().enumerate() {
         let name = model.outputs[*o].name.clone();
+        if !total[k].is_finite() && band_hz.0 > 0.0 && band_hz.1.is_finite() {
+            return Err(RideError::Overflow { output: name });
+        }
         if !total[k].is_finite() {
             return Err(RideError::Diverges {
                 output: name,
