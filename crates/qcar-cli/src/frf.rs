@@ -16,7 +16,24 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     let model = &loaded.model;
     let sweep = sweep_from_args(model, &args.sweep)?;
     check_outputs(model, &args.output)?;
-    let frf = compute(model, &sweep)?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(crate::shard::Shard::from_arg)
+        .transpose()?;
+    let mut grid = sweep.frequencies_hz();
+    let shard_json = shard.map(|s| {
+        let (first, last) = s.range(grid.len());
+        let mut job = format!("frf on {sweep}");
+        for set in &args.model.set {
+            job.push_str(&format!(", --set {set}"));
+        }
+        let json = s.json(grid.len(), job);
+        grid.truncate(last);
+        grid.drain(..first);
+        json
+    });
+    let frf = compute_on(model, grid)?;
     let selected: Vec<usize> = frf
         .responses
         .iter()
@@ -31,7 +48,7 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
         crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
     }
     let fill = |w: &mut dyn Write| match args.format {
-        FrfFormat::Json => json_to(w, model, &frf, &selected),
+        FrfFormat::Json => json_to(w, model, &frf, &selected, shard_json.as_ref()),
         FrfFormat::Csv => csv_to(w, model, &frf, &selected, ','),
         FrfFormat::Table => table_to(w, model, &frf, &selected),
     };
@@ -66,7 +83,11 @@ pub fn progress_bar(long: bool, len: usize, prefix: &str, noun: &str) -> Option<
 /// Runs the sweep, warning about frequencies where `Z_ff` is singular. A long sweep shows
 /// a progress bar on stderr when stderr is a terminal; pipes, files and tests see nothing.
 pub fn compute(model: &Model, sweep: &Sweep) -> Result<FrequencyResponse, Failure> {
-    let frequency_hz = sweep.frequencies_hz();
+    compute_on(model, sweep.frequencies_hz())
+}
+
+/// As [`compute`], on the given frequencies (Hz).
+pub fn compute_on(model: &Model, frequency_hz: Vec<f64>) -> Result<FrequencyResponse, Failure> {
     let points = model.n_free.max(1) as f64 * frequency_hz.len() as f64;
     let bar = progress_bar(
         points >= PROGRESS_POINTS,
@@ -234,6 +255,7 @@ fn json_to(
     model: &Model,
     frf: &FrequencyResponse,
     selected: &[usize],
+    shard: Option<&serde_json::Value>,
 ) -> std::io::Result<()> {
     fn string(w: &mut dyn Write, s: &str) -> std::io::Result<()> {
         serde_json::to_writer(&mut *w, s).map_err(std::io::Error::other)
@@ -261,6 +283,13 @@ fn json_to(
     match &model.case {
         Some(case) => string(w, case)?,
         None => w.write_all(b"null")?,
+    }
+    if let Some(shard) = shard {
+        // Which block of the grid this is, for `qcar merge`: a small object, written as
+        // `to_string_pretty` nests it one level down.
+        let text = serde_json::to_string_pretty(shard).map_err(std::io::Error::other)?;
+        w.write_all(b",\n  \"shard\": ")?;
+        w.write_all(text.replace('\n', "\n  ").as_bytes())?;
     }
     w.write_all(b",\n  \"frequency_hz\": ")?;
     numbers(w, "  ", &mut frf.frequency_hz.iter().copied())?;

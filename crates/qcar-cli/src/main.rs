@@ -16,11 +16,13 @@ mod frf;
 mod load;
 mod lowest;
 mod matrices;
+mod merge;
 mod output;
 mod peaks;
 mod plot;
 mod quantity;
 mod ride;
+mod shard;
 mod study;
 mod text;
 mod tune;
@@ -76,6 +78,8 @@ enum Command {
     Plot(PlotArgs),
     /// RMS of the outputs on an ISO 8608 random road at a speed (ISO 2631-1 weighting).
     Ride(RideArgs),
+    /// Join the outputs of `frf --shard` or `sweep --shard` (CSV or JSON) into one, in order.
+    Merge(MergeArgs),
 }
 
 #[derive(Args, Debug)]
@@ -271,13 +275,17 @@ pub struct StudyArgs {
     /// The band of `low-peak`.
     #[arg(long, value_name = "LO..HI", value_parser = quantity::parse_band_hz, default_value = "0..20Hz")]
     pub low_band: (f64, f64),
-    /// Run only part K of N of the values (K = 1..N, contiguous blocks), e.g. one array
-    /// job of a batch scheduler.
-    #[arg(long, value_name = "K/N")]
+    /// Run only part K of N of the values (contiguous blocks, in order): K/N, or `auto` in
+    /// a Slurm array job (SLURM_ARRAY_TASK_ID / _COUNT), `auto/N` in a Kubernetes indexed
+    /// Job (JOB_COMPLETION_INDEX). `qcar merge` joins the shards.
+    #[arg(long, value_name = "K/N|auto")]
     pub shard: Option<String>,
     /// CSV: leave out the header line (to append shards).
     #[arg(long)]
     pub no_header: bool,
+    /// Write to this file instead of stdout (atomically: a shard's file is whole or absent).
+    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
+    pub output_file: Option<PathBuf>,
     /// The output (default: the model's only output). `--metric ride` takes several
     /// (repeatable; default all outputs); the other metrics take one.
     #[arg(long)]
@@ -491,8 +499,24 @@ pub struct FrfArgs {
     /// The frequency grid (default: the model's `sweep`).
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// Sweep only part K of N of the grid's frequencies (contiguous blocks, in order):
+    /// K/N, or `auto` in a Slurm array job (SLURM_ARRAY_TASK_ID / _COUNT), `auto/N` in a
+    /// Kubernetes indexed Job (JOB_COMPLETION_INDEX). `qcar merge` joins the shards.
+    #[arg(long, value_name = "K/N|auto")]
+    pub shard: Option<String>,
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
     pub format: FrfFormat,
+    /// Write to this file instead of stdout.
+    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
+    pub output_file: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The shards' outputs (CSV or JSON of `qcar frf --shard` or `qcar sweep --shard`), in
+    /// any order.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
     /// Write to this file instead of stdout.
     #[arg(short = 'o', long = "output-file", value_name = "FILE")]
     pub output_file: Option<PathBuf>,
@@ -582,6 +606,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => study::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Ride(args) => ride::run(args),
+        Command::Merge(args) => merge::run(args),
         Command::Poles(args) => eigen::run_poles(args),
         Command::Zeros(args) => eigen::run_zeros(args),
         Command::Modes(args) => eigen::run_modes(args),

@@ -154,14 +154,20 @@ impl RideStudy {
 
 pub fn run(args: &StudyArgs) -> Result<(), Failure> {
     let project = Project::from_args(&args.model)?;
-    let base = project.load()?.model;
+    let loaded = project.load()?;
+    if let Some(path) = &args.output_file {
+        crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
+    }
+    let base = loaded.model;
     let study = parse_values(&args.param)?;
     let name = study.name.clone();
     let all = study.values.len();
-    let (first, last) = match &args.shard {
-        Some(text) => shard_range(text, all)?,
-        None => (0, all),
-    };
+    let shard = args
+        .shard
+        .as_deref()
+        .map(crate::shard::Shard::from_arg)
+        .transpose()?;
+    let (first, last) = shard.map_or((0, all), |s| s.range(all));
     // A value the override refuses is a usage error at `--param`, before any work.
     study.check(&project)?;
     let sweep = sweep_from_args(&base, &args.sweep)?;
@@ -294,6 +300,16 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
             &rows,
             &wants,
             ride.as_ref(),
+            shard.map(|s| {
+                let mut job = format!(
+                    "sweep --param {} on {sweep}, band {}..{} Hz, low band {}..{} Hz",
+                    args.param, band.0, band.1, args.low_band.0, args.low_band.1
+                );
+                for set in &args.model.set {
+                    job.push_str(&format!(", --set {set}"));
+                }
+                s.json(all, job)
+            }),
         ),
         FrfFormat::Csv => csv(&rows, &wants, ride.as_ref(), !args.no_header),
         FrfFormat::Table => {
@@ -307,8 +323,14 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
                 ),
                 None => format!("{}: {name} over {} values", project.label(&base), all),
             };
-            if args.shard.is_some() {
-                out.push_str(&format!(" (this shard: {}..{})", first + 1, last));
+            if let Some(s) = shard {
+                out.push_str(&format!(
+                    " (shard {}/{}: values {}..{})",
+                    s.index,
+                    s.count,
+                    first + 1,
+                    last
+                ));
             }
             out.push_str(&format!(
                 "\nband {}..{} Hz, low band {}..{} Hz, on {sweep}\n\n",
@@ -332,7 +354,10 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::console::out(&text)
+    match &args.output_file {
+        Some(path) => crate::output::write(path, text.as_bytes()),
+        None => crate::console::out(&text),
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -577,22 +602,6 @@ pub fn parse_values(text: &str) -> Result<Study, Failure> {
     })
 }
 
-/// `K/N` -> the half-open range of value indices of shard K (1-based) of N.
-fn shard_range(text: &str, len: usize) -> Result<(usize, usize), Failure> {
-    let bad = || {
-        Failure::Usage(format!(
-            "--shard {text}: expected K/N with 1 <= K <= N, e.g. --shard 3/8"
-        ))
-    };
-    let (k, n) = text.split_once('/').ok_or_else(bad)?;
-    let k: usize = k.trim().parse().map_err(|_| bad())?;
-    let n: usize = n.trim().parse().map_err(|_| bad())?;
-    if !(1 <= k && k <= n) {
-        return Err(bad());
-    }
-    Ok(((k - 1) * len / n, k * len / n))
-}
-
 fn extremum_json(e: &Option<Extremum>) -> serde_json::Value {
     match e {
         Some(e) => serde_json::json!({
@@ -616,6 +625,7 @@ fn json(
     rows: &[Row],
     wants: &impl Fn(Metric) -> bool,
     ride: Option<&RideStudy>,
+    shard: Option<serde_json::Value>,
 ) -> String {
     let rows: Vec<serde_json::Value> = rows
         .iter()
@@ -671,8 +681,12 @@ fn json(
         "param": name,
         "model": model,
         "values": total,
-        "rows": rows,
     });
+    // A shard says which block of the values it holds, for `qcar merge`.
+    if let Some(shard) = shard {
+        doc["shard"] = shard;
+    }
+    doc["rows"] = serde_json::Value::Array(rows);
     if let Some(r) = ride {
         let (lo, hi) = r.case.band_hz.expect("the study sets the band");
         doc["ride"] = serde_json::json!({
@@ -891,22 +905,5 @@ mod tests {
         );
         assert!(err("ks=15kN/m..30:4").contains("is a bare number"));
         assert!(err("ks=1..2 Hzz:4").contains("unknown unit `Hzz`"));
-    }
-
-    #[test]
-    fn shards_cover_every_value_once() {
-        for len in [0, 1, 7, 100] {
-            for n in 1..=9 {
-                let mut next = 0;
-                for k in 1..=n {
-                    let (a, b) = shard_range(&format!("{k}/{n}"), len).unwrap();
-                    assert_eq!(a, next);
-                    next = b;
-                }
-                assert_eq!(next, len);
-            }
-        }
-        assert!(shard_range("0/3", 10).is_err());
-        assert!(shard_range("4/3", 10).is_err());
     }
 }
