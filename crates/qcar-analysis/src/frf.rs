@@ -654,7 +654,7 @@ impl<'m> SweepSystem<'m> {
                 let (mut value, mut size) = (c64::new(0.0, 0.0), 0.0);
                 for &(row, c) in &eval.free {
                     value += y[row] * c;
-                    size += y[row].norm() * c.abs();
+                    size += modulus(y[row]) * c.abs();
                 }
                 if let Some(p) = self.input_coord[j] {
                     for &(i, c) in &eval.prescribed {
@@ -666,7 +666,7 @@ impl<'m> SweepSystem<'m> {
                     }
                 }
                 let terms = eval.free.len() + eval.prescribed.len();
-                let v = value.norm();
+                let v = modulus(value);
                 if terms > 1 && size >= NEGLIGIBLE {
                     worst = worst.max(f64::EPSILON * size / v.max(NEGLIGIBLE));
                 }
@@ -804,7 +804,7 @@ impl<'m> SweepSystem<'m> {
                         }
                     }
                 }
-                let (v, d) = (value.norm(), change.norm());
+                let (v, d) = (modulus(value), modulus(change));
                 if v >= NEGLIGIBLE {
                     worst = worst.max(d / v);
                 }
@@ -962,6 +962,20 @@ impl<'m> SweepSystem<'m> {
         });
         *scratch = ws.values;
         ok.then_some(x)
+    }
+}
+
+/// `|z|` for the refinement's error estimates: `sqrt(re^2 + im^2)` where no square can
+/// over- or underflow harmfully (within an ulp of `hypot`), libm's `hypot` elsewhere.
+/// `hypot` is exact to the last bit but was a tenth of a 5-DOF study's time, spent on
+/// estimates whose every use is a comparison with a threshold far from round-off.
+#[inline]
+fn modulus(z: c64) -> f64 {
+    let m = z.re.abs().max(z.im.abs());
+    if m > 1e-150 && m < 1e150 {
+        (z.re * z.re + z.im * z.im).sqrt()
+    } else {
+        z.norm()
     }
 }
 

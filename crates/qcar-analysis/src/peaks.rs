@@ -2,7 +2,7 @@
 //! then refined by Brent's minimiser on the exact response between the grid neighbours,
 //! so the frequency is accurate to far better than the grid spacing.
 
-use crate::frf::{FrfError, SweepSystem};
+use crate::frf::{FrfError, SweepSystem, SweepWorkspace};
 use crate::solve1d::brent_min;
 use faer::c64;
 use qcar_model::Model;
@@ -155,30 +155,42 @@ impl Coordinate {
     }
 }
 
-/// One output/input channel of a model, evaluated at any frequency: the sparse system is
-/// set up once and each evaluation is one numeric factorisation.
+/// One output/input channel of a model, evaluated at any frequency: the system is set up
+/// once, and each evaluation is one numeric factorisation (and its refinement) in a
+/// workspace kept from call to call, so that an evaluation allocates nothing (a study
+/// evaluates a channel thousands of times per design point).
 #[derive(Debug)]
 pub struct ChannelResponse<'m> {
     system: SweepSystem<'m>,
     index: usize,
-    scratch: Vec<c64>,
+    workspace: SweepWorkspace,
+    out: Vec<c64>,
 }
 
 impl<'m> ChannelResponse<'m> {
     /// The channel of output `output` and input `input` (indices into the model's lists).
     pub fn new(model: &'m Model, output: usize, input: usize) -> Result<Self, FrfError> {
+        let system = SweepSystem::new(model)?;
+        let workspace = system.workspace();
+        let out = vec![c64::new(0.0, 0.0); system.n_responses()];
         Ok(ChannelResponse {
-            system: SweepSystem::new(model)?,
+            system,
             index: output * model.inputs.len() + input,
-            scratch: Vec::new(),
+            workspace,
+            out,
         })
     }
 
     /// `T` at `frequency_hz`; NaN where the dynamic stiffness is singular.
     pub fn value(&mut self, frequency_hz: f64) -> c64 {
-        self.system
-            .responses_at(TAU * frequency_hz, &mut self.scratch)
-            .map_or(c64::new(f64::NAN, f64::NAN), |v| v[self.index])
+        if self
+            .system
+            .responses_into(TAU * frequency_hz, &mut self.workspace, &mut self.out)
+        {
+            self.out[self.index]
+        } else {
+            c64::new(f64::NAN, f64::NAN)
+        }
     }
 
     /// `|T|` at `frequency_hz`; NaN where the dynamic stiffness is singular.

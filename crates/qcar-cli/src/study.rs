@@ -16,8 +16,8 @@ use crate::ride::{RideRow, RoadCase, output_unit, rows_at};
 use crate::text::{num, quantity as with_unit, table};
 use crate::{ChannelArgs, Failure, FrfFormat, Metric, StudyArgs};
 use qcar::analysis::{
-    ChannelResponse, ChannelRoots, EigenError, Extremum, ExtremumKind, SEED_LIMIT,
-    channel_extrema_seeded, oscillatory_hz, poles, zeros,
+    ChannelResponse, ChannelRoots, EigenError, EigenSystem, Extremum, ExtremumKind, SEED_LIMIT,
+    extrema_with_roots, oscillatory_hz, poles, zeros,
 };
 use qcar::model::Model;
 use qcar::model::units::Dim;
@@ -347,10 +347,29 @@ fn row(
     low_band: (f64, f64),
     wants: &impl Fn(Metric) -> bool,
 ) -> Result<Row, Failure> {
-    // The poles and zeros, computed once: for their metrics and to seed the peak search.
+    // The poles and zeros, computed once: for their metrics and to seed the peak search;
+    // both from one reduction of the pencil (an EigenSystem), not one each.
     let seeding = model.n_free <= SEED_LIMIT;
-    let pole_list = (wants(Metric::Poles) || seeding).then(|| poles(model));
-    let zero_list = (wants(Metric::Zeros) || seeding).then(|| match zeros(model, o, i) {
+    let want_poles = wants(Metric::Poles) || seeding;
+    let want_zeros = wants(Metric::Zeros) || seeding;
+    let (pole_list, zero_list) = if model.n_free == 0 || !(want_poles || want_zeros) {
+        (
+            want_poles.then(|| poles(model)),
+            want_zeros.then(|| zeros(model, o, i)),
+        )
+    } else {
+        match EigenSystem::new(model) {
+            Ok(mut system) => (
+                want_poles.then(|| system.pole_report().map(|r| r.poles)),
+                want_zeros.then(|| system.zero_report(o, i).map(|r| r.zeros)),
+            ),
+            Err(e) => (
+                want_poles.then(|| Err(e.clone())),
+                want_zeros.then_some(Err(e)),
+            ),
+        }
+    };
+    let zero_list = zero_list.map(|z| match z {
         Err(EigenError::IdenticallyZero) => Ok(Vec::new()),
         other => other,
     });
@@ -364,8 +383,9 @@ fn row(
         }
     }
     let numerical = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
-    let extrema = channel_extrema_seeded(model, o, i, grid, &seeds).map_err(numerical)?;
+    // One channel (one set-up of the sweep system) for the peak search and the band ends.
     let mut channel = ChannelResponse::new(model, o, i).map_err(numerical)?;
+    let extrema = extrema_with_roots(grid, &seeds, |f| channel.magnitude(f));
     let mut largest = |b: (f64, f64)| band_max(&extrema, &mut channel, grid, b);
     let in_band = |kind| -> Vec<Extremum> {
         extrema
