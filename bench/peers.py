@@ -37,7 +37,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-QCAR = os.path.join(ROOT, "target", "release", "qcar")
+QCAR = os.environ.get("QCAR_BIN", os.path.join(ROOT, "target", "release", "qcar"))
 CHAIN = os.path.join(ROOT, "models", "tire", "quarter_car_chain_tire.qcar")
 PAPER = os.path.join(ROOT, "models", "paper", "antiresonant_5dof.qcar")
 REPEATS = int(os.environ.get("QCAR_BENCH_REPEATS", "5"))

@@ -23,6 +23,7 @@ QCAR_BENCH_REPEATS the qcar runs, default 5)
 
 import csv
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -119,15 +120,23 @@ def main():
         results = None
         # Paired runs: qcar, numpy, qcar, numpy, ... (numpy's loop is long: fewer runs).
         p_runs = max(1, min(3, REPEATS))
+        q_cpu, p_cpu = [], []
+
+        def children_cpu():
+            r = resource.getrusage(resource.RUSAGE_CHILDREN)
+            return r.ru_utime + r.ru_stime
+
         for r in range(REPEATS):
-            t0 = time.perf_counter()
+            c0, t0 = children_cpu(), time.perf_counter()
             with open(out_csv, "w") as fh:
                 subprocess.run(args, check=True, stdout=fh)
             q_times.append(time.perf_counter() - t0)
+            q_cpu.append(children_cpu() - c0)
             if r < p_runs:
-                t0 = time.perf_counter()
+                c0, t0 = time.process_time(), time.perf_counter()
                 results = [study_point(s, grid) for s in systems]
                 p_times.append(time.perf_counter() - t0)
+                p_cpu.append(time.process_time() - c0)
         with open(out_csv) as fh:
             rows = list(csv.DictReader(fh))
     q, p = statistics.median(q_times), statistics.median(p_times)
@@ -136,7 +145,10 @@ def main():
           f"({1e3 * q / n_values:.3f} ms per value), {REPEATS} runs")
     print(f"  numpy/scipy loop:           median {p:.4f} s, best {min(p_times):.4f} s "
           f"({1e3 * p / n_values:.3f} ms per value), {p_runs} runs")
-    print(f"  qcar is {p / q:.1f}x the numpy loop")
+    qc, pc = statistics.median(q_cpu), statistics.median(p_cpu)
+    print(f"  CPU time (user + sys, all threads): qcar {qc:.4f} s, numpy loop {pc:.4f} s")
+    print(f"  qcar is {p / q:.1f}x the numpy loop (wall), {pc / qc:.1f}x (CPU); load average "
+          f"{os.getloadavg()[0]:.1f}")
     # Agreement: every refined peak frequency of qcar against the peer's, and the poles'
     # natural frequencies.
     worst_peak, worst_pole = 0.0, 0.0
