@@ -644,3 +644,46 @@ fn an_ill_conditioned_frequency_is_reported() {
         assert!(!frf.singular_hz.contains(&(0.5 * f0)));
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// A channel evaluated many times in one workspace.
+
+/// `ChannelResponse` keeps its workspace from one evaluation to the next (a study
+/// evaluates it thousands of times per design point): every value, in any order and
+/// after a frequency where the solve fails, is the closed form of the 2-DOF quarter car
+/// with a hysteretic tire, `T = kt* (ks + i w cs) / det Z`, solved here by Cramer's rule.
+#[test]
+fn a_channel_reused_across_frequencies_is_the_closed_form() {
+    let (mb, mw, ks, cs, kt, eta) = (400.0, 40.0, 2.0e4, 1.5e3, 2.0e5, 0.05);
+    let model = compile(&format!(
+        "model qc\ninput road\nmass body = {mb} kg\nmass wheel = {mw} kg\n\
+         spring tire (road, wheel) k = {kt} N/m, loss = {eta}\n\
+         spring susp (wheel, body) k = {ks} N/m\ndamper shock (wheel, body) c = {cs} N*s/m\n\
+         output T = body\n"
+    ));
+    let exact = |f: f64| {
+        let w = TAU * f;
+        let kt = c64::new(kt, kt * eta);
+        let s = c64::new(ks, w * cs);
+        let det = (kt + s - w * w * mw) * (s - w * w * mb) - s * s;
+        kt * s / det
+    };
+    let (o, i) = (0, 0);
+    let mut channel = qcar::analysis::ChannelResponse::new(&model, o, i).unwrap();
+    let mut freqs = log_grid(0.05, 2000.0, 400);
+    // Scrambled, so that each evaluation follows an unrelated one; a NaN frequency (its
+    // solve fails) in between.
+    freqs.sort_by_key(|f| (f.to_bits().wrapping_mul(0x9E37_79B9_7F4A_7C15)) >> 40);
+    freqs.insert(200, f64::NAN);
+    let mut worst = 0.0f64;
+    for &f in &freqs {
+        let v = channel.value(f);
+        if f.is_nan() {
+            assert!(v.re.is_nan() && v.im.is_nan(), "{v:?} at NaN Hz");
+            continue;
+        }
+        let e = exact(f);
+        worst = worst.max((v - e).norm() / e.norm());
+    }
+    assert!(worst <= 1e-12, "worst relative error {worst:e}");
+}
