@@ -152,6 +152,48 @@ pub(crate) fn undetermined_errors(
     out
 }
 
+/// The elements' free terms, one row an element (zero-coefficient elements and empty rows
+/// left out), back to back: one allocation, not one an element.
+struct Rows {
+    ptr: Vec<usize>,
+    terms: Vec<(usize, f64)>,
+}
+
+impl Rows {
+    fn of(n_free: usize, elements: &[Element]) -> Rows {
+        let mut ptr = Vec::with_capacity(elements.len() + 1);
+        let mut terms = Vec::with_capacity(2 * elements.len());
+        ptr.push(0);
+        for e in elements.iter().filter(|e| e.coefficient != 0.0) {
+            let free = e
+                .form
+                .terms
+                .iter()
+                .filter(|&&(i, c)| i < n_free && c != 0.0);
+            terms.extend(free);
+            if terms.len() > *ptr.last().expect("starts with 0") {
+                ptr.push(terms.len());
+            }
+        }
+        Rows { ptr, terms }
+    }
+
+    fn len(&self) -> usize {
+        self.ptr.len() - 1
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &[(usize, f64)]> {
+        self.ptr.windows(2).map(|w| &self.terms[w[0]..w[1]])
+    }
+}
+
+impl std::ops::Index<usize> for Rows {
+    type Output = [(usize, f64)];
+    fn index(&self, k: usize) -> &[(usize, f64)] {
+        &self.terms[self.ptr[k]..self.ptr[k + 1]]
+    }
+}
+
 /// Free coordinates whose motion no equation determines: the network's pencil
 /// `s^2 M + s C + K` restricted to the free coordinates is singular at every `s`.
 #[derive(Debug, Clone, PartialEq)]
@@ -195,22 +237,10 @@ pub const DENSE_RANK_LIMIT: usize = 400;
 ///    Larger components that pass neither test are not checked.
 pub fn undetermined_coordinates(n_free: usize, elements: &[Element]) -> Vec<Undetermined> {
     // The rows: each element's free terms (zero-coefficient elements add nothing).
-    let rows: Vec<Vec<(usize, f64)>> = elements
-        .iter()
-        .filter(|e| e.coefficient != 0.0)
-        .map(|e| {
-            e.form
-                .terms
-                .iter()
-                .copied()
-                .filter(|&(i, c)| i < n_free && c != 0.0)
-                .collect::<Vec<_>>()
-        })
-        .filter(|r| !r.is_empty())
-        .collect();
+    let rows = Rows::of(n_free, elements);
     // Coordinate -> rows (CSR).
     let mut start = vec![0usize; n_free + 1];
-    for r in &rows {
+    for r in rows.iter() {
         for &(i, _) in r {
             start[i + 1] += 1;
         }
@@ -234,7 +264,7 @@ pub fn undetermined_coordinates(n_free: usize, elements: &[Element]) -> Vec<Unde
     }
     // 1. Propagation of pinned coordinates.
     let mut pinned = vec![false; n_free];
-    let mut open: Vec<usize> = rows.iter().map(Vec::len).collect();
+    let mut open: Vec<usize> = rows.iter().map(<[_]>::len).collect();
     let mut queue: Vec<usize> = (0..rows.len()).filter(|&k| open[k] == 1).collect();
     while let Some(k) = queue.pop() {
         if open[k] != 1 {
@@ -260,7 +290,7 @@ pub fn undetermined_coordinates(n_free: usize, elements: &[Element]) -> Vec<Unde
         }
         i
     }
-    for r in &rows {
+    for r in rows.iter() {
         let mut first = None;
         for &(i, _) in r.iter().filter(|&&(i, _)| !pinned[i]) {
             match first {
@@ -314,7 +344,7 @@ pub fn undetermined_coordinates(n_free: usize, elements: &[Element]) -> Vec<Unde
 fn dense_null_vector(
     coords: &[usize],
     ks: &[usize],
-    rows: &[Vec<(usize, f64)>],
+    rows: &Rows,
     pinned: &[bool],
 ) -> Option<Vec<usize>> {
     let n = coords.len();

@@ -3,17 +3,23 @@
 //! Architecture invariant: no operation leaves a zero term (a lever of ratio 1 is
 //! `d = load`, never `load + 0*base`).
 
+use smallvec::SmallVec;
+
+/// The terms of a form: two inline (an element between two coordinates, the common
+/// case, costs no allocation of its own), more on the heap.
+pub type Terms = SmallVec<[(usize, f64); 2]>;
+
 /// A sparse linear combination `sum c_i x_i`, terms sorted by coordinate index with no
 /// repeats and no zero coefficients.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LinearForm {
-    pub terms: Vec<(usize, f64)>,
+    pub terms: Terms,
 }
 
 impl LinearForm {
     pub fn coordinate(index: usize) -> Self {
         LinearForm {
-            terms: vec![(index, 1.0)],
+            terms: smallvec::smallvec![(index, 1.0)],
         }
     }
 
@@ -25,14 +31,14 @@ impl LinearForm {
         let mut out = LinearForm {
             terms: self.terms.iter().map(|&(i, c)| (i, c * factor)).collect(),
         };
-        out.terms.retain(|&(_, c)| c != 0.0);
+        out.terms.retain(|&mut (_, c)| c != 0.0);
         out
     }
 
     /// `self + factor * other`.
     pub fn add_scaled(&self, other: &LinearForm, factor: f64) -> LinearForm {
         let (a, b) = (&self.terms, &other.terms);
-        let mut terms = Vec::with_capacity(a.len() + b.len());
+        let mut terms = Terms::with_capacity(a.len() + b.len());
         let (mut i, mut j) = (0, 0);
         while i < a.len() || j < b.len() {
             let take_a = j >= b.len() || (i < a.len() && a[i].0 < b[j].0);
@@ -72,12 +78,15 @@ mod tests {
     #[test]
     fn add_merges_and_cancels() {
         let a = LinearForm {
-            terms: vec![(0, 1.0), (2, 3.0)],
+            terms: smallvec::smallvec![(0, 1.0), (2, 3.0)],
         };
         let b = LinearForm {
-            terms: vec![(1, 1.0), (2, 1.5)],
+            terms: smallvec::smallvec![(1, 1.0), (2, 1.5)],
         };
-        assert_eq!(a.add_scaled(&b, -2.0).terms, vec![(0, 1.0), (1, -2.0)]);
+        assert_eq!(
+            a.add_scaled(&b, -2.0).terms.as_slice(),
+            [(0, 1.0), (1, -2.0)]
+        );
         assert!(a.add_scaled(&a, -1.0).is_zero());
         // A zero factor adds no zero terms (a lever of ratio 1 is `d = load`).
         assert_eq!(a.add_scaled(&b, 0.0).terms, a.terms);

@@ -161,7 +161,10 @@ fn a_lever_of_ratio_one_keeps_no_zero_term() {
     )
     .unwrap();
     let l = model.elements.iter().find(|e| e.name == "l").unwrap();
-    assert_eq!(l.form.terms, [(model.coord_index("load").unwrap(), 1.0)]);
+    assert_eq!(
+        l.form.terms.as_slice(),
+        [(model.coord_index("load").unwrap(), 1.0)]
+    );
 }
 
 #[test]
