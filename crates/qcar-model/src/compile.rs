@@ -56,7 +56,7 @@ pub fn compile_with_loader(
     let params = params::evaluate(&file.stmts, options, &mut diags);
     // A file in the core language is lowered as it is.
     if !elaborate::needs_elaboration(&file.stmts) {
-        return lower(&Flat::plain(file), params, diags, options);
+        return lower(Flat::plain(file), params, diags, options);
     }
     let (libraries, import_diags) = crate::imports::load_imports(file, loader);
     let imports_failed = import_diags.iter().any(Diagnostic::is_error);
@@ -72,19 +72,27 @@ pub fn compile_with_loader(
     );
     let mut all = Diagnostics::default();
     all.extend(diags);
-    lower(&flat, params, all, options)
+    lower(flat, params, all, options)
 }
 
+/// Lowers the flat statements, then drops them and the compiler's tables before the
+/// network is checked and assembled, so that the matrices take the room they leave.
 fn lower<'a>(
-    flat: &'a Flat<'a>,
+    flat: Flat<'a>,
     params: Params<'a>,
     diags: Diagnostics,
     options: &'a CompileOptions,
 ) -> Result<Model, Vec<Diagnostic>> {
-    let mut cx = Compiler::new(flat, params, diags);
-    cx.declare();
-    let model = cx.build(options);
-    let diagnostics = cx.diags.into_vec();
+    let (built, mut diags) = {
+        let mut cx = Compiler::new(&flat, params, diags);
+        cx.declare();
+        let built = cx.build(options);
+        (built, cx.diags)
+    };
+    drop(flat);
+    let model =
+        built.and_then(|(model, grounded)| crate::lower::finish(model, &grounded, &mut diags));
+    let diagnostics = diags.into_vec();
     if diagnostics.iter().any(Diagnostic::is_error) {
         return Err(diagnostics);
     }

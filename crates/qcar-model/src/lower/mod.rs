@@ -470,7 +470,10 @@ impl<'a> Compiler<'a> {
 
     // ---- pass 2: the model -----------------------------------------------------------------
 
-    pub fn build(&mut self, options: &CompileOptions) -> Option<Model> {
+    /// The model without its matrices, and which elements also hold against ground (for
+    /// the floating check): [`finish`] checks the network and assembles it, after the
+    /// compiler and the flat statements are dropped, so that their memory is free again.
+    pub fn build(&mut self, options: &CompileOptions) -> Option<(Model, Vec<bool>)> {
         let mut name = None;
         let mut description = None;
         let mut sweep = None;
@@ -668,30 +671,6 @@ impl<'a> Compiler<'a> {
             outputs.len(),
         ));
 
-        // The checks of the network and the matrices are independent; a large model
-        // runs them on two threads.
-        let checks_of = || {
-            let floating = checks::floating_coordinates(&coords, &elements, &grounded);
-            let undetermined = checks::undetermined_coordinates(n_free, &elements);
-            (floating, undetermined)
-        };
-        let ((floating, undetermined), matrices) = if elements.len() >= PARALLEL_ASSEMBLY {
-            std::thread::scope(|scope| {
-                let checks = scope.spawn(checks_of);
-                let matrices = assemble(coords.len(), &elements);
-                (checks.join().expect("the checks run"), matrices)
-            })
-        } else {
-            (checks_of(), assemble(coords.len(), &elements))
-        };
-        if !undetermined.is_empty() {
-            self.diags
-                .extend(checks::undetermined_errors(&coords, &undetermined));
-            return None;
-        }
-        self.diags
-            .extend(checks::floating_warning(&coords, &floating));
-
         let params = self.values_of(&self.params.order.clone(), true);
         let lets = self.values_of(&self.let_order.clone(), false);
         let case_names = flat
@@ -703,25 +682,29 @@ impl<'a> Compiler<'a> {
             })
             .collect();
 
-        Some(Model {
-            name: name
-                .or_else(|| options.default_name.clone())
-                .unwrap_or_else(|| "unnamed".to_string()),
-            description,
-            case: options.case.clone(),
-            coords,
-            n_free,
-            elements,
-            inputs,
-            delayed,
-            outputs,
-            sweep: sweep.unwrap_or(Sweep::DEFAULT),
-            params,
-            lets,
-            case_names,
-            matrices,
-            warnings: Vec::new(),
-        })
+        Some((
+            Model {
+                name: name
+                    .or_else(|| options.default_name.clone())
+                    .unwrap_or_else(|| "unnamed".to_string()),
+                description,
+                case: options.case.clone(),
+                coords,
+                n_free,
+                elements,
+                inputs,
+                delayed,
+                outputs,
+                sweep: sweep.unwrap_or(Sweep::DEFAULT),
+                params,
+                lets,
+                case_names,
+                // Assembled by `finish`, once the compiler's tables are gone.
+                matrices: assemble(0, &[]),
+                warnings: Vec::new(),
+            },
+            grounded,
+        ))
     }
 
     fn values_of(&mut self, names: &[&'a str], are_params: bool) -> Vec<ParamValue> {
@@ -875,6 +858,40 @@ impl<'a> Scope<'a> for Compiler<'a> {
             self.params.used.insert(key);
         }
     }
+}
+
+/// The checks of the network and the assembly of `M`, `C`, `K` of a built model
+/// ([`Compiler::build`]); `None` when the network is undetermined (the errors are in
+/// `diags`).
+pub(crate) fn finish(
+    mut model: Model,
+    grounded: &[bool],
+    diags: &mut Diagnostics,
+) -> Option<Model> {
+    let (coords, elements, n_free) = (&model.coords, &model.elements, model.n_free);
+    // The checks of the network and the matrices are independent; a large model
+    // runs them on two threads.
+    let checks_of = || {
+        let floating = checks::floating_coordinates(coords, elements, grounded);
+        let undetermined = checks::undetermined_coordinates(n_free, elements);
+        (floating, undetermined)
+    };
+    let ((floating, undetermined), matrices) = if elements.len() >= PARALLEL_ASSEMBLY {
+        std::thread::scope(|scope| {
+            let checks = scope.spawn(checks_of);
+            let matrices = assemble(coords.len(), elements);
+            (checks.join().expect("the checks run"), matrices)
+        })
+    } else {
+        (checks_of(), assemble(coords.len(), elements))
+    };
+    if !undetermined.is_empty() {
+        diags.extend(checks::undetermined_errors(coords, &undetermined));
+        return None;
+    }
+    diags.extend(checks::floating_warning(coords, &floating));
+    model.matrices = matrices;
+    Some(model)
 }
 
 #[cfg(test)]
