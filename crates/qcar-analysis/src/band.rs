@@ -260,32 +260,90 @@ pub fn solve_tridiagonal_keep(
     if n == 0 {
         return true;
     }
-    assert!(work.len() >= 4 * n && swaps.len() + 1 >= n && b.len() >= n * nrhs);
-    let [ok] = tridiagonal_impl::<1, true>(n, |t| [entry(t)], work, swaps, b, nrhs);
+    let [ok] = solve_tridiagonal_keep_batch::<1>(n, |t| [entry(t)], work, swaps, b, nrhs);
     ok
+}
+
+/// [`solve_tridiagonal_keep`] for `K` systems side by side (as
+/// [`solve_tridiagonal_batch`]): `work` holds at least `4 n K` values, `swaps` `n K`,
+/// and [`tridiagonal_resolve_batch`] solves with the `K` factors together.
+pub fn solve_tridiagonal_keep_batch<const K: usize>(
+    n: usize,
+    entry: impl Fn(usize) -> [c64; K],
+    work: &mut [c64],
+    swaps: &mut [bool],
+    b: &mut [c64],
+    nrhs: usize,
+) -> [bool; K] {
+    if n == 0 {
+        return [true; K];
+    }
+    assert!(work.len() >= 4 * n * K && swaps.len() + K >= n * K && b.len() >= n * nrhs * K);
+    tridiagonal_impl::<K, true>(n, entry, work, swaps, b, nrhs)
 }
 
 /// Solves with the factors [`solve_tridiagonal_keep`] left: `b` (`nrhs` columns of
 /// length `n`) is overwritten with `A^-1 b`.
 pub fn tridiagonal_resolve(n: usize, work: &[c64], swaps: &[bool], b: &mut [c64], nrhs: usize) {
+    tridiagonal_resolve_batch::<1>(n, work, swaps, b, nrhs);
+}
+
+/// Solves with the `K` factors [`solve_tridiagonal_keep_batch`] left, side by side: `b`
+/// holds the `K` systems' right-hand sides one after the other (`n * nrhs` each). Both
+/// passes are chains of dependent products; `K` of them interleaved let the processor
+/// overlap them, so two systems cost little more than one.
+pub fn tridiagonal_resolve_batch<const K: usize>(
+    n: usize,
+    work: &[c64],
+    swaps: &[bool],
+    b: &mut [c64],
+    nrhs: usize,
+) {
     if n == 0 {
         return;
     }
-    for col in b.chunks_exact_mut(n).take(nrhs) {
+    let block = n * nrhs;
+    assert!(work.len() >= 4 * n * K && swaps.len() + K >= n * K && b.len() >= block * K);
+    let u = |i: usize, k: usize| 4 * (i * K + k);
+    for c in 0..nrhs {
+        let at = |k: usize, i: usize| k * block + c * n + i;
+        // The same arithmetic as the elimination's, with the row being eliminated and
+        // the two rows of the back substitution kept in registers, and the interchanges
+        // made by selects (a branch on them mispredicts wherever pivots nearly tie).
+        let mut cur = [c64::new(0.0, 0.0); K];
+        for k in 0..K {
+            cur[k] = b[at(k, 0)];
+        }
         for i in 0..n - 1 {
-            if swaps[i] {
-                col.swap(i, i + 1);
+            for k in 0..K {
+                let next = b[at(k, i + 1)];
+                let swap = swaps[i * K + k];
+                let p = if swap { next } else { cur[k] };
+                let o = if swap { cur[k] } else { next };
+                b[at(k, i)] = p;
+                cur[k] = o - work[u(i, k) + 3] * p;
             }
-            col[i + 1] -= work[4 * i + 3] * col[i];
         }
-        col[n - 1] *= work[4 * (n - 1)];
+        let mut x1 = [c64::new(0.0, 0.0); K];
+        for k in 0..K {
+            x1[k] = cur[k] * work[u(n - 1, k)];
+            b[at(k, n - 1)] = x1[k];
+        }
         if n > 1 {
-            let at = 4 * (n - 2);
-            col[n - 2] = (col[n - 2] - work[at + 1] * col[n - 1]) * work[at];
-        }
-        for i in (0..n.saturating_sub(2)).rev() {
-            let at = 4 * i;
-            col[i] = (col[i] - work[at + 1] * col[i + 1] - work[at + 2] * col[i + 2]) * work[at];
+            let mut x2 = x1;
+            for k in 0..K {
+                let w = u(n - 2, k);
+                x1[k] = (b[at(k, n - 2)] - work[w + 1] * x2[k]) * work[w];
+                b[at(k, n - 2)] = x1[k];
+            }
+            for i in (0..n - 2).rev() {
+                for k in 0..K {
+                    let w = u(i, k);
+                    let x = (b[at(k, i)] - work[w + 1] * x1[k] - work[w + 2] * x2[k]) * work[w];
+                    b[at(k, i)] = x;
+                    (x1[k], x2[k]) = (x, x1[k]);
+                }
+            }
         }
     }
 }
@@ -343,7 +401,7 @@ fn tridiagonal_impl<const K: usize, const KEEP: bool>(
             work[at + 2] = p2;
             if KEEP {
                 work[at + 3] = fact;
-                swaps[i] = swap;
+                swaps[i * K + k] = swap;
             }
             for c in 0..nrhs {
                 let col = &mut b[k * block + c * n..k * block + (c + 1) * n];

@@ -253,10 +253,68 @@ enum Term {
 /// load.
 #[derive(Debug)]
 struct Refiner {
+    /// The elements the groups below do not hold.
     elements: Vec<ResidualElement>,
     terms: Vec<(Term, f64)>,
+    /// The exact elements of one or two free terms and no prescribed one (every element
+    /// of a chain but the few at its ends), by matrix, in structure-of-arrays form.
+    groups: [Group; 3],
     /// Per input: the rows (engine order) and values of `D f / rho_j` for a force input.
     loads: Vec<Vec<(usize, f64)>>,
+}
+
+/// Exact elements of one matrix with one or two free terms (`d' = ca e_a + cb e_b`, `cb`
+/// zero and `b = a` for one term) and their coefficients, in structure-of-arrays form, so
+/// that the residual is one pass over plain arrays, with no per-term dispatch. `u32`
+/// rows: 16 bytes an element less than `usize` (a model of more than 4e9 free
+/// coordinates keeps every element in [`Refiner::elements`]).
+#[derive(Debug, Default)]
+struct Group {
+    a: Vec<u32>,
+    b: Vec<u32>,
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+    coefficient: Vec<f64>,
+    /// `coefficient * loss` (stiffness only).
+    loss: Vec<f64>,
+}
+
+impl Group {
+    /// Every element's force `z_e (d'_e . y)` subtracted from the accumulators, each
+    /// force rounded once (its form's coefficients are powers of two, so `d'_e . y` is
+    /// rounded once too), the sums kept compensated (`hi`, `lo`: Ogita, Rump and Oishi's
+    /// Sum2, as accurate as a double-double sum for these few terms a row and half its
+    /// cost: no renormalisation per term). The residual is then exact for element data
+    /// perturbed by a few eps each, as with the per-term double-double sums before.
+    #[inline(always)]
+    fn subtract_forces(&self, y: &[c64], acc: &mut [CDd], z: impl Fn(usize) -> c64) {
+        #[inline(always)]
+        fn sub(acc: &mut CDd, c: f64, f: c64) {
+            let (s, e) = two_sum(acc.re.hi, -c * f.re);
+            acc.re.hi = s;
+            acc.re.lo += e;
+            let (s, e) = two_sum(acc.im.hi, -c * f.im);
+            acc.im.hi = s;
+            acc.im.lo += e;
+        }
+        let n = self.a.len();
+        let (b, ca, cb) = (&self.b[..n], &self.ca[..n], &self.cb[..n]);
+        let force = |e: usize, a: usize, b: usize| (y[a] * ca[e] + y[b] * cb[e]) * z(e);
+        // Two passes, one per end: along a chain element `e + 1` starts on the row where
+        // `e` ends, and one pass over both ends would make every update wait for the
+        // previous one (a latency chain through memory); the force is formed twice, the
+        // same way, so each end gets exactly the same value.
+        for (e, &a) in self.a.iter().enumerate() {
+            let (a, b) = (a as usize, b[e] as usize);
+            sub(&mut acc[a], ca[e], force(e, a, b));
+        }
+        for (e, &a) in self.a.iter().enumerate() {
+            if cb[e] != 0.0 {
+                let (a, b) = (a as usize, b[e] as usize);
+                sub(&mut acc[b], cb[e], force(e, a, b));
+            }
+        }
+    }
 }
 
 /// The buffers one frequency needs: the factor storage, pivots and solutions. One per
@@ -279,6 +337,8 @@ pub struct SweepWorkspace {
     /// The estimated relative error of the last frequency solved (0 where the sweep does
     /// not refine).
     error: f64,
+    /// The same for the two frequencies of the last [`SweepSystem::responses_pair_into`].
+    pair_error: [f64; PAIR],
 }
 
 impl SweepWorkspace {
@@ -321,9 +381,14 @@ impl<'m> SweepSystem<'m> {
             let row_idx = pattern.row_idx();
             let order = match solver {
                 Solver::SparseLu => None,
-                _ => Some(ordering::reverse_cuthill_mckee(
-                    &ordering::Graph::from_pattern(nf, col_ptr, row_idx),
-                )),
+                // A chain's order is a walk along it (`O(n)`, the same order as RCM's).
+                _ => Some(
+                    ordering::path_order(nf, col_ptr, row_idx).unwrap_or_else(|| {
+                        ordering::reverse_cuthill_mckee(&ordering::Graph::from_pattern(
+                            nf, col_ptr, row_idx,
+                        ))
+                    }),
+                ),
             };
             let banded = order.as_ref().and_then(|order| {
                 let inverse = invert(order);
@@ -428,8 +493,8 @@ impl<'m> SweepSystem<'m> {
             // The tridiagonal solver keeps `U` in three vectors and needs no pivot list; it
             // solves two frequencies at a time.
             Engine::Band(_) if self.fast_tridiagonal => (3 * nf * PAIR, StackReq::EMPTY),
-            // The refined tridiagonal solver keeps `L` too.
-            Engine::Band(b) if b.shape.is_tridiagonal() => (4 * nf, StackReq::EMPTY),
+            // The refined tridiagonal solver keeps `L` too (two frequencies at a time).
+            Engine::Band(b) if b.shape.is_tridiagonal() => (4 * nf * PAIR, StackReq::EMPTY),
             Engine::Band(b) => (b.shape.len(), StackReq::EMPTY),
             Engine::Sparse(s) => (
                 s.pattern.row_idx().len(),
@@ -446,7 +511,7 @@ impl<'m> SweepSystem<'m> {
             _ => 0,
         };
         let swaps = match &self.engine {
-            Engine::Band(b) if b.shape.is_tridiagonal() && !self.fast_tridiagonal => nf,
+            Engine::Band(b) if b.shape.is_tridiagonal() && !self.fast_tridiagonal => nf * PAIR,
             _ => 0,
         };
         let refine = self.refiner.is_some();
@@ -459,7 +524,7 @@ impl<'m> SweepSystem<'m> {
             stack: MemBuffer::new(stack),
             x: vec![zero; nf * self.rhs.len() * self.batch()],
             residual: if refine {
-                vec![zero; nf * self.rhs.len()]
+                vec![zero; nf * self.rhs.len() * self.batch()]
             } else {
                 Vec::new()
             },
@@ -469,6 +534,7 @@ impl<'m> SweepSystem<'m> {
                 Vec::new()
             },
             error: 0.0,
+            pair_error: [0.0; PAIR],
         }
     }
 
@@ -478,7 +544,7 @@ impl<'m> SweepSystem<'m> {
     }
 
     fn is_tridiagonal(&self) -> bool {
-        self.fast_tridiagonal
+        matches!(&self.engine, Engine::Band(b) if b.shape.is_tridiagonal())
     }
 
     /// Whether the sweep refines its solutions (every sweep with an input and an output).
@@ -508,15 +574,10 @@ impl<'m> SweepSystem<'m> {
             Engine::Band(b) if b.shape.is_tridiagonal() => {
                 // A chain, refined: the same elimination, keeping `L` for the corrections.
                 let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
-                self.load_rhs(omega, &mut ws.x);
-                if !band::solve_tridiagonal_keep(
-                    nf,
-                    z,
-                    &mut ws.values,
-                    &mut ws.swaps,
-                    &mut ws.x,
-                    n_in,
-                ) {
+                // (The workspace holds two frequencies' columns: this uses the first.)
+                let x = &mut ws.x[..nf * n_in];
+                self.load_rhs(omega, x);
+                if !band::solve_tridiagonal_keep(nf, z, &mut ws.values, &mut ws.swaps, x, n_in) {
                     return false;
                 }
                 let (values, swaps) = (&ws.values, &ws.swaps);
@@ -525,8 +586,8 @@ impl<'m> SweepSystem<'m> {
                     ws.error = self.refine(
                         refiner,
                         omega,
-                        &mut ws.x,
-                        &mut ws.residual,
+                        x,
+                        &mut ws.residual[..nf * n_in],
                         &mut ws.accumulator,
                         solve,
                     );
@@ -698,6 +759,14 @@ impl<'m> SweepSystem<'m> {
                 accumulator[row].re = accumulator[row].re.add_f64(v);
             }
             let input = self.input_coord[j];
+            let [stiffness, damping, mass] = &refiner.groups;
+            stiffness.subtract_forces(y, accumulator, |e| {
+                c64::new(stiffness.coefficient[e], stiffness.loss[e])
+            });
+            damping.subtract_forces(y, accumulator, |e| {
+                c64::new(0.0, omega * damping.coefficient[e])
+            });
+            mass.subtract_forces(y, accumulator, |e| c64::new(-w2 * mass.coefficient[e], 0.0));
             for e in &refiner.elements {
                 let terms = &refiner.terms[e.start..e.end];
                 if e.exact {
@@ -835,8 +904,20 @@ impl<'m> SweepSystem<'m> {
         out: [&mut [c64]; 2],
     ) -> [bool; 2] {
         let [out_a, out_b] = out;
+        ws.pair_error = [0.0; PAIR];
         let b = match &self.engine {
             Engine::Band(b) if self.fast_tridiagonal => b,
+            Engine::Band(b) if b.shape.is_tridiagonal() => {
+                let ok = self.solve_pair_into(b, omegas, ws);
+                let block = self.model.n_free * self.rhs.len();
+                if ok[0] {
+                    self.outputs_into(omegas[0], &ws.x[..block], out_a);
+                }
+                if ok[1] {
+                    self.outputs_into(omegas[1], &ws.x[block..2 * block], out_b);
+                }
+                return ok;
+            }
             _ => {
                 return [
                     self.responses_into(omegas[0], ws, out_a),
@@ -868,6 +949,96 @@ impl<'m> SweepSystem<'m> {
         }
         if ok[1] {
             self.outputs_into(omegas[1], &ws.x[block..2 * block], out_b);
+        }
+        ok
+    }
+
+    /// The refined tridiagonal solve of two frequencies side by side: one elimination
+    /// of both (keeping `L`), then the refinement steps of both in lockstep, each step's
+    /// two correction solves together ([`band::tridiagonal_resolve_batch`]). Each
+    /// frequency's arithmetic is exactly that of [`SweepSystem::solve_into`] on it alone;
+    /// the estimated errors go to `ws.pair_error`.
+    fn solve_pair_into(&self, b: &Band, omegas: [f64; 2], ws: &mut SweepWorkspace) -> [bool; 2] {
+        let nf = self.model.n_free;
+        let n_in = self.rhs.len();
+        let block = nf * n_in;
+        let w2 = omegas.map(|w| w * w);
+        let z = |t: usize| {
+            let (k, m, c) = (b.stiffness[t], b.mass[t], b.damping[t]);
+            [0, 1].map(|s| k + c64::new(-w2[s] * m, omegas[s] * c))
+        };
+        // (`max(1)`: a model without inputs has nothing to load.)
+        for (&omega, x) in omegas.iter().zip(ws.x.chunks_exact_mut(block.max(1))) {
+            self.load_rhs(omega, x);
+        }
+        let ok = band::solve_tridiagonal_keep_batch::<PAIR>(
+            nf,
+            z,
+            &mut ws.values,
+            &mut ws.swaps,
+            &mut ws.x[..PAIR * block],
+            n_in,
+        );
+        let Some(refiner) = &self.refiner else {
+            return ok;
+        };
+        if block == 0 {
+            return ok;
+        }
+        // As `refine`, per frequency; a frequency that has stopped (or failed) has its
+        // residual zeroed so that the shared correction solve leaves it zero.
+        let mut active = ok;
+        let mut previous = [1.0f64; PAIR];
+        let mut left = [f64::INFINITY; PAIR];
+        let mut failed = [false; PAIR];
+        for _ in 0..MAX_REFINEMENT_STEPS {
+            for k in 0..PAIR {
+                let r = &mut ws.residual[k * block..(k + 1) * block];
+                if active[k] {
+                    let y = &ws.x[k * block..(k + 1) * block];
+                    self.residual(refiner, omegas[k], y, r, &mut ws.accumulator);
+                } else {
+                    r.fill(c64::new(0.0, 0.0));
+                }
+            }
+            band::tridiagonal_resolve_batch::<PAIR>(
+                nf,
+                &ws.values,
+                &ws.swaps,
+                &mut ws.residual[..PAIR * block],
+                n_in,
+            );
+            for k in 0..PAIR {
+                if !active[k] {
+                    continue;
+                }
+                let dy = &ws.residual[k * block..(k + 1) * block];
+                let y = &mut ws.x[k * block..(k + 1) * block];
+                if !all_finite(dy) {
+                    failed[k] = true;
+                    active[k] = false;
+                    continue;
+                }
+                let change = self.correction_size(y, dy);
+                for (v, d) in y.iter_mut().zip(dy) {
+                    *v += *d;
+                }
+                left[k] = change * (change / previous[k]).min(1.0);
+                if left[k] <= REFINED || change > 0.5 * previous[k] {
+                    active[k] = false;
+                }
+                previous[k] = change;
+            }
+            if !active.iter().any(|&a| a) {
+                break;
+            }
+        }
+        for k in 0..PAIR {
+            ws.pair_error[k] = if failed[k] || !ok[k] {
+                left[k]
+            } else {
+                left[k].max(self.evaluation_error(&ws.x[k * block..(k + 1) * block]))
+            };
         }
         ok
     }
@@ -1093,8 +1264,9 @@ fn refiner(
     rho: &[f64],
 ) -> Refiner {
     let nf = model.n_free;
-    let mut elements = Vec::with_capacity(model.elements.len());
+    let mut elements = Vec::new();
     let mut terms = Vec::new();
+    let mut groups: [Group; 3] = Default::default();
     for e in &model.elements {
         if e.coefficient == 0.0 {
             continue;
@@ -1132,6 +1304,40 @@ fn refiner(
         let exact = terms[start..]
             .iter()
             .all(|&(_, c)| c.abs().to_bits() & ((1u64 << 52) - 1) == 0 && c.is_normal());
+        // One or two free terms, no prescribed one, rows that fit a `u32`.
+        let mut free = [(0u32, 0.0f64); 2];
+        let mut count = 0usize;
+        for &(t, c) in &terms[start..] {
+            match t {
+                Term::Free(row) if count < 2 && row <= u32::MAX as usize => {
+                    free[count] = (row as u32, c);
+                    count += 1;
+                }
+                _ => {
+                    count = usize::MAX;
+                    break;
+                }
+            }
+        }
+        if exact && (1..=2).contains(&count) {
+            let g = &mut groups[match e.kind.matrix() {
+                MatrixKind::Stiffness => 0,
+                MatrixKind::Damping => 1,
+                MatrixKind::Mass => 2,
+            }];
+            let (a, ca) = free[0];
+            let (b, cb) = if count == 2 { free[1] } else { (a, 0.0) };
+            g.a.push(a);
+            g.b.push(b);
+            g.ca.push(ca);
+            g.cb.push(cb);
+            g.coefficient.push(coefficient);
+            if e.kind.matrix() == MatrixKind::Stiffness {
+                g.loss.push(coefficient * e.loss);
+            }
+            terms.truncate(start);
+            continue;
+        }
         elements.push(ResidualElement {
             exact,
             matrix: e.kind.matrix(),
@@ -1157,6 +1363,7 @@ fn refiner(
     Refiner {
         elements,
         terms,
+        groups,
         loads,
     }
 }
@@ -1579,7 +1786,7 @@ pub fn frequency_response_with(
     let mut status = vec![0.0f64; n_freq];
     let run = |ws: &mut SweepWorkspace, freqs: &[f64], rows: &mut [c64], flags: &mut [f64]| {
         let nan = c64::new(f64::NAN, f64::NAN);
-        if system.fast_tridiagonal {
+        if system.is_tridiagonal() {
             // Two frequencies at a time (the tridiagonal solver overlaps them), then the
             // odd one.
             let pairs = freqs.len() / 2;
@@ -1595,17 +1802,21 @@ pub fn frequency_response_with(
                 let ok =
                     system.responses_pair_into(omegas, ws, [&mut a[..n_resp], &mut b[..n_resp]]);
                 for (s, part) in [a, b].into_iter().enumerate() {
-                    if !ok[s] {
+                    if ok[s] {
+                        flag[s] = ws.pair_error[s];
+                    } else {
                         flag[s] = f64::NAN;
                         part.fill(nan);
                     }
                 }
             }
-            if let [f] = freqs[2 * pairs..]
-                && !system.responses_into(TAU * f, ws, &mut rows1[..n_resp])
-            {
-                flags1[0] = f64::NAN;
-                rows1.fill(nan);
+            if let [f] = freqs[2 * pairs..] {
+                if system.responses_into(TAU * f, ws, &mut rows1[..n_resp]) {
+                    flags1[0] = ws.error;
+                } else {
+                    flags1[0] = f64::NAN;
+                    rows1.fill(nan);
+                }
             }
         } else {
             for ((f, row), flag) in freqs

@@ -163,6 +163,87 @@ fn bfs_depth(graph: &Graph, root: usize, level: &mut [usize], visited: &mut Vec<
     depth
 }
 
+/// The order [`reverse_cuthill_mckee`] gives, found in `O(nnz)` without building the
+/// graph, where every vertex of the structurally symmetric pattern has at most two
+/// neighbours and no component is a cycle (a chain, or several): `None` otherwise. A
+/// path's pseudo-peripheral vertex is the end farther from the seed (the lower-numbered
+/// end on a tie, the seed itself if it is an end), and Cuthill-McKee from it is the walk
+/// along the path, so this returns exactly RCM's order (tested against it), at a
+/// fraction of its cost on a million-coordinate chain.
+pub fn path_order(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Option<Vec<usize>> {
+    const NONE: usize = usize::MAX;
+    // Up to two distinct neighbours per vertex, from both (i, j) and (j, i).
+    let mut nb = vec![[NONE; 2]; n];
+    let mut add = |v: usize, u: usize| -> bool {
+        let slot = &mut nb[v];
+        if slot[0] == u || slot[1] == u {
+            true
+        } else if slot[0] == NONE {
+            slot[0] = u;
+            true
+        } else if slot[1] == NONE {
+            slot[1] = u;
+            true
+        } else {
+            false
+        }
+    };
+    for j in 0..n {
+        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if i != j && !(add(i, j) && add(j, i)) {
+                return None;
+            }
+        }
+    }
+    let degree = |v: usize| nb[v].iter().filter(|&&u| u != NONE).count();
+    let mut order = Vec::with_capacity(n);
+    let mut placed = vec![false; n];
+    for seed in 0..n {
+        if placed[seed] {
+            continue;
+        }
+        let root = if degree(seed) <= 1 {
+            seed
+        } else {
+            // The two ends and their distances from the seed (a cycle never ends: it is
+            // caught by counting the steps).
+            let mut ends = [(0usize, seed); 2];
+            for (side, end) in ends.iter_mut().enumerate() {
+                let (mut prev, mut v, mut steps) = (seed, nb[seed][side], 1usize);
+                loop {
+                    let next = nb[v].iter().copied().find(|&u| u != NONE && u != prev);
+                    match next {
+                        Some(u) if u == seed || steps > n => return None,
+                        Some(u) => (prev, v, steps) = (v, u, steps + 1),
+                        None => break,
+                    }
+                }
+                *end = (steps, v);
+            }
+            let [(da, a), (db, b)] = ends;
+            if da > db || (da == db && a < b) { a } else { b }
+        };
+        // Cuthill-McKee from the root: the walk along the path.
+        let first = order.len();
+        let (mut prev, mut v) = (NONE, root);
+        loop {
+            order.push(v);
+            match nb[v].iter().copied().find(|&u| u != NONE && u != prev) {
+                Some(u) => (prev, v) = (v, u),
+                None => break,
+            }
+        }
+        for &v in &order[first..] {
+            if placed[v] {
+                return None;
+            }
+            placed[v] = true;
+        }
+    }
+    order.reverse();
+    Some(order)
+}
+
 /// The lower and upper bandwidth of a pattern under the symmetric permutation with
 /// `inverse[old] = new`.
 pub fn bandwidths(
@@ -242,6 +323,34 @@ mod tests {
         sorted.sort_unstable();
         assert_eq!(sorted, (0..n).collect::<Vec<_>>());
         assert_eq!(bandwidths(n, &cp, &ri, &inverse(&order)), (1, 1));
+    }
+
+    #[test]
+    fn the_path_walk_is_the_rcm_order() {
+        // Scrambled chains, several of them, isolated vertices, seeds in the middle.
+        for (n, step, cut) in [(50, 7, 50), (50, 7, 23), (31, 3, 10), (9, 2, 4), (1, 1, 1)] {
+            let path: Vec<usize> = (0..n).map(|k| (step * k) % n).collect();
+            let edges: Vec<(usize, usize)> = path
+                .windows(2)
+                .enumerate()
+                .filter(|(k, _)| (k + 1) % cut != 0)
+                .map(|(_, w)| (w[0], w[1]))
+                .collect();
+            let (cp, ri) = pattern(n, &edges);
+            let rcm = reverse_cuthill_mckee(&Graph::from_pattern(n, &cp, &ri));
+            assert_eq!(
+                path_order(n, &cp, &ri),
+                Some(rcm),
+                "n {n} step {step} cut {cut}"
+            );
+        }
+        // A vertex of degree 3, a cycle: not paths.
+        let (cp, ri) = pattern(4, &[(0, 1), (0, 2), (0, 3)]);
+        assert_eq!(path_order(4, &cp, &ri), None);
+        let (cp, ri) = pattern(5, &[(0, 1), (1, 2), (2, 0), (3, 4)]);
+        assert_eq!(path_order(5, &cp, &ri), None);
+        let (cp, ri) = pattern(5, &[(3, 4), (0, 1), (1, 2), (2, 0)]);
+        assert_eq!(path_order(5, &cp, &ri), None);
     }
 
     #[test]
