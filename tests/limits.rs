@@ -108,7 +108,7 @@ fn nested_loops_are_refused_before_they_expand() {
     assert_eq!(out.status.code(), Some(2));
     assert!(
         stderr(&out).ends_with(
-            ":5:1: error: this loop expands to 10,000,000,000 statements; a model may have at most 4,000,000\n"
+            ":5:1: error: this loop expands to 10,000,000,000 statements; a model may have at most 12,000,000\n"
         ),
         "{}",
         stderr(&out)

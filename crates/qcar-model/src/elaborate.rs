@@ -34,11 +34,11 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 /// Components nested deeper than this are refused (a component that uses itself).
 const MAX_DEPTH: usize = 64;
 /// Statements one elaboration may produce at most (a loop bound gone wrong, or a model
-/// too large for the memory of a machine). Compiling takes about 700 bytes per statement
-/// (measured: a chain of 1,000,000 masses and 1,000,000 springs, 2,000,000 statements,
-/// peaks at 1.4 GB in `qcar check`), so a model at the limit needs about 3 GB.
+/// too large for the memory of a machine). Compiling a loop model takes about 320 bytes
+/// per statement, matrices included (measured in session 7: 3.9e6 statements peak at
+/// 1.22 GB in `qcar matrices`), so a model at the limit needs about 4 GB.
 #[cfg(not(test))]
-const MAX_STATEMENTS: usize = 4_000_000;
+const MAX_STATEMENTS: usize = 12_000_000;
 /// Small in unit tests, so that a test can reach it.
 #[cfg(test)]
 const MAX_STATEMENTS: usize = 10_000;
