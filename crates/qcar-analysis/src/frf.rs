@@ -19,6 +19,7 @@
 //! parallel result is bitwise the serial one.
 
 use crate::band::{self, BandShape};
+use crate::ldlt::{LdltWorkspace, SymbolicLdlt};
 use crate::ordering;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::lu::{LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu};
@@ -27,6 +28,7 @@ use faer::{Conj, Mat, MatMut, Par, c64};
 use qcar_model::{InputKind, LinearForm, MatrixKind, Model, OutputKind};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
+use std::sync::OnceLock;
 
 /// The response of one output to one input over a frequency grid.
 #[derive(Debug, Clone)]
@@ -106,13 +108,17 @@ impl std::error::Error for FrfError {}
 /// Which linear solver a sweep is asked to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Solver {
-    /// Banded where the reordered `Z_ff` is narrow (see [`BAND_FILL_LIMIT`]), else sparse LU.
+    /// Banded where the reordered `Z_ff` is narrow (see [`BAND_FILL_LIMIT`]), else the
+    /// supernodal `L D L^T`.
     #[default]
     Auto,
     /// The banded LU whatever the bandwidth (a dense LU in band storage at worst).
     Banded,
     /// faer's sparse LU.
     SparseLu,
+    /// The supernodal complex-symmetric `L D L^T` under faer's AMD order
+    /// ([`crate::ldlt`]), with faer's sparse LU for a frequency where a pivot is refused.
+    SupernodalLdlt,
 }
 
 /// The solver a [`SweepSystem`] chose.
@@ -124,6 +130,9 @@ pub enum SolverKind {
     Banded { lower: usize, upper: usize },
     /// faer's sparse LU.
     SparseLu,
+    /// The supernodal `L D L^T` (faer's sparse LU at a frequency where it refuses a pivot
+    /// or its refined solution misses [`ACCURACY_TARGET`]).
+    SupernodalLdlt,
 }
 
 /// `Solver::Auto` takes the banded LU when its storage (`n (2 kl + ku + 1)` entries, fill
@@ -159,11 +168,29 @@ struct Sparse {
     symbolic: SymbolicLu<usize>,
 }
 
+/// `M`, `C`, `K`'s free-free block under the fill-reducing order, on the full (both
+/// triangles) pattern of `P Z_ff P^T`, and the supernodal analysis of that pattern.
+#[derive(Debug)]
+struct Supernodal {
+    symbolic: SymbolicLdlt,
+    /// The pattern in the engine's order (the fallback LU factors the whole of it).
+    pattern: SymbolicSparseColMat<usize>,
+    mass: Vec<f64>,
+    damping: Vec<f64>,
+    stiffness: Vec<c64>,
+    /// Per entry of `pattern`: its position in the factor's values for the lower triangle,
+    /// `usize::MAX` for the upper one (the matrix is symmetric).
+    target: Vec<usize>,
+    /// faer's symbolic LU of `pattern`, built the first time a frequency needs it.
+    fallback: OnceLock<Option<SymbolicLu<usize>>>,
+}
+
 #[derive(Debug)]
 enum Engine {
     Empty,
     Band(Band),
     Sparse(Sparse),
+    Supernodal(Supernodal),
 }
 
 /// One free row of an input's right-hand side: `w^2 m - i w c - k` for a displacement
@@ -264,6 +291,12 @@ struct Refiner {
 pub struct SweepWorkspace {
     /// Band factor storage, or the values of `Z_ff` on the sparse pattern.
     values: Vec<c64>,
+    /// The supernodal factor's values and scratch.
+    factor: Vec<c64>,
+    ldlt: Option<LdltWorkspace>,
+    /// Whether `stack` is large enough for the sparse LU (the supernodal engine's
+    /// fallback sizes it the first time it runs).
+    lu_scratch_ready: bool,
     ipiv: Vec<usize>,
     /// The refined tridiagonal solver's row interchanges.
     swaps: Vec<bool>,
@@ -334,8 +367,15 @@ impl<'m> SweepSystem<'m> {
                 (solver == Solver::Banded || narrow)
                     .then(|| band_values(model, shape, &inverse, &coord_scale))
             });
-            match (banded, order) {
-                (Some(band), Some(order)) => (Engine::Band(band), order),
+            let supernodal = match (&banded, solver) {
+                (None, Solver::Auto | Solver::SupernodalLdlt) => {
+                    supernodal(model, &pattern, &coord_scale)
+                }
+                _ => None,
+            };
+            match (banded, order, supernodal) {
+                (Some(band), Some(order), _) => (Engine::Band(band), order),
+                (None, _, Some((engine, order))) => (Engine::Supernodal(engine), order),
                 _ => {
                     let symbolic =
                         factorize_symbolic_lu(pattern.as_ref(), LuSymbolicParams::default())
@@ -407,6 +447,7 @@ impl<'m> SweepSystem<'m> {
                 upper: b.shape.ku,
             },
             Engine::Sparse(_) => SolverKind::SparseLu,
+            Engine::Supernodal(_) => SolverKind::SupernodalLdlt,
         }
     }
 
@@ -439,6 +480,8 @@ impl<'m> SweepSystem<'m> {
                         .symbolic
                         .solve_in_place_scratch::<c64>(self.rhs.len(), Par::Seq)),
             ),
+            // The fallback LU's scratch is allocated the first time it runs.
+            Engine::Supernodal(s) => (s.pattern.row_idx().len(), StackReq::EMPTY),
         };
         values.resize(len, zero);
         let pivots = match &self.engine {
@@ -450,7 +493,17 @@ impl<'m> SweepSystem<'m> {
             _ => 0,
         };
         let refine = self.refiner.is_some();
+        let (factor, ldlt) = match &self.engine {
+            Engine::Supernodal(s) => (
+                vec![zero; s.symbolic.len_values()],
+                Some(s.symbolic.workspace()),
+            ),
+            _ => (Vec::new(), None),
+        };
         SweepWorkspace {
+            factor,
+            ldlt,
+            lu_scratch_ready: !matches!(self.engine, Engine::Supernodal(_)),
             values,
             ipiv: vec![0; pivots],
             swaps: vec![false; swaps],
@@ -566,42 +619,125 @@ impl<'m> SweepSystem<'m> {
                 for (k, z) in ws.values.iter_mut().enumerate() {
                     *z = s.stiffness[k] + c64::new(-w2 * s.mass[k], omega * s.damping[k]);
                 }
-                let a = SparseColMatRef::new(s.pattern.as_ref(), &ws.values);
-                let stack = MemStack::new(&mut ws.stack);
-                let Ok(lu) = s.symbolic.factorize_numeric_lu(
-                    &mut ws.numeric,
-                    a,
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                ) else {
-                    return false;
-                };
-                self.load_rhs(omega, &mut ws.x);
-                if n_in == 0 {
+                self.sparse_lu_solve(&s.pattern, &s.symbolic, omega, ws)
+            }
+            Engine::Supernodal(s) => {
+                for (k, z) in ws.values.iter_mut().enumerate() {
+                    *z = s.stiffness[k] + c64::new(-w2 * s.mass[k], omega * s.damping[k]);
+                }
+                if self.supernodal_solve(s, omega, ws) {
                     return true;
                 }
-                let mut solve = |v: &mut [c64]| {
-                    let v = MatMut::from_column_major_slice_mut(v, nf, n_in);
-                    lu.solve_in_place_with_conj(Conj::No, v, Par::Seq, &mut *stack);
-                };
-                solve(&mut ws.x);
-                if !all_finite(&ws.x) {
+                // A refused pivot, a non-finite solution or a refined error above the
+                // target: the pivoting LU decides this frequency (singular or not).
+                let Some(symbolic) = s
+                    .fallback
+                    .get_or_init(|| {
+                        factorize_symbolic_lu(s.pattern.as_ref(), LuSymbolicParams::default())
+                            .ok()
+                    })
+                    .as_ref()
+                else {
                     return false;
-                }
-                if let Some(refiner) = &self.refiner {
-                    ws.error = self.refine(
-                        refiner,
-                        omega,
-                        &mut ws.x,
-                        &mut ws.residual,
-                        &mut ws.accumulator,
-                        solve,
+                };
+                if !ws.lu_scratch_ready {
+                    ws.stack = MemBuffer::new(
+                        symbolic
+                            .factorize_numeric_lu_scratch::<c64>(Par::Seq, Default::default())
+                            .or(symbolic.solve_in_place_scratch::<c64>(n_in, Par::Seq)),
                     );
+                    ws.lu_scratch_ready = true;
                 }
-                true
+                ws.error = 0.0;
+                self.sparse_lu_solve(&s.pattern, symbolic, omega, ws)
             }
         }
+    }
+
+    /// The supernodal `L D L^T` solve of `ws.values` (refined); `false` where a pivot was
+    /// refused, the solution is not finite or the refined error misses
+    /// [`ACCURACY_TARGET`].
+    fn supernodal_solve(&self, s: &Supernodal, omega: f64, ws: &mut SweepWorkspace) -> bool {
+        let zero = c64::new(0.0, 0.0);
+        ws.factor.fill(zero);
+        for (&t, &z) in s.target.iter().zip(&ws.values) {
+            if t != usize::MAX {
+                ws.factor[t] += z;
+            }
+        }
+        let Some(scratch) = ws.ldlt.as_mut() else {
+            return false;
+        };
+        if !s.symbolic.factor(&mut ws.factor, scratch) {
+            return false;
+        }
+        self.load_rhs(omega, &mut ws.x);
+        let factor = &ws.factor;
+        let solve = |v: &mut [c64]| s.symbolic.solve(factor, v);
+        solve(&mut ws.x);
+        if !all_finite(&ws.x) {
+            return false;
+        }
+        if let Some(refiner) = &self.refiner {
+            ws.error = self.refine(
+                refiner,
+                omega,
+                &mut ws.x,
+                &mut ws.residual,
+                &mut ws.accumulator,
+                solve,
+            );
+            if !(ws.error <= ACCURACY_TARGET) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// faer's sparse LU solve of `ws.values` on `pattern` (refined).
+    fn sparse_lu_solve(
+        &self,
+        pattern: &SymbolicSparseColMat<usize>,
+        symbolic: &SymbolicLu<usize>,
+        omega: f64,
+        ws: &mut SweepWorkspace,
+    ) -> bool {
+        let nf = self.model.n_free;
+        let n_in = self.rhs.len();
+        let a = SparseColMatRef::new(pattern.as_ref(), &ws.values);
+        let stack = MemStack::new(&mut ws.stack);
+        let Ok(lu) = symbolic.factorize_numeric_lu(
+            &mut ws.numeric,
+            a,
+            Par::Seq,
+            stack,
+            Default::default(),
+        ) else {
+            return false;
+        };
+        self.load_rhs(omega, &mut ws.x);
+        if n_in == 0 {
+            return true;
+        }
+        let mut solve = |v: &mut [c64]| {
+            let v = MatMut::from_column_major_slice_mut(v, nf, n_in);
+            lu.solve_in_place_with_conj(Conj::No, v, Par::Seq, &mut *stack);
+        };
+        solve(&mut ws.x);
+        if !all_finite(&ws.x) {
+            return false;
+        }
+        if let Some(refiner) = &self.refiner {
+            ws.error = self.refine(
+                refiner,
+                omega,
+                &mut ws.x,
+                &mut ws.residual,
+                &mut ws.accumulator,
+                solve,
+            );
+        }
+        true
     }
 
     /// Iterative refinement of the scaled solutions `y` (every input's column): the
@@ -1349,6 +1485,79 @@ fn fill_band(b: &Band, omega: f64, ab: &mut [c64]) {
 
 /// `Z_ff(w)`'s three diagonals from a band of width 3 (`kl = ku = 1`): column `j` holds
 /// `A[j-1, j]`, `A[j, j]`, `A[j+1, j]`.
+/// The supernodal engine: faer's AMD order and supernodal analysis of `Z_ff`'s pattern,
+/// `D M D`, `D C D`, `D K D` on the reordered pattern and where each of its lower entries
+/// goes in the factor; `None` if the analysis fails (the caller takes the sparse LU).
+fn supernodal(
+    model: &Model,
+    pattern: &SymbolicSparseColMat<usize>,
+    d: &[f64],
+) -> Option<(Supernodal, Vec<usize>)> {
+    let symbolic = SymbolicLdlt::new(pattern)?;
+    let order = symbolic.order.clone();
+    let inverse = invert(&order);
+    let nf = pattern.ncols();
+    let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+    let mut entries = Vec::with_capacity(row_idx.len());
+    for col in 0..nf {
+        for &row in &row_idx[col_ptr[col]..col_ptr[col + 1]] {
+            entries.push(Triplet::new(inverse[row], inverse[col], 0.0));
+        }
+    }
+    let permuted = SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, &entries)
+        .ok()?
+        .symbolic()
+        .to_owned()
+        .ok()?;
+    // `align` places entry (row, col) of the model's order; place (inverse[row],
+    // inverse[col]) instead by aligning on the permuted pattern through the inverse.
+    let m = &model.matrices;
+    let owner = symbolic.owners();
+    let (pc, pr) = (permuted.col_ptr(), permuted.row_idx());
+    let mut target = vec![usize::MAX; pr.len()];
+    for col in 0..nf {
+        for k in pc[col]..pc[col + 1] {
+            if pr[k] >= col {
+                target[k] = symbolic.position(pr[k], col, &owner)?;
+            }
+        }
+    }
+    let engine = Supernodal {
+        mass: align_permuted(&permuted, m.mass.as_ref(), d, &inverse),
+        damping: align_permuted(&permuted, m.damping.as_ref(), d, &inverse),
+        stiffness: align_permuted(&permuted, m.stiffness.as_ref(), d, &inverse),
+        symbolic,
+        pattern: permuted,
+        target,
+        fallback: OnceLock::new(),
+    };
+    Some((engine, order))
+}
+
+/// As [`align`], onto a pattern in the order `inverse[old] = new`.
+fn align_permuted<T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f64, Output = T>>(
+    pattern: &SymbolicSparseColMat<usize>,
+    mat: SparseColMatRef<'_, usize, T>,
+    d: &[f64],
+    inverse: &[usize],
+) -> Vec<T> {
+    let nf = pattern.ncols();
+    let col_ptr = pattern.col_ptr();
+    let row_idx = pattern.row_idx();
+    let mut out = vec![T::default(); row_idx.len()];
+    for t in mat.triplet_iter() {
+        if t.row < nf && t.col < nf {
+            let (row, col) = (inverse[t.row], inverse[t.col]);
+            let range = col_ptr[col]..col_ptr[col + 1];
+            let k = row_idx[range.clone()]
+                .binary_search(&row)
+                .expect("the pattern contains every entry");
+            out[range.start + k] += *t.val * (d[t.row] * d[t.col]);
+        }
+    }
+    out
+}
+
 /// The values of `D mat D`'s free-free block, aligned to `pattern` (which contains it).
 fn align<T: Copy + Default + std::ops::AddAssign + std::ops::Mul<f64, Output = T>>(
     pattern: &SymbolicSparseColMat<usize>,

@@ -13,6 +13,7 @@ mod compare;
 mod eigen;
 mod frf;
 pub mod iso2631;
+mod ldlt;
 mod lowest;
 mod ordering;
 mod peaks;
