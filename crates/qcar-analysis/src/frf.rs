@@ -364,7 +364,7 @@ impl<'m> SweepSystem<'m> {
                 let shape = BandShape { n: nf, kl, ku };
                 let narrow = nf <= SMALL_MODEL
                     || shape.len() <= BAND_FILL_LIMIT.saturating_mul(row_idx.len());
-                (solver == Solver::Banded || narrow)
+                (solver == Solver::Banded || (solver == Solver::Auto && narrow))
                     .then(|| band_values(model, shape, &inverse, &coord_scale))
             });
             let supernodal = match (&banded, solver) {
@@ -633,8 +633,7 @@ impl<'m> SweepSystem<'m> {
                 let Some(symbolic) = s
                     .fallback
                     .get_or_init(|| {
-                        factorize_symbolic_lu(s.pattern.as_ref(), LuSymbolicParams::default())
-                            .ok()
+                        factorize_symbolic_lu(s.pattern.as_ref(), LuSymbolicParams::default()).ok()
                     })
                     .as_ref()
                 else {
@@ -706,13 +705,9 @@ impl<'m> SweepSystem<'m> {
         let n_in = self.rhs.len();
         let a = SparseColMatRef::new(pattern.as_ref(), &ws.values);
         let stack = MemStack::new(&mut ws.stack);
-        let Ok(lu) = symbolic.factorize_numeric_lu(
-            &mut ws.numeric,
-            a,
-            Par::Seq,
-            stack,
-            Default::default(),
-        ) else {
+        let Ok(lu) =
+            symbolic.factorize_numeric_lu(&mut ws.numeric, a, Par::Seq, stack, Default::default())
+        else {
             return false;
         };
         self.load_rhs(omega, &mut ws.x);

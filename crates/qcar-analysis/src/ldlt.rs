@@ -56,7 +56,9 @@ pub(crate) struct SymbolicLdlt {
     updaters: Vec<usize>,
     /// The largest number of rows of a panel (scratch sizes).
     max_rows: usize,
-    /// Predicted multiply-adds of one factorisation.
+    /// Predicted multiply-adds of one factorisation (from the column counts; only the
+    /// ordering test reads it until a second ordering is there to choose against).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(crate) flops: f64,
 }
 
@@ -112,7 +114,7 @@ impl SymbolicLdlt {
             owner[begin[s]..begin[s + 1]].fill(s);
         }
         let mut counts = vec![0usize; n_super + 1];
-        let mut each = |f: &mut dyn FnMut(usize, usize)| {
+        let each = |f: &mut dyn FnMut(usize, usize)| {
             for d in 0..n_super {
                 let mut last = usize::MAX;
                 for &r in &rows[row_ptr[d]..row_ptr[d + 1]] {
@@ -429,4 +431,159 @@ fn factor_panel(a: &mut [c64], nrows: usize, ncols: usize, scratch: &mut [c64]) 
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+    use faer::sparse::{SparseColMat, Triplet};
+
+    /// The symmetric pattern (with diagonal) of a `side x side` grid.
+    fn grid(side: usize) -> SymbolicSparseColMat<usize> {
+        let n = side * side;
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push(Triplet::new(i, i, 1.0));
+            let (r, c) = (i / side, i % side);
+            for j in [
+                (c + 1 < side).then_some(i + 1),
+                (r + 1 < side).then_some(i + side),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                t.push(Triplet::new(i, j, 1.0));
+                t.push(Triplet::new(j, i, 1.0));
+            }
+        }
+        SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t)
+            .unwrap()
+            .symbolic()
+            .to_owned()
+            .unwrap()
+    }
+
+    #[test]
+    fn order_is_a_permutation_and_beats_the_natural_order_on_a_grid() {
+        let side = 30;
+        let s = SymbolicLdlt::new(&grid(side)).unwrap();
+        let mut seen = s.order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..side * side).collect::<Vec<_>>());
+        // The natural (row-by-row) order fills the whole band of width `side`:
+        // about n * side entries in L, n * side^2 / 2 multiply-adds.
+        let n = (side * side) as f64;
+        let natural_flops = n * (side * side) as f64 / 2.0;
+        assert!(
+            s.flops < 0.5 * natural_flops,
+            "{} vs {natural_flops}",
+            s.flops
+        );
+    }
+
+    /// A random complex-symmetric matrix on a random symmetric pattern (diagonally
+    /// dominant in modulus, so no pivot is refused), factored and solved, against a dense
+    /// LU of the same matrix.
+    #[test]
+    fn factor_and_solve_match_a_dense_solve() {
+        let mut state = 0x1234_5678_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for &(n, extra) in &[(1usize, 0usize), (7, 5), (60, 150), (300, 900)] {
+            let mut entries = std::collections::BTreeMap::new();
+            for i in 0..n {
+                entries.insert((i, i), c64::new(0.0, 0.0));
+            }
+            for _ in 0..extra {
+                let (i, j) = ((next() * n as f64) as usize, (next() * n as f64) as usize);
+                if i != j {
+                    let v = c64::new(next() - 0.5, next() - 0.5);
+                    entries.insert((i.max(j), i.min(j)), v);
+                }
+            }
+            let mut dense = Mat::<c64>::zeros(n, n);
+            for (&(i, j), &v) in &entries {
+                dense[(i, j)] = v;
+                dense[(j, i)] = v;
+            }
+            for i in 0..n {
+                let row: f64 = (0..n).map(|j| dense[(i, j)].norm()).sum();
+                dense[(i, i)] = c64::new(1.0 + row, 0.3 * next() - 2.0 * row);
+            }
+            let t: Vec<_> = (0..n)
+                .flat_map(|j| (0..n).map(move |i| (i, j)))
+                .filter(|&(i, j)| dense[(i, j)] != c64::new(0.0, 0.0) || i == j)
+                .map(|(i, j)| Triplet::new(i, j, 1.0))
+                .collect();
+            let pattern = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t)
+                .unwrap()
+                .symbolic()
+                .to_owned()
+                .unwrap();
+            let s = SymbolicLdlt::new(&pattern).unwrap();
+            let owner = s.owners();
+            let inverse = {
+                let mut inv = vec![0; n];
+                for (new, &old) in s.order.iter().enumerate() {
+                    inv[old] = new;
+                }
+                inv
+            };
+            let mut values = vec![c64::new(0.0, 0.0); s.len_values()];
+            for j in 0..n {
+                for i in 0..n {
+                    let v = dense[(i, j)];
+                    let (pi, pj) = (inverse[i], inverse[j]);
+                    if (v != c64::new(0.0, 0.0) || i == j) && pi >= pj {
+                        values[s.position(pi, pj, &owner).unwrap()] += v;
+                    }
+                }
+            }
+            let mut ws = s.workspace();
+            assert!(s.factor(&mut values, &mut ws), "n = {n}");
+            let b: Vec<c64> = (0..n).map(|_| c64::new(next(), next())).collect();
+            let mut x: Vec<c64> = (0..n).map(|k| b[s.order[k]]).collect();
+            s.solve(&values, &mut x);
+            let bm = Mat::<c64>::from_fn(n, 1, |i, _| b[i]);
+            let reference = dense.partial_piv_lu().solve(&bm);
+            for i in 0..n {
+                let got = x[inverse[i]];
+                let want = reference[(i, 0)];
+                assert!(
+                    (got - want).norm() <= 1e-12 * want.norm().max(1e-3),
+                    "n = {n}, row {i}: {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    /// A zero pivot (an exactly singular leading block) is refused, not divided by.
+    #[test]
+    fn a_zero_pivot_is_refused() {
+        let t = [
+            Triplet::new(0, 0, 1.0),
+            Triplet::new(1, 0, 1.0),
+            Triplet::new(0, 1, 1.0),
+            Triplet::new(1, 1, 1.0),
+        ];
+        let pattern = SparseColMat::<usize, f64>::try_new_from_triplets(2, 2, &t)
+            .unwrap()
+            .symbolic()
+            .to_owned()
+            .unwrap();
+        let s = SymbolicLdlt::new(&pattern).unwrap();
+        let owner = s.owners();
+        let mut values = vec![c64::new(0.0, 0.0); s.len_values()];
+        // [[1, 1], [1, 1]] in either order: the second pivot is exactly zero.
+        for (i, j) in [(0, 0), (1, 0), (1, 1)] {
+            values[s.position(i, j, &owner).unwrap()] = c64::new(1.0, 0.0);
+        }
+        let mut ws = s.workspace();
+        assert!(!s.factor(&mut values, &mut ws));
+    }
 }
