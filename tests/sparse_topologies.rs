@@ -348,7 +348,7 @@ fn sparse_lu_matches_dense_on_the_same_networks() {
 /// graph, and keeps the band below it; the answers are right either way.
 #[test]
 fn auto_takes_the_supernodal_engine_for_wide_bands() {
-    assert!(200 > SMALL_MODEL);
+    const { assert!(200 > SMALL_MODEL) };
     let small = check(30, Topology::Random, 40, Solver::Auto);
     assert!(matches!(small, SolverKind::Banded { .. }), "{small:?}");
     let grid = check(32, Topology::Grid, 300, Solver::Auto);

@@ -190,7 +190,7 @@ enum Engine {
     Empty,
     Band(Band),
     Sparse(Sparse),
-    Supernodal(Supernodal),
+    Supernodal(Box<Supernodal>),
 }
 
 /// One free row of an input's right-hand side: `w^2 m - i w c - k` for a displacement
@@ -375,7 +375,7 @@ impl<'m> SweepSystem<'m> {
             };
             match (banded, order, supernodal) {
                 (Some(band), Some(order), _) => (Engine::Band(band), order),
-                (None, _, Some((engine, order))) => (Engine::Supernodal(engine), order),
+                (None, _, Some((engine, order))) => (Engine::Supernodal(Box::new(engine)), order),
                 _ => {
                     let symbolic =
                         factorize_symbolic_lu(pattern.as_ref(), LuSymbolicParams::default())
@@ -686,7 +686,7 @@ impl<'m> SweepSystem<'m> {
                 &mut ws.accumulator,
                 solve,
             );
-            if !(ws.error <= ACCURACY_TARGET) {
+            if ws.error.is_nan() || ws.error > ACCURACY_TARGET {
                 return false;
             }
         }

@@ -368,7 +368,7 @@ fn factor_panel(a: &mut [c64], nrows: usize, ncols: usize, scratch: &mut [c64]) 
             let d = col[j];
             let largest = col[j..].iter().fold(0.0f64, |m, v| m.max(v.norm()));
             let dn = d.norm();
-            if !(dn > PIVOT_TOLERANCE * largest) || !dn.is_finite() || !largest.is_finite() {
+            if dn <= PIVOT_TOLERANCE * largest || !dn.is_finite() || !largest.is_finite() {
                 return false;
             }
             let inv = d.inv();
@@ -437,6 +437,7 @@ fn factor_panel(a: &mut [c64], nrows: usize, ncols: usize, scratch: &mut [c64]) 
 mod tests {
     use super::*;
     use faer::Mat;
+    use faer::linalg::solvers::Solve;
     use faer::sparse::{SparseColMat, Triplet};
 
     /// The symmetric pattern (with diagonal) of a `side x side` grid.
