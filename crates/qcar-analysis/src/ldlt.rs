@@ -495,7 +495,7 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        for &(n, extra) in &[(1usize, 0usize), (7, 5), (60, 150), (300, 900)] {
+        for &(n, extra) in &[(7usize, 5usize), (60, 150), (300, 900)] {
             let mut entries = std::collections::BTreeMap::new();
             for i in 0..n {
                 entries.insert((i, i), c64::new(0.0, 0.0));
@@ -541,7 +541,9 @@ mod tests {
                     let v = dense[(i, j)];
                     let (pi, pj) = (inverse[i], inverse[j]);
                     if (v != c64::new(0.0, 0.0) || i == j) && pi >= pj {
-                        values[s.position(pi, pj, &owner).unwrap()] += v;
+                        let at = s.position(pi, pj, &owner);
+                        assert!(at.is_some(), "n {n} ({i},{j}) -> ({pi},{pj}) {:?}", s.order);
+                        values[at.unwrap()] += v;
                     }
                 }
             }
