@@ -86,6 +86,15 @@ fn check_agreement(model: &Model, freqs: &[f64], tol: f64, what: &str) {
         band.singular_hz.is_empty() && sparse.singular_hz.is_empty(),
         "{what}"
     );
+    // The supernodal LDL^T against the same sparse LU.
+    let ldlt = sweep(model, freqs, Solver::SupernodalLdlt, true);
+    assert!(ldlt.singular_hz.is_empty(), "{what}");
+    for (rl, rs) in ldlt.responses.iter().zip(&sparse.responses) {
+        let size = rs.values.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        for (vl, vs) in rl.values.iter().zip(&rs.values) {
+            assert_close(*vl, *vs, tol, 1e-9 * size, &format!("{what}: supernodal"));
+        }
+    }
     assert_eq!(band.responses.len(), sparse.responses.len());
     for (rb, rs) in band.responses.iter().zip(&sparse.responses) {
         assert_eq!((&rb.output, &rb.input), (&rs.output, &rs.input));
@@ -238,11 +247,11 @@ fn grid(n: usize) -> String {
 }
 
 #[test]
-fn a_grid_takes_the_sparse_lu_and_the_forced_band_agrees() {
+fn a_grid_takes_the_supernodal_ldlt_and_the_forced_band_agrees() {
     let model = compile(&grid(40));
     assert_eq!(
         SweepSystem::new(&model).unwrap().solver(),
-        SolverKind::SparseLu
+        SolverKind::SupernodalLdlt
     );
     check_agreement(&model, &log_grid(0.05, 3.0, 8), 1e-7, "40x40 grid");
 }
