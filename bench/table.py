@@ -27,7 +27,6 @@ import time
 import numpy as np
 import scipy
 import scipy.linalg as sla
-import scipy.linalg.lapack as lapack
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import peers  # noqa: E402  (the shared helpers: export, System, read_qcar_csv)
@@ -105,26 +104,6 @@ def agreement(a, b):
 
 # ---- the peers ---------------------------------------------------------------------------
 
-def zgtsv_loop(sys_, freqs):
-    """LAPACK zgtsv (tridiagonal, partial pivoting) over the frequencies, forming the three
-    diagonals of Z(w) each time from the exported M, C, K, as a user would."""
-    n = sys_.n
-    idx = np.arange(n)
-    diag = {k: np.asarray(m[idx, idx]).ravel() for k, m in
-            (("M", sys_.M), ("C", sys_.C), ("K", sys_.K))}
-    off = {k: np.asarray(m[idx[1:], idx[:-1]]).ravel() for k, m in
-           (("M", sys_.M), ("C", sys_.C), ("K", sys_.K))}
-    t = time.perf_counter()
-    out = np.empty(len(freqs), dtype=complex)
-    for k, f in enumerate(freqs):
-        w = 2 * np.pi * f
-        d = diag["K"] + 1j * w * diag["C"] - w * w * diag["M"]
-        e = off["K"] + 1j * w * off["C"] - w * w * off["M"]
-        _, _, _, x, info = lapack.zgtsv(e, d, e.copy(), sys_.rhs(w))
-        out[k] = x[sys_.out]
-    return time.perf_counter() - t, out
-
-
 def pencil_eig(sys_):
     """scipy.linalg.eig of the 2n companion pencil A v = s B v, A = [[0, I], [-K, -C]],
     B = [[I, 0], [0, M]] (K complex): the poles."""
@@ -141,25 +120,31 @@ def pencil_eig(sys_):
 # ---- the rows ----------------------------------------------------------------------------
 
 def row_chain(machine, tmp, n_seg, repeats):
-    """The chain-tire quarter car, `N = n_seg` (n_seg + 1 free coordinates), 50 freq."""
-    points = 50
+    """The chain-tire quarter car, `N = n_seg` (n_seg + 1 free coordinates), 50 freq, against
+    bench/zgtsv.py's peer as a whole process (read the Matrix Market files, order the chain,
+    a zgtsv per frequency); its in-process time is the `peer in-proc` note."""
+    import zgtsv
+    points = zgtsv.POINTS
     out = os.path.join(tmp, "chain.csv")
-    args = qcar_frf(CHAIN, [f"N={n_seg}"], 0.1, 5000.0, points, out)
+    args = qcar_frf(CHAIN, [f"N={n_seg}"], zgtsv.F0, zgtsv.F1, points, out)
     q, rss = run_process(args, repeats)
-    freqs, q_vals = peers.read_qcar_csv(out)
-    mats, names, n_free = peers.export(CHAIN, [f"N={n_seg}"], os.path.join(tmp, "chain"))
-    sys_ = peers.System(mats, names, n_free)
-    reps = repeats if n_free <= 200_000 else max(1, repeats // 2)
-    p_times = [zgtsv_loop(sys_, freqs) for _ in range(reps)]
-    p = statistics.median(t for t, _ in p_times)
-    p_vals = p_times[-1][1]
+    _, q_vals = peers.read_qcar_csv(out)
+    prefix = os.path.join(tmp, "chain")
+    peers.export(CHAIN, [f"N={n_seg}"], prefix)
+    npy = os.path.join(tmp, "z.npy")
+    p_args = [sys.executable, zgtsv.__file__, "--peer", prefix, npy]
+    reps = repeats if n_seg < 500_000 else max(1, repeats // 2)
+    p, p_rss = run_process(p_args, reps)
+    inproc = float(subprocess.run(p_args, capture_output=True, text=True, check=True).stdout)
+    p_vals = np.load(npy)
+    n_free = n_seg + 1
     # A tridiagonal solve reads M, C, K on the band (3 diagonals x 2 + the complex K's
     # imaginary part: 8 doubles a row for one frequency) and writes a complex solution
     # (16 bytes); about 30 real flops a row (a complex reciprocal, two multiply-adds).
     floor = machine.floor(bytes_=points * n_free * (8 * 8 + 16), flops=points * n_free * 30)
-    return dict(case=f"chain {n_free:,} DOF ({'for loop'}), {points} freq", qcar=q, rss=rss,
-                peer="LAPACK zgtsv loop", peer_s=p, diff=agreement(p_vals, q_vals),
-                floor=floor, elements=3 * n_seg + 4)
+    return dict(case=f"chain {n_free:,} DOF (for loop), {points} freq", qcar=q, rss=rss,
+                peer=f"zgtsv loop process ({inproc:.2f} s in-proc, {p_rss:.0f} MB)",
+                peer_s=p, diff=agreement(p_vals, q_vals), floor=floor)
 
 
 def row_5dof(machine, tmp, repeats):
@@ -201,10 +186,80 @@ def row_poles(machine, tmp, n_seg, repeats):
                 peer="scipy.linalg.eig (pencil)", peer_s=p, diff=diff, floor=floor)
 
 
+def row_network(machine, tmp, name, repeats):
+    """A general sparse network of bench/networks.py against scipy's splu with its best
+    ordering (COLAMD and MMD_AT_PLUS_A both run; the faster is the peer)."""
+    import networks
+    writer, f0, f1, points = networks.CASES[name]
+    model = os.path.join(tmp, f"{name}.qcar")
+    writer(model)
+    out = os.path.join(tmp, f"{name}.csv")
+    q, rss = run_process(qcar_frf(model, [], f0, f1, points, out), repeats)
+    freqs, q_vals = peers.read_qcar_csv(out)
+    mats, names, n_free = peers.export(model, [], os.path.join(tmp, name))
+    sys_ = peers.System(mats, names, n_free)
+    reps = max(1, min(3, repeats))
+    best = None
+    for spec in ("COLAMD", "MMD_AT_PLUS_A"):
+        runs = [networks.scipy_splu(sys_, freqs, spec) for _ in range(reps)]
+        t = statistics.median(r[0] for r in runs)
+        if best is None or t < best[0]:
+            best = (t, spec, runs[-1][1])
+    t, spec, p_vals = best
+    diff = float(np.max(np.abs(p_vals - q_vals) / np.maximum(np.abs(p_vals), 1e-300)))
+    return dict(case=f"{name} network, {n_free:,} DOF, {points} freq", qcar=q, rss=rss,
+                peer=f"scipy splu ({spec})", peer_s=t, diff=diff, floor=None)
+
+
+def row_study(machine, tmp, n_values, repeats):
+    """A parameter study of the 5-DOF model (frf on the grid, poles, zeros, refined peaks and
+    notches per value) against bench/study_peer.py's numpy/scipy loop; the peer's matrices
+    are prepared beforehand and not timed."""
+    import csv
+    import study_peer
+    betas = [1.0 + (200.0 - 1.0) * k / (n_values - 1) for k in range(n_values)]
+    grid = 0.1 * (1000.0 / 0.1) ** (np.arange(2000) / 1999)
+    out = os.path.join(tmp, "study.csv")
+    args = [QCAR, "sweep", PAPER, "--param", f"beta=1..200:{n_values}", "--format", "csv",
+            "-o", out]
+    q, rss = run_process(args, repeats)
+    systems = [study_peer.export(b, os.path.join(tmp, "st")) for b in betas]
+    p, results = timed(lambda: [study_peer.study_point(s_, grid) for s_ in systems], 1)
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    worst = 0.0
+    for row, (poles, _zeros, _extrema) in zip(rows, results):
+        p_hz = np.abs(poles) / (2 * np.pi)
+        for f in (float(x) for x in row["poles_hz"].split(";") if x):
+            worst = max(worst, float(np.min(np.abs(p_hz - f)) / f))
+    return dict(case=f"study, {n_values} beta values, 5-DOF", qcar=q, rss=rss,
+                peer="numpy/scipy loop", peer_s=p, diff=worst, floor=None)
+
+
+def row_flat(machine, tmp, n_mass, repeats):
+    """Compile only: a flat file of 3 n_mass elements (bench/frontend.py), `qcar matrices
+    --format mtx`; time and memory per element (no peer)."""
+    import frontend
+    model = os.path.join(tmp, "flat.qcar")
+    with open(model, "w") as fh:
+        fh.write(frontend.flat(n_mass))
+    q, rss = run_process([QCAR, "matrices", model, "--format", "mtx", "-o",
+                          os.path.join(tmp, "flat")], max(1, repeats // 2))
+    n = 3 * n_mass
+    return dict(case=f"flat file, {n:,} elements, compile + write "
+                     f"({q / n * 1e6:.2f} us, {rss * 1048576 / n:.0f} B per element)",
+                qcar=q, rss=rss, peer="-", peer_s=None, diff=None, floor=None)
+
+
 ROWS = {
+    "random": lambda m, tmp, r: row_network(m, tmp, "random", r),
+    "grid": lambda m, tmp, r: row_network(m, tmp, "grid", r),
+    "tree": lambda m, tmp, r: row_network(m, tmp, "tree", r),
     "chain1e5": lambda m, tmp, r: row_chain(m, tmp, 99_999, r),
     "chain1e6": lambda m, tmp, r: row_chain(m, tmp, 999_999, r),
+    "flat1e6": lambda m, tmp, r: row_flat(m, tmp, 333_334, r),
     "5dof": lambda m, tmp, r: row_5dof(m, tmp, r),
+    "study500": lambda m, tmp, r: row_study(m, tmp, 500, r),
     "poles200": lambda m, tmp, r: row_poles(m, tmp, 199, r),
 }
 
