@@ -75,6 +75,11 @@ def export(model, sets, prefix):
     for s in sets:
         args += ["--set", s]
     subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+    return read_export(prefix)
+
+
+def read_export(prefix):
+    """The matrices, coordinate names and free count `qcar matrices --format mtx` wrote."""
     mats = {k: sp.csc_matrix(scipy.io.mmread(f"{prefix}_{k}.mtx")) for k in "MCKB"}
     names = []
     n_free = 0

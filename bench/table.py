@@ -186,9 +186,29 @@ def row_poles(machine, tmp, n_seg, repeats):
                 peer="scipy.linalg.eig (pencil)", peer_s=p, diff=diff, floor=floor)
 
 
+PEER_SCRIPT = """
+import sys, time, numpy as np
+sys.path.insert(0, sys.argv[1])
+import peers, networks
+prefix, spec, f0, f1, points, count = sys.argv[2], sys.argv[3], float(sys.argv[4]), \
+    float(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
+mats, names, n_free = peers.read_export(prefix)
+sys_ = peers.System(mats, names, n_free)
+freqs = peers.log_grid(f0, f1, points)[:count]
+dt, out = networks.scipy_splu(sys_, freqs, spec)
+np.save(prefix + "_peer.npy", out)
+print(dt)
+"""
+
+# A scipy run of one network that would take longer than this is cut short: its time is
+# then extrapolated from the first frequency, and the table says so.
+PEER_BUDGET_S = 60.0
+
+
 def row_network(machine, tmp, name, repeats):
     """A general sparse network of bench/networks.py against scipy's splu with its best
-    ordering (COLAMD and MMD_AT_PLUS_A both run; the faster is the peer)."""
+    ordering (COLAMD and MMD_AT_PLUS_A both run; the faster is the peer). scipy runs in a
+    child process so that a run past PEER_BUDGET_S can be stopped."""
     import networks
     writer, f0, f1, points = networks.CASES[name]
     model = os.path.join(tmp, f"{name}.qcar")
@@ -196,19 +216,48 @@ def row_network(machine, tmp, name, repeats):
     out = os.path.join(tmp, f"{name}.csv")
     q, rss = run_process(qcar_frf(model, [], f0, f1, points, out), repeats)
     freqs, q_vals = peers.read_qcar_csv(out)
-    mats, names, n_free = peers.export(model, [], os.path.join(tmp, name))
-    sys_ = peers.System(mats, names, n_free)
-    reps = max(1, min(3, repeats))
+    prefix = os.path.join(tmp, name)
+    mats, names, n_free = peers.export(model, [], prefix)
+    here = os.path.dirname(os.path.abspath(__file__))
+
+    def scipy_run(spec, count, timeout):
+        args = [sys.executable, "-c", PEER_SCRIPT, here, prefix, spec, str(f0), str(f1),
+                str(points), str(count)]
+        try:
+            r = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
+                               check=True)
+        except subprocess.TimeoutExpired:
+            return None, None
+        return float(r.stdout.split()[-1]), np.load(prefix + "_peer.npy")
+
     best = None
     for spec in ("COLAMD", "MMD_AT_PLUS_A"):
-        runs = [networks.scipy_splu(sys_, freqs, spec) for _ in range(reps)]
-        t = statistics.median(r[0] for r in runs)
+        t1, v1 = scipy_run(spec, 1, PEER_BUDGET_S)
+        if t1 is None:
+            note, t, vals = f"> {PEER_BUDGET_S:.0f} s for one freq", PEER_BUDGET_S * points, v1
+        elif t1 * points <= PEER_BUDGET_S:
+            runs = [scipy_run(spec, points, 2 * PEER_BUDGET_S)
+                    for _ in range(max(1, min(3, repeats)))]
+            runs = [r for r in runs if r[0] is not None]
+            if runs:
+                t = statistics.median(r[0] for r in runs)
+                note, vals = "", runs[-1][1]
+            else:
+                note = f"all {points} freq > {2 * PEER_BUDGET_S:.0f} s; {t1:.2f} s x {points}"
+                t, vals = t1 * points, v1
+        else:
+            note, t, vals = f"{t1:.1f} s x {points} freq, extrapolated", t1 * points, v1
+        print(f"  scipy splu {spec}: {t:.2f} s {note}", file=sys.stderr)
         if best is None or t < best[0]:
-            best = (t, spec, runs[-1][1])
-    t, spec, p_vals = best
-    diff = float(np.max(np.abs(p_vals - q_vals) / np.maximum(np.abs(p_vals), 1e-300)))
+            best = (t, spec, vals, note)
+    t, spec, p_vals, note = best
+    diff = None
+    if p_vals is not None:
+        k = len(p_vals)
+        diff = float(np.max(np.abs(p_vals - q_vals[:k]) / np.maximum(np.abs(p_vals), 1e-300)))
+    label = f"scipy splu ({spec}{', ' + note if note else ''})"
     return dict(case=f"{name} network, {n_free:,} DOF, {points} freq", qcar=q, rss=rss,
-                peer=f"scipy splu ({spec})", peer_s=t, diff=diff, floor=None)
+                peer=label, peer_s=t, diff=diff, floor=None)
 
 
 def row_study(machine, tmp, n_values, repeats):
