@@ -12,7 +12,7 @@
 mod common;
 
 use common::assert_close;
-use common::networks::{Element, Kind, Net, Output, Rng, reference_responses};
+use common::networks::{Element, Kind, Net, Output, Rng, reference_responses, unit, write_form};
 use qcar::analysis::frequency_response_with;
 use qcar::analysis::{SMALL_MODEL, Solver, SolverKind, SweepOptions, SweepSystem};
 use qcar::model::CompileOptions;
@@ -24,30 +24,6 @@ enum Topology {
     Grid,
     Ring,
     Random,
-}
-
-fn unit(n: usize, i: usize) -> Vec<f64> {
-    let mut f = vec![0.0; n];
-    f[i] = 1.0;
-    f
-}
-
-fn form_text(names: &[String], form: &[f64]) -> String {
-    let mut s = String::new();
-    for (i, &c) in form.iter().enumerate() {
-        if c == 0.0 {
-            continue;
-        }
-        if !s.is_empty() {
-            s.push_str(" + ");
-        }
-        if c == 1.0 {
-            s.push_str(&names[i]);
-        } else {
-            write!(s, "({c:?})*{}", names[i]).unwrap();
-        }
-    }
-    if s.is_empty() { "ground".into() } else { s }
 }
 
 /// A network of `size` free coordinates on `topology` (a fraction of them massless
@@ -228,9 +204,9 @@ fn topology_net(seed: u64, topology: Topology, size: usize) -> Net {
         writeln!(text, "node n{i}").unwrap();
     }
     for el in &elements {
-        let p = form_text(&names, &el.p);
+        let p = write_form(&names, &el.p);
         let terminals = match &el.q {
-            Some(q) => format!("({p}, {})", form_text(&names, q)),
+            Some(q) => format!("({p}, {})", write_form(&names, q)),
             None => format!("({p}, ground)"),
         };
         let line = match el.kind {
@@ -250,15 +226,15 @@ fn topology_net(seed: u64, topology: Topology, size: usize) -> Net {
     let mut force = vec![0.0; n];
     force[rng.below(n_free)] = 1.0;
     force[rng.below(n_free)] += 0.5;
-    writeln!(text, "force push at {}", form_text(&names, &force)).unwrap();
+    writeln!(text, "force push at {}", write_form(&names, &force)).unwrap();
     let mut outputs = Vec::new();
     for o in 0..3 {
         let name = format!("o{o}");
         let form = unit(n, rng.below(n_free));
         let (expr, out) = match o {
-            0 => (form_text(&names, &form), Output::Disp(form)),
+            0 => (write_form(&names, &form), Output::Disp(form)),
             1 => (
-                format!("acc({})", form_text(&names, &form)),
+                format!("acc({})", write_form(&names, &form)),
                 Output::Acc(form),
             ),
             _ => {

@@ -84,7 +84,7 @@ pub enum Output {
     Force(usize),
 }
 
-fn write_form(names: &[String], form: &Form) -> String {
+pub fn write_form(names: &[String], form: &Form) -> String {
     let mut s = String::new();
     for (i, &c) in form.iter().enumerate() {
         if c == 0.0 {
@@ -102,7 +102,7 @@ fn write_form(names: &[String], form: &Form) -> String {
     if s.is_empty() { "ground".into() } else { s }
 }
 
-fn unit(n: usize, i: usize) -> Form {
+pub fn unit(n: usize, i: usize) -> Form {
     let mut f = vec![0.0; n];
     f[i] = 1.0;
     f

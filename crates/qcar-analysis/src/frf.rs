@@ -660,21 +660,14 @@ impl<'m> SweepSystem<'m> {
                         band::solve(shape, values, ipiv, diag_inv, col);
                     }
                 };
-                solve(&mut ws.x);
-                if !all_finite(&ws.x) {
-                    return false;
-                }
-                if let Some(refiner) = &self.refiner {
-                    ws.error = self.refine(
-                        refiner,
-                        omega,
-                        &mut ws.x,
-                        &mut ws.residual,
-                        &mut ws.accumulator,
-                        solve,
-                    );
-                }
-                true
+                self.solve_refined(
+                    omega,
+                    &mut ws.x,
+                    &mut ws.residual,
+                    &mut ws.accumulator,
+                    &mut ws.error,
+                    solve,
+                )
             }
             Engine::Sparse(s) => {
                 for (k, z) in ws.values.iter_mut().enumerate() {
@@ -734,24 +727,14 @@ impl<'m> SweepSystem<'m> {
         self.load_rhs(omega, &mut ws.x);
         let factor = &ws.factor;
         let solve = |v: &mut [c64]| s.symbolic.solve(factor, v);
-        solve(&mut ws.x);
-        if !all_finite(&ws.x) {
-            return false;
-        }
-        if let Some(refiner) = &self.refiner {
-            ws.error = self.refine(
-                refiner,
-                omega,
-                &mut ws.x,
-                &mut ws.residual,
-                &mut ws.accumulator,
-                solve,
-            );
-            if ws.error.is_nan() || ws.error > ACCURACY_TARGET {
-                return false;
-            }
-        }
-        true
+        self.solve_refined(
+            omega,
+            &mut ws.x,
+            &mut ws.residual,
+            &mut ws.accumulator,
+            &mut ws.error,
+            solve,
+        ) && !(self.refiner.is_some() && (ws.error.is_nan() || ws.error > ACCURACY_TARGET))
     }
 
     /// faer's sparse LU solve of `ws.values` on `pattern` (refined).
@@ -775,23 +758,38 @@ impl<'m> SweepSystem<'m> {
         if n_in == 0 {
             return true;
         }
-        let mut solve = |v: &mut [c64]| {
+        let solve = |v: &mut [c64]| {
             let v = MatMut::from_column_major_slice_mut(v, nf, n_in);
             lu.solve_in_place_with_conj(Conj::No, v, Par::Seq, &mut *stack);
         };
-        solve(&mut ws.x);
-        if !all_finite(&ws.x) {
+        self.solve_refined(
+            omega,
+            &mut ws.x,
+            &mut ws.residual,
+            &mut ws.accumulator,
+            &mut ws.error,
+            solve,
+        )
+    }
+
+    /// Solves into `x` with `solve` (an engine's factor), then refines `x` where the
+    /// system refines, leaving the estimated error in `error`; `false` if the solution is
+    /// not finite (a singular `Z_ff`).
+    fn solve_refined(
+        &self,
+        omega: f64,
+        x: &mut [c64],
+        residual: &mut [c64],
+        accumulator: &mut [CDd],
+        error: &mut f64,
+        mut solve: impl FnMut(&mut [c64]),
+    ) -> bool {
+        solve(x);
+        if !all_finite(x) {
             return false;
         }
         if let Some(refiner) = &self.refiner {
-            ws.error = self.refine(
-                refiner,
-                omega,
-                &mut ws.x,
-                &mut ws.residual,
-                &mut ws.accumulator,
-                solve,
-            );
+            *error = self.refine(refiner, omega, x, residual, accumulator, solve);
         }
         true
     }
