@@ -61,7 +61,9 @@ fn model_at_case_works_wherever_a_model_is_taken() {
     assert_eq!(by_ref, by_flag);
     assert!(by_ref.contains("case fig9"));
     let a = json(&["compare", &format!("{FIVE}@fig8"), FOUR, "--format", "json"]);
-    assert_eq!(a["a"], "antiresonant_5dof@fig8");
+    assert_eq!(a["a"]["label"], "antiresonant_5dof@fig8");
+    assert_eq!(a["a"]["case"], "fig8");
+    assert_eq!(a["b"]["case"], serde_json::Value::Null);
     usage_error(
         &["poles", &format!("{FIVE}@fig8"), "--case", "fig9"],
         "names case `fig8` but --case says `fig9`",

@@ -1,20 +1,26 @@
 //! `qcar analyze`: the main job, a one-screen summary of a model and its responses.
 
+use crate::emit::{Format, header, pretty, with_header};
 use crate::load::load;
+use crate::peaks::extrema_json;
 use crate::peaks::{Digits, extrema_table_with};
 use crate::text::num;
 use crate::{AnalyzeArgs, Failure, PlotKind, Scale, SweepArgs};
+use qcar::analysis::ExtremumKind;
 use qcar::analysis::{ChannelRoots, EigenError, SEED_LIMIT, channel_extrema_seeded};
 use qcar::model::{CoordKind, Model};
 use std::f64::consts::TAU;
 
 pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
+    let format = args.out.format("analyze", &[Format::Table, Format::Json])?;
     let loaded = load(&args.model)?;
     let model = &loaded.model;
-    // `--plot` must not replace the model or an import (refused before any work).
+    let inputs = loaded.sources.paths();
+    // `--plot` and `-o` must not replace the model or an import (refused before any work).
     if let Some(path) = &args.plot {
-        crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
+        crate::output::refuse_inputs(std::slice::from_ref(path), &inputs)?;
     }
+    args.out.refuse_inputs(&inputs)?;
     if let Err(e @ qcar::analysis::EigenError::SingularPencil { .. }) =
         qcar::analysis::check_regular(model)
     {
@@ -25,7 +31,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
         ));
     }
     crate::frf::check_reach(model, &model.sweep, &SweepArgs::default())?;
-    crate::console::out(&report(model)?)?;
+    let (text, doc) = report(model)?;
+    match format {
+        Format::Json => args.out.write(
+            &inputs,
+            &pretty(&with_header(header(model, &args.model.set), doc)),
+        )?,
+        Format::Table | Format::Csv => args.out.write(&inputs, &text)?,
+    }
     if let Some(path) = &args.plot {
         // Every channel of the model, one curve each.
         let mut curves = Vec::new();
@@ -69,7 +82,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn report(model: &Model) -> Result<String, Failure> {
+/// The summary as text, and as JSON for `--format json` (the same numbers, full precision).
+pub fn report(model: &Model) -> Result<(String, serde_json::Value), Failure> {
+    let mut doc = serde_json::Map::new();
     let mut out = String::new();
     out.push_str(&model.name);
     if let Some(d) = &model.description {
@@ -104,15 +119,39 @@ pub fn report(model: &Model) -> Result<String, Failure> {
         count(model.outputs.len(), "output"),
     ));
     out.push_str(&format!("sweep {}\n", model.sweep));
+    doc.insert("description".into(), model.description.clone().into());
+    doc.insert(
+        "counts".into(),
+        serde_json::json!({
+            "free": model.n_free,
+            "masses": masses,
+            "nodes": nodes,
+            "prescribed": model.n_prescribed(),
+            "elements": model.elements.len(),
+            "inputs": model.inputs.len(),
+            "outputs": model.outputs.len(),
+        }),
+    );
+    doc.insert("sweep".into(), crate::emit::sweep_json(&model.sweep));
 
     // A summary shows what it can: an analysis that cannot run says why in its place.
     // One reduction and one eigen-solution serve the poles and every channel's zeros.
     let mut system = qcar::analysis::EigenSystem::new(model);
+    let mut modes_doc = serde_json::Value::Null;
     let poles = if model.n_free > qcar::analysis::DENSE_EIGEN_LIMIT {
-        crate::lowest::analyze_sections(model, &mut out)
+        crate::lowest::analyze_sections(model, &mut out, &mut modes_doc)
     } else {
-        dense_sections(model, &mut system, &mut out)
+        dense_sections(model, &mut system, &mut out, &mut modes_doc)
     };
+    doc.insert(
+        "poles".into(),
+        match &poles {
+            Ok(p) => crate::eigen::poles_json(p)["poles"].take(),
+            Err(e) => serde_json::json!({ "error": e.to_string() }),
+        },
+    );
+    doc.insert("modes".into(), modes_doc);
+    let mut channels = Vec::new();
 
     let frf = crate::frf::compute(model, &model.sweep)?;
     for r in &frf.responses {
@@ -142,6 +181,16 @@ pub fn report(model: &Model) -> Result<String, Failure> {
                 Err(_) => None,
             };
         }
+        let mut channel = serde_json::json!({
+            "output": r.output,
+            "input": r.input,
+            "zeros": match &zeros {
+                Ok(z) => crate::eigen::zeros_json("", "", z)["zeros"].take(),
+                Err(EigenError::IdenticallyZero) => serde_json::json!([]),
+                Err(e) => serde_json::json!({ "error": e.to_string() }),
+            },
+            "identically_zero": matches!(zeros, Err(EigenError::IdenticallyZero)),
+        });
         match zeros {
             Ok(zeros) if zeros.is_empty() => out.push_str("  zeros: none\n"),
             Ok(zeros) => {
@@ -175,6 +224,20 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             db: 1,
         };
         out.push_str(&extrema_table_with(&extrema, 2, digits));
+        channel["notes"] = notes.lines().map(|l| l.trim()).collect::<Vec<_>>().into();
+        channel["peaks"] = extrema_json(&extrema, ExtremumKind::Peak);
+        channel["notches"] = extrema_json(&extrema, ExtremumKind::Notch);
+        let end = |k: Option<usize>| match k {
+            Some(k) => serde_json::json!({
+                "frequency_hz": frf.frequency_hz[k],
+                "magnitude": mags[k],
+                "db": 20.0 * mags[k].log10(),
+            }),
+            None => serde_json::Value::Null,
+        };
+        let last = mags.len().checked_sub(1);
+        channel["ends"] = serde_json::json!([end(last.map(|_| 0)), end(last)]);
+        channels.push(channel);
         let ends = [
             (frf.frequency_hz.first(), mags.first()),
             (frf.frequency_hz.last(), mags.last()),
@@ -193,7 +256,8 @@ pub fn report(model: &Model) -> Result<String, Failure> {
             .collect();
         out.push_str(&format!("  at the sweep ends: {}\n", ends.join(", ")));
     }
-    Ok(out)
+    doc.insert("channels".into(), channels.into());
+    Ok((out, serde_json::Value::Object(doc)))
 }
 
 /// `1 input`, `2 inputs`.
@@ -210,6 +274,7 @@ fn dense_sections(
     model: &Model,
     system: &mut Result<qcar::analysis::EigenSystem<'_>, qcar::analysis::EigenError>,
     out: &mut String,
+    modes_doc: &mut serde_json::Value,
 ) -> Result<Vec<qcar::analysis::Pole>, qcar::analysis::EigenError> {
     out.push_str("\npoles (one of each pair, Im >= 0)\n");
     let report = match system {
@@ -230,8 +295,14 @@ fn dense_sections(
     }
     out.push_str("\nundamped modes\n");
     match qcar::analysis::modes(model) {
-        Ok(modes) => out.push_str(&crate::eigen::modes_table(model, &modes)),
-        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+        Ok(modes) => {
+            out.push_str(&crate::eigen::modes_table(model, &modes));
+            *modes_doc = crate::eigen::modes_json(model, &modes)["modes"].take();
+        }
+        Err(e) => {
+            out.push_str(&format!("  not computed: {e}\n"));
+            *modes_doc = serde_json::json!({ "error": e.to_string() });
+        }
     }
     poles
 }

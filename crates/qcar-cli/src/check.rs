@@ -1,15 +1,169 @@
 //! `qcar check`: parse and compile, then list what the model is made of.
 
-use crate::load::load;
+use crate::emit::{Format, header, pretty, with_header};
+use crate::load::{Loaded, load};
 use crate::text::{form, num, quantity, quantity_with_angle, table};
-use crate::{Failure, ModelArgs};
+use crate::{CheckArgs, DiagnosticFormat, Failure};
 use qcar::model::units::Dim;
-use qcar::model::{CoordKind, ElementKind, InputKind, Model, OutputKind, ValueSource};
+use qcar::model::{CoordKind, ElementKind, InputKind, LinearForm, Model, OutputKind, ValueSource};
 
-pub fn run(args: &ModelArgs) -> Result<(), Failure> {
-    let loaded = load(args)?;
-    crate::console::out(&report(&loaded.model))?;
-    Ok(())
+pub fn run(args: &CheckArgs) -> Result<(), Failure> {
+    let format = args.out.format("check", &[Format::Table, Format::Json])?;
+    let loaded = load(&args.model)?;
+    let inputs = loaded.sources.paths();
+    args.out.refuse_inputs(&inputs)?;
+    let text = match format {
+        Format::Json => pretty(&json(&loaded, &args.model.set)),
+        Format::Table | Format::Csv => report(&loaded.model),
+    };
+    args.out.write(&inputs, &text)
+}
+
+fn coord_kind(k: CoordKind) -> &'static str {
+    match k {
+        CoordKind::Mass => "mass",
+        CoordKind::Node => "node",
+        CoordKind::Input => "input",
+    }
+}
+
+/// A linear form as `{COORD: COEFFICIENT}` (SI units of the coordinates).
+fn form_json(model: &Model, f: &LinearForm) -> serde_json::Value {
+    let map: serde_json::Map<String, serde_json::Value> = f
+        .terms
+        .iter()
+        .map(|&(i, c)| (model.coords[i].name.clone(), c.into()))
+        .collect();
+    serde_json::Value::Object(map)
+}
+
+/// What `check` lists, for tools: every value in SI units.
+fn json(loaded: &Loaded, set: &[String]) -> serde_json::Value {
+    let model = &loaded.model;
+    let coordinates: Vec<serde_json::Value> = model
+        .coords
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            serde_json::json!({
+                "name": c.name,
+                "kind": coord_kind(c.kind),
+                "motion": if c.dim.exps().is_none() { "rotation" } else { "translation" },
+                "free": i < model.n_free,
+            })
+        })
+        .collect();
+    let elements: Vec<serde_json::Value> = model
+        .elements
+        .iter()
+        .map(|e| {
+            serde_json::json!({
+                "name": e.name,
+                "kind": e.kind.keyword(),
+                "coefficient": e.coefficient,
+                "coefficient_unit": Dim::Known(e.coefficient_dim()).to_string(),
+                "loss": e.loss,
+                "d": form_json(model, &e.form),
+            })
+        })
+        .collect();
+    let inputs: Vec<serde_json::Value> = model
+        .inputs
+        .iter()
+        .map(|i| match &i.kind {
+            InputKind::Displacement { coord } => serde_json::json!({
+                "name": i.name,
+                "kind": "displacement",
+                "at": model.coords[*coord].name,
+            }),
+            InputKind::Force { form: f } => serde_json::json!({
+                "name": i.name,
+                "kind": "force",
+                "d": form_json(model, f),
+            }),
+        })
+        .collect();
+    let delayed: Vec<serde_json::Value> = model
+        .delayed
+        .iter()
+        .map(|d| {
+            serde_json::json!({
+                "name": d.name,
+                "follows": model.inputs[d.source].name,
+                "delay_s": d.delay_s,
+            })
+        })
+        .collect();
+    let outputs: Vec<serde_json::Value> = model
+        .outputs
+        .iter()
+        .map(|o| {
+            let (kind, of) = match &o.kind {
+                OutputKind::Displacement(f) => ("displacement", form_json(model, f)),
+                OutputKind::Velocity(f) => ("velocity", form_json(model, f)),
+                OutputKind::Acceleration(f) => ("acceleration", form_json(model, f)),
+                OutputKind::Force { element } => {
+                    ("force", model.elements[*element].name.clone().into())
+                }
+            };
+            let key = if kind == "force" { "element" } else { "d" };
+            let mut v = serde_json::json!({ "name": o.name, "kind": kind });
+            v[key] = of;
+            v
+        })
+        .collect();
+    let value = |p: &qcar::model::ParamValue| {
+        serde_json::json!({
+            "name": p.name,
+            "value": p.value,
+            "unit": p.dim.to_string(),
+        })
+    };
+    let params: Vec<serde_json::Value> = model
+        .params
+        .iter()
+        .map(|p| {
+            let mut v = value(p);
+            v["from"] = match p.source {
+                ValueSource::Default => "default",
+                ValueSource::Case => "case",
+                ValueSource::CommandLine => "set",
+            }
+            .into();
+            v
+        })
+        .collect();
+    let warnings: Vec<serde_json::Value> = model
+        .warnings
+        .iter()
+        .map(|d| {
+            let text = crate::diagnostics::render_all(
+                &loaded.sources,
+                std::slice::from_ref(d),
+                DiagnosticFormat::Short,
+                false,
+            );
+            serde_json::json!({ "message": d.message, "text": text.trim_end() })
+        })
+        .collect();
+    with_header(
+        header(model, set),
+        serde_json::json!({
+            "description": model.description,
+            "n_free": model.n_free,
+            "n_prescribed": model.n_prescribed(),
+            "coordinates": coordinates,
+            "elements": elements,
+            "inputs": inputs,
+            "delayed": delayed,
+            "outputs": outputs,
+            "sweep": crate::emit::sweep_json(&model.sweep),
+            "params": params,
+            "lets": model.lets.iter().map(value).collect::<Vec<_>>(),
+            "cases": model.case_names,
+            "warnings": warnings,
+        }),
+    )
 }
 
 /// The listing `qcar check` prints.
@@ -49,11 +203,7 @@ pub fn report(model: &Model) -> String {
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let kind = match c.kind {
-                CoordKind::Mass => "mass",
-                CoordKind::Node => "node",
-                CoordKind::Input => "input",
-            };
+            let kind = coord_kind(c.kind);
             let motion = if c.dim.exps().is_none() {
                 "rotation"
             } else {

@@ -5,14 +5,16 @@
 //! output both models have, and their ratio: a design with lower |T| in one channel may
 //! still ride worse. A model's param `speed` takes `--speed`, for the |T| comparison too.
 
+use crate::emit::{Format, header, pretty};
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::ride::{RideRow, RoadCase, rows_at};
 use crate::text::{num, table as grid_table};
-use crate::{CompareArgs, Failure, TableFormat};
+use crate::{CompareArgs, Failure};
 use qcar::analysis::{Band, Comparison, RatioPoint, SingularPoint, compare_channels};
 
 pub fn run(args: &CompareArgs) -> Result<(), Failure> {
+    let format = args.out.format("compare", &[Format::Table, Format::Json])?;
     if !(args.factor.is_finite() && args.factor > 1.0) {
         return Err(Failure::Usage(format!(
             "--factor {}: the factor must be a number above 1",
@@ -28,6 +30,9 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
     let pa = open(&args.a, "--set-a", &args.set_a)?;
     let pb = open(&args.b, "--set-b", &args.set_b)?;
     let (la, lb) = (pa.load()?, pb.load()?);
+    let mut inputs = la.sources.paths();
+    inputs.extend(lb.sources.paths());
+    args.out.refuse_inputs(&inputs)?;
     let ride = ride_case(args)?;
     // At `--speed`, a model's param `speed` takes it (for |T| too).
     let at = |p: &Project, m: &qcar::model::Model| match &ride {
@@ -51,15 +56,28 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         }
         None => None,
     };
-    let text = match args.format {
-        TableFormat::Json => {
-            let mut doc = json(&name_a, &name_b, &channel, &result);
+    let text = match format {
+        Format::Json => {
+            // Each model with its own case and overrides (`--set` and its `--set-a/-b`).
+            let side = |m: &qcar::model::Model, label: &str, own: &[String]| {
+                let mut set = args.set.clone();
+                set.extend(own.iter().cloned());
+                let mut h = header(m, &set);
+                h.insert("label".into(), label.into());
+                serde_json::Value::Object(h)
+            };
+            let mut doc = json(
+                side(ma, &name_a, &args.set_a),
+                side(mb, &name_b, &args.set_b),
+                &channel,
+                &result,
+            );
             if let Some(r) = &ride {
                 doc["ride"] = ride_json(r);
             }
-            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+            pretty(&doc)
         }
-        TableFormat::Table => {
+        Format::Table | Format::Csv => {
             let mut out = table(&name_a, &name_b, &channel, &sweep.to_string(), &result);
             if let Some(r) = &ride {
                 out.push_str(&ride_table(r));
@@ -67,7 +85,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::console::out(&text)
+    args.out.write(&inputs, &text)
 }
 
 /// `--road`, `--speed` and the rest, or `None` without `--road`.
@@ -273,7 +291,12 @@ fn singular_json(points: &[SingularPoint]) -> serde_json::Value {
         .collect()
 }
 
-fn json(a: &str, b: &str, channel: &str, c: &Comparison) -> serde_json::Value {
+fn json(
+    a: serde_json::Value,
+    b: serde_json::Value,
+    channel: &str,
+    c: &Comparison,
+) -> serde_json::Value {
     serde_json::json!({
         "a": a,
         "b": b,

@@ -2,9 +2,10 @@
 //! dominant mass) and JSON for other tools (rad/s for `re`, `im`; Hz where the key says so).
 
 use crate::diagnostics::print_diagnostics;
+use crate::emit::{Format, header, pretty, with_header};
 use crate::load::{Loaded, load};
 use crate::text::{num, table};
-use crate::{DiagnosticFormat, EigenArgs, Failure, TableFormat, ZerosArgs};
+use crate::{DiagnosticFormat, EigenArgs, Failure, ZerosArgs};
 use qcar::analysis::{self, Mode, Pole, Zero, ZeroReport};
 use qcar::model::Model;
 use qcar::syntax::{Diagnostic, name_list};
@@ -62,24 +63,84 @@ fn warn(notes: &[String]) {
 }
 
 pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
+    let format = args.out.format("poles", FORMS)?;
     if let Some(k) = args.lowest {
-        return crate::lowest::run_poles(args, k);
+        return crate::lowest::run_poles(args, format, k);
     }
     let loaded = load(&args.model)?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
     let model = &loaded.model;
     let report = analysis::pole_report(model)
         .map_err(|e| eigen_failure(&loaded, args.model.diagnostic_format, e))?;
     warn(&report.notes);
     let poles = report.poles;
-    match args.format {
-        TableFormat::Json => crate::console::out(&pretty(&poles_json(&poles)))?,
-        TableFormat::Table => crate::console::out(&poles_table(model, &poles)?)?,
+    let text = match format {
+        Format::Json => pretty(&with_header(
+            header(model, &args.model.set),
+            poles_json(&poles),
+        )),
+        Format::Csv => poles_csv(&poles),
+        Format::Table => poles_table(model, &poles)?,
+    };
+    args.out.write(&loaded.sources.paths(), &text)
+}
+
+/// The forms of `poles`, `zeros` and `modes`.
+pub const FORMS: &[Format] = &[Format::Table, Format::Csv, Format::Json];
+
+/// One row a pole: `re_rad_s,im_rad_s,natural_frequency_hz,damped_frequency_hz,damping_ratio`.
+pub fn poles_csv(poles: &[Pole]) -> String {
+    let mut out =
+        String::from("re_rad_s,im_rad_s,natural_frequency_hz,damped_frequency_hz,damping_ratio\n");
+    for p in poles {
+        out.push_str(&format!(
+            "{:e},{:e},{:e},{:e},{:e}\n",
+            p.lambda.re,
+            p.lambda.im,
+            p.natural_frequency_hz(),
+            p.damped_frequency_hz(),
+            p.damping_ratio()
+        ));
     }
-    Ok(())
+    out
+}
+
+/// One row a zero: `output,input,re_rad_s,im_rad_s,frequency_hz`.
+fn zeros_csv(output: &str, input: &str, zeros: &[Zero]) -> String {
+    let mut out = String::from("output,input,re_rad_s,im_rad_s,frequency_hz\n");
+    for z in zeros {
+        out.push_str(&format!(
+            "{output},{input},{:e},{:e},{:e}\n",
+            z.s.re,
+            z.s.im,
+            z.frequency_hz()
+        ));
+    }
+    out
+}
+
+/// One row a mode: `frequency_hz,modal_mass` and one `shape_COORD` column a coordinate.
+pub fn modes_csv(model: &Model, modes: &[Mode]) -> String {
+    let mut out = String::from("frequency_hz,modal_mass");
+    let n = modes.first().map_or(0, |m| m.shape.len());
+    for c in model.coords.iter().take(n) {
+        out.push_str(&format!(",shape_{}", c.name));
+    }
+    out.push('\n');
+    for m in modes {
+        out.push_str(&format!("{:e},{:e}", m.frequency_hz, m.modal_mass));
+        for v in &m.shape {
+            out.push_str(&format!(",{v:e}"));
+        }
+        out.push('\n');
+    }
+    out
 }
 
 pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
+    let format = args.out.format("zeros", FORMS)?;
     let loaded = load(&args.model)?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
     let model = &loaded.model;
     let (o, i) =
         analysis::channel(model, &args.output, args.input.as_deref()).map_err(numerical)?;
@@ -91,9 +152,12 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
         Err(e) => return Err(eigen_failure(&loaded, args.model.diagnostic_format, e)),
     };
     let zeros = &report.zeros;
-    match args.format {
-        TableFormat::Json => {
-            let mut doc = zeros_json(output, input, zeros);
+    let text = match format {
+        Format::Json => {
+            let mut doc = with_header(
+                header(model, &args.model.set),
+                zeros_json(output, input, zeros),
+            );
             doc["identically_zero"] = identically_zero.into();
             let pair = |n: &analysis::NearPair| {
                 serde_json::json!({
@@ -104,17 +168,19 @@ pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
             };
             doc["cancelled"] = report.cancelled.iter().map(pair).collect::<Vec<_>>().into();
             doc["near_pole"] = report.near_pole.iter().map(pair).collect::<Vec<_>>().into();
-            crate::console::out(&pretty(&doc))
+            pretty(&doc)
         }
-        TableFormat::Table if identically_zero => crate::console::out(&format!(
+        Format::Csv => zeros_csv(output, input, zeros),
+        Format::Table if identically_zero => format!(
             "{output} does not respond to {input}: the transfer function is identically zero\n"
-        )),
-        TableFormat::Table => crate::console::out(&format!(
+        ),
+        Format::Table => format!(
             "zeros of {output} / {input}\n{}{}",
             zeros_table(zeros),
             zero_notes(&report, "  ")
-        )),
-    }
+        ),
+    };
+    args.out.write(&loaded.sources.paths(), &text)
 }
 
 /// Lines on the cancelled and nearly cancelled pole-zero pairs of a channel.
@@ -152,22 +218,24 @@ pub fn zero_notes(report: &ZeroReport, indent: &str) -> String {
 }
 
 pub fn run_modes(args: &EigenArgs) -> Result<(), Failure> {
+    let format = args.out.format("modes", FORMS)?;
     if let Some(k) = args.lowest {
-        return crate::lowest::run_modes(args, k);
+        return crate::lowest::run_modes(args, format, k);
     }
     let loaded = load(&args.model)?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
     let model = &loaded.model;
     let modes = analysis::modes(model)
         .map_err(|e| eigen_failure(&loaded, args.model.diagnostic_format, e))?;
-    match args.format {
-        TableFormat::Json => crate::console::out(&pretty(&modes_json(model, &modes)))?,
-        TableFormat::Table => crate::console::out(&modes_table(model, &modes))?,
-    }
-    Ok(())
-}
-
-fn pretty(v: &serde_json::Value) -> String {
-    serde_json::to_string_pretty(v).expect("JSON values serialise") + "\n"
+    let text = match format {
+        Format::Json => pretty(&with_header(
+            header(model, &args.model.set),
+            modes_json(model, &modes),
+        )),
+        Format::Csv => modes_csv(model, &modes),
+        Format::Table => modes_table(model, &modes),
+    };
+    args.out.write(&loaded.sources.paths(), &text)
 }
 
 pub fn poles_json(poles: &[Pole]) -> serde_json::Value {

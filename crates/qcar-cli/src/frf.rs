@@ -1,8 +1,9 @@
 //! `qcar frf`: the frequency sweep as a table, CSV or JSON.
 
+use crate::emit::Format;
 use crate::load::load;
 use crate::text::num;
-use crate::{ChannelArgs, Failure, FrfArgs, FrfFormat, SweepArgs};
+use crate::{ChannelArgs, Failure, FrfArgs, SweepArgs};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use qcar::SweepOptions;
 use qcar::analysis::FrequencyResponse;
@@ -12,6 +13,9 @@ use rayon::prelude::*;
 use std::io::{IsTerminal, Write};
 
 pub fn run(args: &FrfArgs) -> Result<(), Failure> {
+    let format = args
+        .out
+        .format("frf", &[Format::Table, Format::Csv, Format::Json])?;
     let loaded = load(&args.model)?;
     let model = &loaded.model;
     let sweep = sweep_from_args(model, &args.sweep)?;
@@ -44,18 +48,19 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
     // Streamed: the text of a long sweep is many times the size of its numbers, and is
     // written as it is formatted, never held whole (`frf --points 1e7` in JSON needed
     // 4.5 GB as one string).
-    if let Some(path) = &args.output_file {
-        crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
-    }
-    let fill = |w: &mut dyn Write| match args.format {
-        FrfFormat::Json => json_to(w, model, &frf, &selected, shard_json.as_ref()),
-        FrfFormat::Csv => csv_to(w, model, &frf, &selected, ','),
-        FrfFormat::Table => table_to(w, model, &frf, &selected),
+    let fill = |w: &mut dyn Write| match format {
+        Format::Json => json_to(
+            w,
+            model,
+            &args.model.set,
+            &frf,
+            &selected,
+            shard_json.as_ref(),
+        ),
+        Format::Csv => csv_to(w, model, &frf, &selected, ','),
+        Format::Table => table_to(w, model, &frf, &selected),
     };
-    match &args.output_file {
-        Some(path) => crate::output::write_stream(path, fill),
-        None => crate::console::out_stream(fill),
-    }
+    args.out.write_stream(&loaded.sources.paths(), fill)
 }
 
 /// Sweeps of at least this many coordinate-frequency points (about a second) show a
@@ -253,6 +258,7 @@ pub fn pick_channel(model: &Model, args: &ChannelArgs) -> Result<(usize, usize),
 fn json_to(
     w: &mut dyn Write,
     model: &Model,
+    set: &[String],
     frf: &FrequencyResponse,
     selected: &[usize],
     shard: Option<&serde_json::Value>,
@@ -284,6 +290,11 @@ fn json_to(
         Some(case) => string(w, case)?,
         None => w.write_all(b"null")?,
     }
+    w.write_all(b",\n  \"set\": ")?;
+    // Nested one level down, as `to_string_pretty` (and so `qcar merge`) writes it.
+    let text =
+        serde_json::to_string_pretty(&crate::emit::set_json(set)).map_err(std::io::Error::other)?;
+    w.write_all(text.replace('\n', "\n  ").as_bytes())?;
     if let Some(shard) = shard {
         // Which block of the grid this is, for `qcar merge`: a small object, written as
         // `to_string_pretty` nests it one level down.

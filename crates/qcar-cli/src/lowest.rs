@@ -2,10 +2,11 @@
 //! `analyze` shows above the dense limit: the sparse shift-invert solvers of
 //! `qcar::analysis::lowest_poles` / `lowest_modes`, on any model size.
 
-use crate::eigen::{modes_json, modes_table, numerical, poles_json};
+use crate::eigen::{modes_csv, modes_json, modes_table, numerical, poles_csv, poles_json};
+use crate::emit::{Format, header, pretty, with_header};
 use crate::load::load;
 use crate::text::{num, table};
-use crate::{EigenArgs, Failure, TableFormat};
+use crate::{EigenArgs, Failure};
 use qcar::analysis::{self, LowestPoles, Mode};
 use qcar::model::Model;
 use std::f64::consts::TAU;
@@ -14,10 +15,6 @@ use std::f64::consts::TAU;
 const POLES_METHOD: &str = "shift-invert Krylov-Schur (Arnoldi) on a sparse LU of Z(sigma)";
 const MODES_METHOD: &str =
     "shift-invert Krylov-Schur (Lanczos) on a sparse Cholesky of K - sigma M";
-
-fn pretty(v: &serde_json::Value) -> String {
-    serde_json::to_string_pretty(v).expect("JSON values serialise") + "\n"
-}
 
 fn check_count(k: usize) -> Result<(), Failure> {
     if k == 0 {
@@ -28,44 +25,50 @@ fn check_count(k: usize) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn run_poles(args: &EigenArgs, k: usize) -> Result<(), Failure> {
+pub fn run_poles(args: &EigenArgs, format: Format, k: usize) -> Result<(), Failure> {
     check_count(k)?;
     let loaded = load(&args.model)?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
     let model = &loaded.model;
     let found = analysis::lowest_poles(model, k).map_err(numerical)?;
-    match args.format {
-        TableFormat::Json => {
-            let mut doc = poles_json(&found.poles);
+    let text = match format {
+        Format::Json => {
+            let mut doc = with_header(header(model, &args.model.set), poles_json(&found.poles));
             doc["lowest"] = k.into();
             doc["method"] = POLES_METHOD.into();
-            crate::console::out(&pretty(&doc))
+            pretty(&doc)
         }
-        TableFormat::Table => crate::console::out(&format!(
+        Format::Csv => poles_csv(&found.poles),
+        Format::Table => format!(
             "the {} poles of smallest |s| (one of each pair, Im >= 0), by {POLES_METHOD}\n{}",
             found.poles.len(),
             poles_table(model, &found)
-        )),
-    }
+        ),
+    };
+    args.out.write(&loaded.sources.paths(), &text)
 }
 
-pub fn run_modes(args: &EigenArgs, k: usize) -> Result<(), Failure> {
+pub fn run_modes(args: &EigenArgs, format: Format, k: usize) -> Result<(), Failure> {
     check_count(k)?;
     let loaded = load(&args.model)?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
     let model = &loaded.model;
     let modes = analysis::lowest_modes(model, k).map_err(numerical)?;
-    match args.format {
-        TableFormat::Json => {
-            let mut doc = modes_json(model, &modes);
+    let text = match format {
+        Format::Json => {
+            let mut doc = with_header(header(model, &args.model.set), modes_json(model, &modes));
             doc["lowest"] = k.into();
             doc["method"] = MODES_METHOD.into();
-            crate::console::out(&pretty(&doc))
+            pretty(&doc)
         }
-        TableFormat::Table => crate::console::out(&format!(
+        Format::Csv => modes_csv(model, &modes),
+        Format::Table => format!(
             "the {} lowest undamped modes, by {MODES_METHOD}\n{}",
             modes.len(),
             modes_table(model, &modes)
-        )),
-    }
+        ),
+    };
+    args.out.write(&loaded.sources.paths(), &text)
 }
 
 /// As `eigen::poles_table`, with the shapes the sparse solver returned.
@@ -102,6 +105,7 @@ fn poles_table(model: &Model, found: &LowestPoles) -> String {
 pub fn analyze_sections(
     model: &Model,
     out: &mut String,
+    modes_doc: &mut serde_json::Value,
 ) -> Result<Vec<analysis::Pole>, analysis::EigenError> {
     let k = analysis::ANALYZE_LOWEST;
     let note = format!(
@@ -120,8 +124,14 @@ pub fn analyze_sections(
     out.push_str(&note);
     let modes: Result<Vec<Mode>, _> = analysis::lowest_modes(model, k);
     match modes {
-        Ok(modes) => out.push_str(&modes_table(model, &modes)),
-        Err(e) => out.push_str(&format!("  not computed: {e}\n")),
+        Ok(modes) => {
+            out.push_str(&modes_table(model, &modes));
+            *modes_doc = modes_json(model, &modes)["modes"].take();
+        }
+        Err(e) => {
+            out.push_str(&format!("  not computed: {e}\n"));
+            *modes_doc = serde_json::json!({ "error": e.to_string() });
+        }
     }
     poles.map(|found| found.poles)
 }

@@ -12,6 +12,7 @@ mod compare;
 mod console;
 mod diagnostics;
 mod eigen;
+mod emit;
 mod frf;
 mod load;
 mod lowest;
@@ -23,6 +24,7 @@ mod plot;
 mod quantity;
 mod ride;
 mod shard;
+mod snapshot;
 mod study;
 mod text;
 mod tune;
@@ -52,7 +54,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Parse and compile a model; list its coordinates, elements, inputs, outputs and warnings.
-    Check(ModelArgs),
+    Check(CheckArgs),
     /// Write the assembled M, C, K and the input columns (JSON, or Matrix Market files).
     Matrices(MatricesArgs),
     /// Frequency response of the model's outputs to its inputs.
@@ -80,6 +82,47 @@ enum Command {
     Ride(RideArgs),
     /// Join the outputs of `frf --shard` or `sweep --shard` (CSV or JSON) into one, in order.
     Merge(MergeArgs),
+    /// Snapshot tests of your models: write (`--update`) or check their poles, zeros,
+    /// modes, peaks and notches against a JSON per model, at a relative tolerance.
+    Snapshot(SnapshotArgs),
+    /// Print a shell completion script: `qcar completions bash > ~/.local/share/bash-completion/completions/qcar`.
+    Completions(CompletionsArgs),
+    /// Print the man page (roff), or write one page per command into --dir.
+    Man(ManArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct SnapshotArgs {
+    /// The models, FILE or FILE@CASE (one snapshot file each).
+    #[arg(value_name = "MODEL[@CASE]", required = true)]
+    pub models: Vec<String>,
+    /// The folder of the snapshot files (DIR/FILE.json, DIR/FILE@CASE.json).
+    #[arg(long, value_name = "DIR")]
+    pub dir: PathBuf,
+    /// Write the snapshots from the current results instead of checking them.
+    #[arg(long)]
+    pub update: bool,
+    /// Relative tolerance of the check: |a - b| <= rtol * max(|a|, |b|).
+    #[arg(long, value_name = "R", default_value_t = 1e-9)]
+    pub rtol: f64,
+    /// Override a param in every model: NAME=EXPR (repeatable).
+    #[arg(long = "set", value_name = "NAME=EXPR")]
+    pub set: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}
+
+#[derive(Args, Debug)]
+pub struct ManArgs {
+    /// Write qcar.1 and one qcar-COMMAND.1 per command into this folder instead of
+    /// printing qcar.1.
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -109,11 +152,8 @@ pub struct RideArgs {
     /// Only this output (repeatable; names a channel of the model); default all.
     #[arg(long)]
     pub output: Vec<String>,
-    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
-    pub format: FrfFormat,
-    /// Write to this file instead of stdout.
-    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
-    pub output_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
 }
 
 /// The frequency grid, overriding the model's `sweep`.
@@ -148,9 +188,19 @@ pub struct ChannelArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
+}
+
+#[derive(Args, Debug)]
 pub struct AnalyzeArgs {
     #[command(flatten)]
     pub model: ModelArgs,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
     /// Also draw the responses to this file (.svg or .png).
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
@@ -168,8 +218,8 @@ pub struct PeaksArgs {
     pub input: Option<String>,
     #[command(flatten)]
     pub sweep: SweepArgs,
-    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
-    pub format: TableFormat,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
 }
 
 #[derive(Args, Debug)]
@@ -218,8 +268,8 @@ pub struct CompareArgs {
     /// Weight an acceleration output by ISO 2631-1: OUTPUT=wk|wd|none (repeatable).
     #[arg(long, value_name = "OUTPUT=W")]
     pub weight: Vec<String>,
-    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
-    pub format: TableFormat,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
     pub diagnostic_format: DiagnosticFormat,
 }
@@ -253,8 +303,8 @@ pub struct TuneArgs {
     /// The grid for the peaks before and after.
     #[command(flatten)]
     pub sweep: SweepArgs,
-    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
-    pub format: TableFormat,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
 }
 
 #[derive(Args, Debug)]
@@ -283,9 +333,6 @@ pub struct StudyArgs {
     /// CSV: leave out the header line (to append shards).
     #[arg(long)]
     pub no_header: bool,
-    /// Write to this file instead of stdout (atomically: a shard's file is whole or absent).
-    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
-    pub output_file: Option<PathBuf>,
     /// The output (default: the model's only output). `--metric ride` takes several
     /// (repeatable; default all outputs); the other metrics take one.
     #[arg(long)]
@@ -313,8 +360,8 @@ pub struct StudyArgs {
     pub weight: Vec<String>,
     #[command(flatten)]
     pub sweep: SweepArgs,
-    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
-    pub format: FrfFormat,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -416,8 +463,8 @@ pub enum Scale {
 pub struct EigenArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
-    pub format: TableFormat,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
     /// Only the K of smallest |s| (poles) or lowest frequency (modes), by a sparse
     /// shift-invert Krylov method: any model size.
     #[arg(long, value_name = "K")]
@@ -434,14 +481,8 @@ pub struct ZerosArgs {
     /// The input of the channel (default: the model's only input).
     #[arg(long)]
     pub input: Option<String>,
-    #[arg(long, value_enum, default_value_t = TableFormat::Table)]
-    pub format: TableFormat,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TableFormat {
-    Table,
-    Json,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -504,11 +545,8 @@ pub struct FrfArgs {
     /// Kubernetes indexed Job (JOB_COMPLETION_INDEX). `qcar merge` joins the shards.
     #[arg(long, value_name = "K/N|auto")]
     pub shard: Option<String>,
-    #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
-    pub format: FrfFormat,
-    /// Write to this file instead of stdout.
-    #[arg(short = 'o', long = "output-file", value_name = "FILE")]
-    pub output_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: emit::OutArgs,
 }
 
 #[derive(Args, Debug)]
@@ -520,13 +558,6 @@ pub struct MergeArgs {
     /// Write to this file instead of stdout.
     #[arg(short = 'o', long = "output-file", value_name = "FILE")]
     pub output_file: Option<PathBuf>,
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FrfFormat {
-    Table,
-    Csv,
-    Json,
 }
 
 /// A level in dB: `7`, `7dB`, `-3.5 dB`.
@@ -610,6 +641,9 @@ fn main() -> ExitCode {
         Command::Poles(args) => eigen::run_poles(args),
         Command::Zeros(args) => eigen::run_zeros(args),
         Command::Modes(args) => eigen::run_modes(args),
+        Command::Snapshot(args) => snapshot::run(args),
+        Command::Completions(args) => completions(args),
+        Command::Man(args) => man(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -623,6 +657,47 @@ fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// `qcar completions SHELL`: the script clap_complete generates from the command tree.
+fn completions(args: &CompletionsArgs) -> Result<(), Failure> {
+    use clap::CommandFactory;
+    let mut cmd = Cli::command();
+    let mut bytes = Vec::new();
+    clap_complete::generate(args.shell, &mut cmd, "qcar", &mut bytes);
+    console::out(&String::from_utf8_lossy(&bytes))
+}
+
+/// `qcar man`: qcar.1 on stdout, or every page into `--dir` (atomically, as a set).
+fn man(args: &ManArgs) -> Result<(), Failure> {
+    use clap::CommandFactory;
+    let cmd = Cli::command();
+    let render = |c: clap::Command| -> Vec<u8> {
+        let mut bytes = Vec::new();
+        clap_mangen::Man::new(c)
+            .render(&mut bytes)
+            .expect("rendering into memory");
+        bytes
+    };
+    let Some(dir) = &args.dir else {
+        return console::out(&String::from_utf8_lossy(&render(cmd)));
+    };
+    let mut pages = vec![(dir.join("qcar.1"), render(cmd.clone()))];
+    for sub in cmd.get_subcommands() {
+        let name = format!("qcar-{}", sub.get_name());
+        let page = sub.clone().name(name.clone()).bin_name(name.clone());
+        pages.push((dir.join(format!("{name}.1")), render(page)));
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::Usage(format!("cannot create {}: {e}", dir.display())))?;
+    let files: Vec<(PathBuf, &[u8])> = pages.iter().map(|(p, b)| (p.clone(), &b[..])).collect();
+    output::write_set(&files)?;
+    console::err(&format!(
+        "wrote {} pages into {}\n",
+        pages.len(),
+        dir.display()
+    ));
+    Ok(())
 }
 
 /// Prints clap's help, version or usage error (coloured only on a terminal, without

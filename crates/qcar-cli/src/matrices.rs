@@ -22,8 +22,9 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                     model.n_coords()
                 )));
             }
-            let text =
-                serde_json::to_string_pretty(&json(model)).expect("JSON values serialise") + "\n";
+            let doc =
+                crate::emit::with_header(crate::emit::header(model, &args.model.set), json(model));
+            let text = crate::emit::pretty(&doc);
             match &args.output_file {
                 Some(path) => {
                     let inputs = loaded.sources.paths();

@@ -1,16 +1,21 @@
 //! `qcar peaks`: the resonance peaks and antiresonance notches of each response, found on
 //! the sweep and refined by Brent's minimiser on the exact response.
 
+use crate::emit::Format;
 use crate::frf::{check_outputs, sweep_from_args};
 use crate::load::load;
 use crate::text::{num, table};
-use crate::{Failure, PeaksArgs, TableFormat};
+use crate::{Failure, PeaksArgs};
 use qcar::analysis::{Extremum, ExtremumKind, channel_extrema};
 use qcar::model::Model;
 use qcar::syntax::name_list;
 
 pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
+    let format = args
+        .out
+        .format("peaks", &[Format::Table, Format::Csv, Format::Json])?;
     let loaded = load(&args.model)?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
     let model = &loaded.model;
     let sweep = sweep_from_args(model, &args.sweep)?;
     check_outputs(model, &args.output)?;
@@ -38,9 +43,10 @@ pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
             responses.push((output.name.as_str(), input.name.as_str(), extrema));
         }
     }
-    let text = match args.format {
-        TableFormat::Json => json(model, &responses),
-        TableFormat::Table => {
+    let text = match format {
+        Format::Json => json(model, &args.model.set, &responses),
+        Format::Csv => csv(&responses),
+        Format::Table => {
             let mut out = format!("{} on {}\n", label(model), sweep);
             for (output, input, extrema) in &responses {
                 out.push_str(&format!("\n{output} / {input}\n"));
@@ -49,7 +55,28 @@ pub fn run(args: &PeaksArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::console::out(&text)
+    args.out.write(&loaded.sources.paths(), &text)
+}
+
+/// One row an extremum: `output,input,kind,frequency_hz,magnitude,db,singular`.
+fn csv(responses: &[(&str, &str, Vec<Extremum>)]) -> String {
+    let mut out = String::from("output,input,kind,frequency_hz,magnitude,db,singular\n");
+    for (output, input, extrema) in responses {
+        for e in extrema {
+            let kind = match e.kind {
+                ExtremumKind::Peak => "peak",
+                ExtremumKind::Notch => "notch",
+            };
+            out.push_str(&format!(
+                "{output},{input},{kind},{:e},{:e},{:e},{}\n",
+                e.frequency_hz,
+                e.magnitude,
+                e.db(),
+                e.singular
+            ));
+        }
+    }
+    out
 }
 
 fn label(model: &Model) -> String {
@@ -75,7 +102,7 @@ pub fn extrema_json(extrema: &[Extremum], kind: ExtremumKind) -> serde_json::Val
         .collect()
 }
 
-fn json(model: &Model, responses: &[(&str, &str, Vec<Extremum>)]) -> String {
+fn json(model: &Model, set: &[String], responses: &[(&str, &str, Vec<Extremum>)]) -> String {
     let list: Vec<serde_json::Value> = responses
         .iter()
         .map(|(output, input, extrema)| {
@@ -87,7 +114,7 @@ fn json(model: &Model, responses: &[(&str, &str, Vec<Extremum>)]) -> String {
             })
         })
         .collect();
-    let mut doc = serde_json::json!({ "model": model.name, "case": model.case });
+    let mut doc = serde_json::Value::Object(crate::emit::header(model, set));
     // One response: its lists at the top level too.
     if let [only] = list.as_slice() {
         doc["output"] = only["output"].clone();

@@ -4,10 +4,11 @@
 //! A model's param `speed`, when it has one, takes each value of `--speed` (a wheelbase
 //! delay `(a + b) / speed` follows the speed that way).
 
+use crate::emit::Format;
 use crate::load::{Project, Setting};
 use crate::quantity;
 use crate::text::{num, table};
-use crate::{Failure, FrfFormat, RideArgs};
+use crate::{Failure, RideArgs};
 use qcar::analysis::iso2631::{Weighting, comfort_reaction};
 use qcar::analysis::ride::{RideRequest, Road, ride_rms};
 use qcar::model::units::{Dim, Exps};
@@ -305,6 +306,9 @@ pub fn rows_at(
 }
 
 pub fn run(args: &RideArgs) -> Result<(), Failure> {
+    let format = args
+        .out
+        .format("ride", &[Format::Table, Format::Csv, Format::Json])?;
     let project = Project::from_args(&args.model)?;
     let loaded = project.load()?;
     let model = &loaded.model;
@@ -338,19 +342,12 @@ pub fn run(args: &RideArgs) -> Result<(), Failure> {
         blocks.push((*v, shown.clone(), rows));
     }
     let label = project.label(model);
-    let text = match args.format {
-        FrfFormat::Json => json(model, &case, &blocks),
-        FrfFormat::Csv => csv(&blocks),
-        FrfFormat::Table => human(&label, model, &case, &blocks),
+    let text = match format {
+        Format::Json => json(model, &args.model.set, &case, &blocks),
+        Format::Csv => csv(&blocks),
+        Format::Table => human(&label, model, &case, &blocks),
     };
-    match &args.output_file {
-        Some(path) => {
-            crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
-            crate::output::write(path, text.as_bytes())?
-        }
-        None => crate::console::out(&text)?,
-    }
-    Ok(())
+    args.out.write(&loaded.sources.paths(), &text)
 }
 
 type Block = (f64, String, Vec<RideRow>);
@@ -447,7 +444,7 @@ fn csv(blocks: &[Block]) -> String {
     out
 }
 
-fn json(model: &Model, case: &RoadCase, blocks: &[Block]) -> String {
+fn json(model: &Model, set: &[String], case: &RoadCase, blocks: &[Block]) -> String {
     let band = case.band(model);
     let road = serde_json::json!({
         "class": case.road.class.map(|c| c.to_string()),
@@ -473,6 +470,7 @@ fn json(model: &Model, case: &RoadCase, blocks: &[Block]) -> String {
             serde_json::json!({
                 "model": model.name,
                 "case": model.case,
+                "set": crate::emit::set_json(set),
                 "road": road,
                 "speed_m_s": v,
                 "band_hz": [band.0, if band.1.is_finite() { serde_json::json!(band.1) } else { serde_json::json!("inf") }],

@@ -9,12 +9,13 @@
 //! model's param `speed` takes `--speed`, for every metric; a study of the param `speed`
 //! itself drives the road at each value.
 
+use crate::emit::Format;
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::quantity;
 use crate::ride::{RideRow, RoadCase, output_unit, rows_at};
 use crate::text::{num, quantity as with_unit, table};
-use crate::{ChannelArgs, Failure, FrfFormat, Metric, StudyArgs};
+use crate::{ChannelArgs, Failure, Metric, StudyArgs};
 use qcar::analysis::{
     ChannelResponse, ChannelRoots, EigenError, EigenSystem, Extremum, ExtremumKind, SEED_LIMIT,
     extrema_with_roots, oscillatory_hz, poles, zeros,
@@ -153,11 +154,13 @@ impl RideStudy {
 }
 
 pub fn run(args: &StudyArgs) -> Result<(), Failure> {
+    let format = args
+        .out
+        .format("sweep", &[Format::Table, Format::Csv, Format::Json])?;
     let project = Project::from_args(&args.model)?;
     let loaded = project.load()?;
-    if let Some(path) = &args.output_file {
-        crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
-    }
+    let inputs = loaded.sources.paths();
+    args.out.refuse_inputs(&inputs)?;
     let base = loaded.model;
     let study = parse_values(&args.param)?;
     let name = study.name.clone();
@@ -292,10 +295,10 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
         bar.finish_and_clear();
     }
 
-    let text = match args.format {
-        FrfFormat::Json => json(
+    let text = match format {
+        Format::Json => json(
             &name,
-            &project.label(&base),
+            crate::emit::header(&base, &args.model.set),
             all,
             &rows,
             &wants,
@@ -311,8 +314,8 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
                 s.json(all, job)
             }),
         ),
-        FrfFormat::Csv => csv(&rows, &wants, ride.as_ref(), !args.no_header),
-        FrfFormat::Table => {
+        Format::Csv => csv(&rows, &wants, ride.as_ref(), !args.no_header),
+        Format::Table => {
             let mut out = match channel {
                 Some((o, i)) => format!(
                     "{}: {} / {}, {name} over {} values",
@@ -354,10 +357,7 @@ pub fn run(args: &StudyArgs) -> Result<(), Failure> {
             out
         }
     };
-    match &args.output_file {
-        Some(path) => crate::output::write(path, text.as_bytes()),
-        None => crate::console::out(&text),
-    }
+    args.out.write(&inputs, &text)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -640,7 +640,7 @@ fn list_json(list: &[Extremum]) -> serde_json::Value {
 
 fn json(
     name: &str,
-    model: &str,
+    header: serde_json::Map<String, serde_json::Value>,
     total: usize,
     rows: &[Row],
     wants: &impl Fn(Metric) -> bool,
@@ -697,11 +697,13 @@ fn json(
             v
         })
         .collect();
-    let mut doc = serde_json::json!({
-        "param": name,
-        "model": model,
-        "values": total,
-    });
+    let mut doc = crate::emit::with_header(
+        header,
+        serde_json::json!({
+            "param": name,
+            "values": total,
+        }),
+    );
     // A shard says which block of the values it holds, for `qcar merge`.
     if let Some(shard) = shard {
         doc["shard"] = shard;

@@ -1,13 +1,14 @@
 //! `qcar tune`: the value of one param that puts a zero of a channel (or a pole of the
 //! model) at a target frequency, with the channel's peaks before and after.
 
+use crate::emit::{Format, header, pretty, with_header};
 use crate::frf::{pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::peaks::{extrema_json, extrema_table};
 use crate::quantity::{self, SiRange};
 use crate::study::band_max;
 use crate::text::{num, quantity as with_unit};
-use crate::{Failure, TableFormat, TuneArgs};
+use crate::{Failure, TuneArgs};
 use qcar::analysis::{
     ChannelResponse, Extremum, ExtremumKind, TuneError, TuneTarget, channel_extrema, tune,
     tune_measure,
@@ -16,11 +17,14 @@ use qcar::model::units::Dim;
 use qcar::syntax::{name_list, suggest};
 
 pub fn run(args: &TuneArgs) -> Result<(), Failure> {
+    args.out.format("tune", FORMS)?;
     let project = Project::from_args(&args.model)?;
-    let base = project.load()?.model;
+    let loaded = project.load()?;
+    args.out.refuse_inputs(&loaded.sources.paths())?;
+    let base = loaded.model;
     let (o, i) = pick_channel(&base, &args.channel)?;
     let (target_hz, target, noun) = match (args.zero_at, args.pole_at) {
-        (None, None) => return run_peak(args, &project, &base, o, i),
+        (None, None) => return run_peak(args, &project, &base, o, i, &loaded.sources.paths()),
         (Some(f), _) => (
             f,
             TuneTarget::Zero {
@@ -50,21 +54,24 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
     };
     let (before_x, after_x) = (extrema(&base)?, extrema(&after)?);
     let channel = format!("{} / {}", base.outputs[o].name, base.inputs[i].name);
-    let text = match args.format {
-        TableFormat::Json => {
-            let mut doc = serde_json::json!({
-                "param": name,
-                "value": tuned.value,
-                "start": start,
-            });
+    let text = match args.out.format("tune", FORMS)? {
+        Format::Json => {
+            let mut doc = with_header(
+                header(&base, &args.model.set),
+                serde_json::json!({
+                    "param": name,
+                    "value": tuned.value,
+                    "start": start,
+                }),
+            );
             doc[format!("{noun}_hz")] = tuned.achieved_hz.into();
             doc["target_hz"] = target_hz.into();
             doc["channel"] = channel.into();
             doc["evaluations"] = tuned.evaluations.into();
             before_after_json(&mut doc, &before_x, &after_x);
-            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+            pretty(&doc)
         }
-        TableFormat::Table => {
+        Format::Table | Format::Csv => {
             let what = match target {
                 TuneTarget::Zero { .. } => format!("a zero of {channel}"),
                 TuneTarget::Pole => "a pole".to_string(),
@@ -103,7 +110,7 @@ pub fn run(args: &TuneArgs) -> Result<(), Failure> {
             out
         }
     };
-    crate::console::out(&text)
+    args.out.write(&loaded.sources.paths(), &text)
 }
 
 /// `--peak-at DB`: the value that makes the largest |T| in the band equal the level.
@@ -113,6 +120,7 @@ fn run_peak(
     base: &qcar::Model,
     o: usize,
     i: usize,
+    inputs: &[std::path::PathBuf],
 ) -> Result<(), Failure> {
     let target_db = args.peak_at.expect("clap requires one target");
     let name = args.param.as_str();
@@ -171,23 +179,26 @@ fn run_peak(
     let (after_x, top) = peak(&after).map_err(Failure::Numerical)?;
     let top = top.expect("the measure was finite");
     let channel = format!("{} / {}", base.outputs[o].name, base.inputs[i].name);
-    let text = match args.format {
-        TableFormat::Json => {
-            let mut doc = serde_json::json!({
-                "param": name,
-                "value": value,
-                "start": start,
-                "peak_db": achieved_db,
-                "target_db": target_db,
-                "peak_hz": top.frequency_hz,
-                "band_hz": [band.0, band.1],
-                "channel": channel,
-                "evaluations": evaluations,
-            });
+    let text = match args.out.format("tune", FORMS)? {
+        Format::Json => {
+            let mut doc = with_header(
+                header(base, &args.model.set),
+                serde_json::json!({
+                    "param": name,
+                    "value": value,
+                    "start": start,
+                    "peak_db": achieved_db,
+                    "target_db": target_db,
+                    "peak_hz": top.frequency_hz,
+                    "band_hz": [band.0, band.1],
+                    "channel": channel,
+                    "evaluations": evaluations,
+                }),
+            );
             before_after_json(&mut doc, &before_x, &after_x);
-            serde_json::to_string_pretty(&doc).expect("JSON values serialise") + "\n"
+            pretty(&doc)
         }
-        TableFormat::Table => {
+        Format::Table | Format::Csv => {
             let mut out = format!(
                 "{}: {name} brings the largest |{channel}| in {}..{} Hz to {target_db} dB\n\n",
                 project.label(base),
@@ -210,8 +221,11 @@ fn run_peak(
             out
         }
     };
-    crate::console::out(&text)
+    args.out.write(inputs, &text)
 }
+
+/// `tune` answers with a table or JSON (one result, no rows).
+const FORMS: &[Format] = &[Format::Table, Format::Json];
 
 fn before_after_json(doc: &mut serde_json::Value, before: &[Extremum], after: &[Extremum]) {
     for (key, x) in [("before", before), ("after", after)] {
