@@ -64,7 +64,9 @@ def read_qcar_csv(path, output="T"):
     with open(path) as fh:
         rows = list(csv.reader(fh))
     header = rows[0]
-    re_col, im_col = header.index(f"{output}_re"), header.index(f"{output}_im")
+    # Columns are OUTPUT/INPUT_QUANTITY: the first input of `output`.
+    re_col = next(k for k, h in enumerate(header) if h.startswith(f"{output}/") and h.endswith("_re"))
+    im_col = re_col + 1
     f = np.array([float(r[0]) for r in rows[1:]])
     v = np.array([complex(float(r[re_col]), float(r[im_col])) for r in rows[1:]])
     return f, v

@@ -136,7 +136,7 @@ fn frf_csv_and_table_formats() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("frequency_hz,T_mag,T_db,T_phase_deg,T_re,T_im")
+        Some("frequency_hz,T/road_mag,T/road_db,T/road_phase_deg,T/road_re,T/road_im")
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
@@ -148,7 +148,7 @@ fn frf_csv_and_table_formats() {
         assert!((db - 20.0 * mag.log10()).abs() < 1e-9);
         assert!((phase - im.atan2(re).to_degrees()).abs() < 1e-9);
     }
-    // Several inputs: columns are prefixed with the input's name.
+    // Columns are named OUTPUT/INPUT_QUANTITY, whatever the number of inputs.
     let out = qcar(&[
         "frf",
         "examples/machine_mount.qcar",
@@ -161,7 +161,7 @@ fn frf_csv_and_table_formats() {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(
-        stdout(&out).starts_with("frequency_hz,F_floor_mag,"),
+        stdout(&out).starts_with("frequency_hz,F_floor/unbalance_mag,"),
         "{}",
         stdout(&out)
     );

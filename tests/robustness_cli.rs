@@ -94,7 +94,7 @@ fn names_of_70000_characters_are_cut_in_tables_and_whole_in_json() {
     );
     // CSV and JSON keep every name whole.
     let csv = stdout(&qcar(&["frf", model, "--format", "csv"]));
-    assert!(csv.starts_with(&format!("frequency_hz,{o}_mag,")));
+    assert!(csv.starts_with(&format!("frequency_hz,{o}/")), "{csv}");
     let json: serde_json::Value =
         serde_json::from_str(&stdout(&qcar(&["modes", model, "--format", "json"]))).unwrap();
     assert!(json["modes"][0]["shape"].get(&m).is_some());

@@ -327,12 +327,10 @@ fn json_to(
     w.write_all(b"\n}\n")
 }
 
-fn column_prefix(model: &Model, r: &qcar::Response) -> String {
-    if model.inputs.len() > 1 {
-        format!("{}:{}", r.input, r.output)
-    } else {
-        r.output.clone()
-    }
+/// `OUTPUT/INPUT`, the channel, whatever the number of inputs (a column's name does not
+/// change when the model gains an input).
+fn column_prefix(r: &qcar::Response) -> String {
+    format!("{}/{}", r.output, r.input)
 }
 
 fn csv_to(
@@ -344,7 +342,7 @@ fn csv_to(
 ) -> std::io::Result<()> {
     let mut header = String::from("frequency_hz");
     for &i in selected {
-        let p = column_prefix(model, &frf.responses[i]);
+        let p = column_prefix(&frf.responses[i]);
         for suffix in ["mag", "db", "phase_deg", "re", "im"] {
             header.push_str(&format!("{sep}{p}_{suffix}"));
         }
@@ -402,7 +400,7 @@ fn table_to(
 ) -> std::io::Result<()> {
     let mut header = vec!["f [Hz]".to_string()];
     for &i in selected {
-        let p = column_prefix(model, &frf.responses[i]);
+        let p = column_prefix(&frf.responses[i]);
         header.extend([format!("|{p}|"), format!("{p} [dB]"), format!("{p} [deg]")]);
     }
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
