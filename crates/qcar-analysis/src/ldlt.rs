@@ -2,7 +2,9 @@
 //! for `Z(w) = K + i w C - w^2 M`.
 //!
 //! The structure (fill-reducing order, supernodes, the row pattern of each supernode) is
-//! faer's: its AMD ordering and its supernodal symbolic Cholesky, computed once per sweep.
+//! faer's supernodal symbolic Cholesky under the cheaper, by predicted flops, of faer's AMD
+//! ordering and a nested dissection (`ordering::nested_dissection`, tried above 2,000
+//! columns: 1.5x fewer flops than AMD on a 300 x 300 grid), computed once per sweep.
 //! The numeric factorisation is written here because faer's sparse `LDL^T` is for
 //! Hermitian matrices (it conjugates the transposed factor and keeps a real `D`), which
 //! `Z(w)` is not. It is left-looking over the supernodes: each supernode's dense panel
@@ -56,28 +58,89 @@ pub(crate) struct SymbolicLdlt {
     updaters: Vec<usize>,
     /// The largest number of rows of a panel (scratch sizes).
     max_rows: usize,
-    /// Predicted multiply-adds of one factorisation (from the column counts; only the
-    /// ordering test reads it until a second ordering is there to choose against).
-    #[cfg_attr(not(test), allow(dead_code))]
+    /// Predicted multiply-adds of one factorisation (from the column counts): what the
+    /// choice between the orderings compares.
     pub(crate) flops: f64,
+    /// Which fill-reducing ordering won (read by the tests).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) ordering: Ordering,
 }
+
+/// The fill-reducing orderings the analysis chooses between.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Ordering {
+    /// faer's approximate minimum degree.
+    Amd,
+    /// [`crate::ordering::nested_dissection`].
+    NestedDissection,
+}
+
+/// Below this many columns only AMD is tried (nested dissection's separators pay off on
+/// large meshes; on a small pattern the second analysis would cost more than it saves).
+const ND_MIN_COLUMNS: usize = 2000;
+
+/// Parts of at most this many vertices end the dissection.
+const ND_LEAF: usize = 64;
 
 impl SymbolicLdlt {
     /// The analysis of the symmetric pattern (both triangles stored, columns sorted) of
-    /// an `n x n` matrix under faer's AMD order; `None` if faer cannot build it.
+    /// an `n x n` matrix under the cheaper (by predicted flops) of faer's AMD order and a
+    /// nested-dissection order; `None` if faer cannot build it.
     pub(crate) fn new(pattern: &SymbolicSparseColMat<usize>) -> Option<SymbolicLdlt> {
+        let amd = Self::with_ordering(pattern, Ordering::Amd);
+        if pattern.ncols() < ND_MIN_COLUMNS {
+            return amd;
+        }
+        let nd = Self::with_ordering(pattern, Ordering::NestedDissection);
+        match (amd, nd) {
+            (Some(a), Some(d)) => Some(if d.flops < a.flops { d } else { a }),
+            (a, d) => a.or(d),
+        }
+    }
+
+    /// The analysis under one ordering.
+    pub(crate) fn with_ordering(
+        pattern: &SymbolicSparseColMat<usize>,
+        ordering: Ordering,
+    ) -> Option<SymbolicLdlt> {
         let n = pattern.ncols();
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
             ..Default::default()
         };
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            params,
-        )
-        .ok()?;
+        let fwd = match ordering {
+            Ordering::Amd => None,
+            Ordering::NestedDissection => {
+                let graph =
+                    crate::ordering::Graph::from_pattern(n, pattern.col_ptr(), pattern.row_idx());
+                Some(crate::ordering::nested_dissection(&graph, ND_LEAF))
+            }
+        };
+        Self::analyse(pattern, fwd, ordering, params)
+    }
+
+    /// The analysis under `order` (`order[new] = old`), or AMD's when `None`.
+    fn analyse(
+        pattern: &SymbolicSparseColMat<usize>,
+        fwd: Option<Vec<usize>>,
+        ordering: Ordering,
+        params: CholeskySymbolicParams<'_>,
+    ) -> Option<SymbolicLdlt> {
+        let n = pattern.ncols();
+        let inv;
+        let order_by = match &fwd {
+            None => SymmetricOrdering::Amd,
+            Some(fwd) => {
+                let mut i = vec![0usize; n];
+                for (new, &old) in fwd.iter().enumerate() {
+                    i[old] = new;
+                }
+                inv = i;
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(fwd, &inv, n))
+            }
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(pattern.as_ref(), Side::Lower, order_by, params).ok()?;
         let order: Vec<usize> = match symbolic.perm() {
             Some(p) => p.arrays().0.to_vec(),
             None => (0..n).collect(),
@@ -148,6 +211,7 @@ impl SymbolicLdlt {
             updaters,
             max_rows,
             flops,
+            ordering,
         })
     }
 
@@ -526,43 +590,128 @@ mod tests {
                 .symbolic()
                 .to_owned()
                 .unwrap();
-            let s = SymbolicLdlt::new(&pattern).unwrap();
-            let owner = s.owners();
-            let inverse = {
-                let mut inv = vec![0; n];
-                for (new, &old) in s.order.iter().enumerate() {
-                    inv[old] = new;
-                }
-                inv
-            };
-            let mut values = vec![c64::new(0.0, 0.0); s.len_values()];
-            for j in 0..n {
-                for i in 0..n {
-                    let v = dense[(i, j)];
-                    let (pi, pj) = (inverse[i], inverse[j]);
-                    if (v != c64::new(0.0, 0.0) || i == j) && pi >= pj {
-                        let at = s.position(pi, pj, &owner);
-                        assert!(at.is_some(), "n {n} ({i},{j}) -> ({pi},{pj}) {:?}", s.order);
-                        values[at.unwrap()] += v;
-                    }
-                }
-            }
-            let mut ws = s.workspace();
-            assert!(s.factor(&mut values, &mut ws), "n = {n}");
-            let b: Vec<c64> = (0..n).map(|_| c64::new(next(), next())).collect();
-            let mut x: Vec<c64> = (0..n).map(|k| b[s.order[k]]).collect();
-            s.solve(&values, &mut x);
-            let bm = Mat::<c64>::from_fn(n, 1, |i, _| b[i]);
-            let reference = dense.partial_piv_lu().solve(&bm);
-            for i in 0..n {
-                let got = x[inverse[i]];
-                let want = reference[(i, 0)];
-                assert!(
-                    (got - want).norm() <= 1e-12 * want.norm().max(1e-3),
-                    "n = {n}, row {i}: {got} vs {want}"
-                );
+            for ordering in [Ordering::Amd, Ordering::NestedDissection] {
+                let s = SymbolicLdlt::with_ordering(&pattern, ordering).unwrap();
+                solve_matches_dense(&s, &dense, &mut next);
             }
         }
+    }
+
+    /// Factors `dense` (its pattern analysed under `s`) and solves a random right-hand
+    /// side, against a dense LU.
+    fn solve_matches_dense(s: &SymbolicLdlt, dense: &Mat<c64>, next: &mut impl FnMut() -> f64) {
+        let n = dense.nrows();
+        let owner = s.owners();
+        let inverse = {
+            let mut inv = vec![0; n];
+            for (new, &old) in s.order.iter().enumerate() {
+                inv[old] = new;
+            }
+            inv
+        };
+        let mut values = vec![c64::new(0.0, 0.0); s.len_values()];
+        for j in 0..n {
+            for i in 0..n {
+                let v = dense[(i, j)];
+                let (pi, pj) = (inverse[i], inverse[j]);
+                if (v != c64::new(0.0, 0.0) || i == j) && pi >= pj {
+                    let at = s.position(pi, pj, &owner);
+                    assert!(at.is_some(), "n {n} ({i},{j}) -> ({pi},{pj}) {:?}", s.order);
+                    values[at.unwrap()] += v;
+                }
+            }
+        }
+        let mut ws = s.workspace();
+        assert!(s.factor(&mut values, &mut ws), "n = {n}");
+        let b: Vec<c64> = (0..n).map(|_| c64::new(next(), next())).collect();
+        let mut x: Vec<c64> = (0..n).map(|k| b[s.order[k]]).collect();
+        s.solve(&values, &mut x);
+        let bm = Mat::<c64>::from_fn(n, 1, |i, _| b[i]);
+        let reference = dense.partial_piv_lu().solve(&bm);
+        for i in 0..n {
+            let got = x[inverse[i]];
+            let want = reference[(i, 0)];
+            assert!(
+                (got - want).norm() <= 1e-12 * want.norm().max(1e-3),
+                "n = {n}, {:?}, row {i}: {got} vs {want}",
+                s.ordering
+            );
+        }
+    }
+
+    /// Nested dissection on grids: a permutation, far less fill than the natural order,
+    /// within a small factor of AMD (ahead of it on large grids), the analysis keeps the
+    /// cheaper of the two, and the factor under it solves like a dense LU.
+    #[test]
+    fn nested_dissection_orders_grids_with_little_fill() {
+        for side in [40usize, 300] {
+            let p = grid(side);
+            let n = side * side;
+            let nd = SymbolicLdlt::with_ordering(&p, Ordering::NestedDissection).unwrap();
+            let amd = SymbolicLdlt::with_ordering(&p, Ordering::Amd).unwrap();
+            let mut seen = nd.order.clone();
+            seen.sort_unstable();
+            assert_eq!(seen, (0..n).collect::<Vec<_>>());
+            let natural = n as f64 * (side * side) as f64 / 2.0;
+            eprintln!(
+                "grid {side}: natural {natural:.3e}, AMD {:.3e}, ND {:.3e}",
+                amd.flops, nd.flops
+            );
+            assert!(nd.flops < 0.6 * natural, "{} vs {natural}", nd.flops);
+            assert!(
+                nd.flops < 2.0 * amd.flops,
+                "ND {} vs AMD {}",
+                nd.flops,
+                amd.flops
+            );
+            if side >= 300 {
+                // Where it matters, dissection is ahead (measured 1.62e8 against 2.45e8).
+                assert!(
+                    nd.flops < 0.8 * amd.flops,
+                    "ND {} vs AMD {}",
+                    nd.flops,
+                    amd.flops
+                );
+            }
+            let best = SymbolicLdlt::new(&p).unwrap();
+            assert_eq!(best.flops, nd.flops.min(amd.flops));
+        }
+        // Disconnected pieces (two grids side by side, no edge between them) are ordered
+        // piece by piece: still a permutation.
+        let g = crate::ordering::Graph {
+            start: vec![0, 1, 2, 3, 4],
+            adj: vec![1, 0, 3, 2],
+        };
+        let mut order = crate::ordering::nested_dissection(&g, 1);
+        order.sort_unstable();
+        assert_eq!(order, vec![0, 1, 2, 3]);
+        // A grid matrix with random complex values, factored under nested dissection.
+        let mut state = 0x9e37_79b9_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let side = 45;
+        let p = grid(side);
+        let n = side * side;
+        let mut dense = Mat::<c64>::zeros(n, n);
+        for j in 0..n {
+            for &i in &p.row_idx()[p.col_ptr()[j]..p.col_ptr()[j + 1]] {
+                if i > j {
+                    let v = c64::new(next() - 0.5, next() - 0.5);
+                    dense[(i, j)] = v;
+                    dense[(j, i)] = v;
+                }
+            }
+        }
+        for i in 0..n {
+            let row: f64 = (0..n).map(|j| dense[(i, j)].norm()).sum();
+            dense[(i, i)] = c64::new(1.0 + row, -0.5 * row);
+        }
+        let s = SymbolicLdlt::with_ordering(&p, Ordering::NestedDissection).unwrap();
+        solve_matches_dense(&s, &dense, &mut next);
     }
 
     /// A zero pivot (an exactly singular leading block) is refused, not divided by.

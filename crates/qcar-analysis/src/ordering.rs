@@ -163,6 +163,204 @@ fn bfs_depth(graph: &Graph, root: usize, level: &mut [usize], visited: &mut Vec<
     depth
 }
 
+/// A nested-dissection order of `graph` (`order[new] = old`), George's automatic nested
+/// dissection: each connected part of more than `leaf` vertices is split by a level of the
+/// breadth-first level structure from a pseudo-peripheral vertex (the smallest level that
+/// leaves both sides at least a quarter of the part, thinned of vertices with no
+/// neighbour on the far side), the two sides are ordered recursively, and the separator
+/// comes after them. Parts of at most `leaf` vertices are kept in reverse Cuthill-McKee
+/// order (their fill is bounded by `leaf^2` either way).
+///
+/// Hand-written: faer has AMD and COLAMD but no nested dissection, and METIS, the
+/// standard one, is C (its Rust bindings need libclang to build). The supernodal
+/// factorisation chooses between this order and AMD by the predicted flops, so a graph on
+/// which level separators are poor (an expander-like random network) keeps AMD.
+pub fn nested_dissection(graph: &Graph, leaf: usize) -> Vec<usize> {
+    enum Task {
+        Dissect(Vec<usize>),
+        Emit(Vec<usize>),
+    }
+    let n = graph.start.len() - 1;
+    let leaf = leaf.max(1);
+    let mut order = Vec::with_capacity(n);
+    // `part[v]` is the id of the task that holds `v` now; `level[v]` its BFS level.
+    let mut part = vec![u32::MAX; n];
+    let mut level = vec![u32::MAX; n];
+    let mut next_id = 0u32;
+    let mut stack = vec![Task::Dissect((0..n).collect())];
+    let mut queue = Vec::new();
+    while let Some(task) = stack.pop() {
+        let vs = match task {
+            Task::Emit(vs) => {
+                order.extend(vs);
+                continue;
+            }
+            Task::Dissect(vs) => vs,
+        };
+        if vs.is_empty() {
+            continue;
+        }
+        let id = next_id;
+        next_id += 1;
+        for &v in &vs {
+            part[v] = id;
+        }
+        // The component of vs[0] within the part, by BFS.
+        let bfs = |root: usize, level: &mut [u32], queue: &mut Vec<usize>| -> u32 {
+            queue.clear();
+            queue.push(root);
+            level[root] = 0;
+            let mut head = 0;
+            let mut depth = 0;
+            while head < queue.len() {
+                let v = queue[head];
+                head += 1;
+                depth = depth.max(level[v]);
+                for &u in graph.neighbours(v) {
+                    if part[u] == id && level[u] == u32::MAX {
+                        level[u] = level[v] + 1;
+                        queue.push(u);
+                    }
+                }
+            }
+            depth
+        };
+        let reset = |level: &mut [u32], queue: &[usize]| {
+            for &v in queue {
+                level[v] = u32::MAX;
+            }
+        };
+        let mut depth = bfs(vs[0], &mut level, &mut queue);
+        if queue.len() < vs.len() {
+            // Disconnected: every component found in one pass, each dissected on its own.
+            let mut components = vec![queue.clone()];
+            let mut visited = queue.clone();
+            for &v in &vs {
+                if level[v] == u32::MAX {
+                    bfs(v, &mut level, &mut queue);
+                    visited.extend_from_slice(&queue);
+                    components.push(queue.clone());
+                }
+            }
+            reset(&mut level, &visited);
+            stack.extend(components.into_iter().map(Task::Dissect));
+            continue;
+        }
+        if vs.len() <= leaf {
+            reset(&mut level, &queue);
+            order.extend(local_rcm(graph, &vs, &part, id));
+            continue;
+        }
+        // A pseudo-peripheral root: move to a least-degree vertex of the deepest level
+        // while the depth grows (a few BFS at most).
+        for _ in 0..8 {
+            let candidate = queue
+                .iter()
+                .copied()
+                .filter(|&v| level[v] == depth)
+                .min_by_key(|&v| (graph.degree(v), v))
+                .expect("the last level is not empty");
+            reset(&mut level, &queue);
+            let d = bfs(candidate, &mut level, &mut queue);
+            if d <= depth {
+                break;
+            }
+            depth = d;
+        }
+        if depth < 2 {
+            // No level separates anything: a clique-like part, ordered as a leaf.
+            reset(&mut level, &queue);
+            order.extend(local_rcm(graph, &vs, &part, id));
+            continue;
+        }
+        let mut counts = vec![0usize; depth as usize + 1];
+        for &v in &queue {
+            counts[level[v] as usize] += 1;
+        }
+        let total = vs.len();
+        let mut below = 0usize;
+        let mut best: Option<(usize, usize)> = None; // (size, level)
+        for (k, &c) in counts.iter().enumerate() {
+            if k > 0 && k < depth as usize {
+                let above = total - below - c;
+                let balanced = 5 * below.min(above) >= 2 * (total - c);
+                if balanced && best.is_none_or(|(size, _)| c < size) {
+                    best = Some((c, k));
+                }
+            }
+            below += c;
+        }
+        let k = match best {
+            Some((_, k)) => k as u32,
+            // No balanced level: the median one.
+            None => {
+                let mut seen = 0;
+                let mut k = 1;
+                for (j, &c) in counts.iter().enumerate() {
+                    seen += c;
+                    if 2 * seen >= total {
+                        k = j.clamp(1, depth as usize - 1);
+                        break;
+                    }
+                }
+                k as u32
+            }
+        };
+        let (mut a, mut b, mut sep) = (Vec::new(), Vec::new(), Vec::new());
+        for &v in &queue {
+            match level[v].cmp(&k) {
+                std::cmp::Ordering::Less => a.push(v),
+                std::cmp::Ordering::Greater => b.push(v),
+                std::cmp::Ordering::Equal => {
+                    // Thinning: a separator vertex with no neighbour beyond the level is
+                    // not needed to separate, and joins the near side.
+                    if graph
+                        .neighbours(v)
+                        .iter()
+                        .any(|&u| part[u] == id && level[u] == k + 1)
+                    {
+                        sep.push(v);
+                    } else {
+                        a.push(v);
+                    }
+                }
+            }
+        }
+        reset(&mut level, &queue);
+        stack.push(Task::Emit(sep));
+        stack.push(Task::Dissect(b));
+        stack.push(Task::Dissect(a));
+    }
+    order
+}
+
+/// Reverse Cuthill-McKee within one part (`part[v] == id`) of `graph`.
+fn local_rcm(graph: &Graph, vs: &[usize], part: &[u32], id: u32) -> Vec<usize> {
+    let mut out = Vec::with_capacity(vs.len());
+    let mut placed: Vec<usize> = Vec::new();
+    let mut seen = std::collections::HashSet::with_capacity(vs.len());
+    for &seed in vs {
+        if !seen.insert(seed) {
+            continue;
+        }
+        placed.push(seed);
+        let mut head = placed.len() - 1;
+        while head < placed.len() {
+            let v = placed[head];
+            head += 1;
+            let from = placed.len();
+            for &u in graph.neighbours(v) {
+                if part[u] == id && seen.insert(u) {
+                    placed.push(u);
+                }
+            }
+            placed[from..].sort_by_key(|&u| (graph.degree(u), u));
+        }
+    }
+    out.extend(placed.into_iter().rev());
+    out
+}
+
 /// The order [`reverse_cuthill_mckee`] gives, found in `O(nnz)` without building the
 /// graph, where every vertex of the structurally symmetric pattern has at most two
 /// neighbours and no component is a cycle (a chain, or several): `None` otherwise. A
