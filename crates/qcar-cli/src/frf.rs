@@ -57,7 +57,7 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
             &selected,
             shard_json.as_ref(),
         ),
-        Format::Csv => csv_to(w, model, &frf, &selected, ','),
+        Format::Csv => csv_to(w, &frf, &selected, ','),
         Format::Table => table_to(w, model, &frf, &selected),
     };
     args.out.write_stream(&loaded.sources.paths(), fill)
@@ -335,7 +335,6 @@ fn column_prefix(r: &qcar::Response) -> String {
 
 fn csv_to(
     w: &mut dyn Write,
-    model: &Model,
     frf: &FrequencyResponse,
     selected: &[usize],
     sep: char,
@@ -400,7 +399,13 @@ fn table_to(
 ) -> std::io::Result<()> {
     let mut header = vec!["f [Hz]".to_string()];
     for &i in selected {
-        let p = column_prefix(&frf.responses[i]);
+        // For people the output alone where the model has one input.
+        let r = &frf.responses[i];
+        let p = if model.inputs.len() > 1 {
+            column_prefix(r)
+        } else {
+            r.output.clone()
+        };
         header.extend([format!("|{p}|"), format!("{p} [dB]"), format!("{p} [deg]")]);
     }
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
