@@ -62,6 +62,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), Failure> {
             },
             curves,
             size: (900, 600),
+            wrap_phase: false,
         };
         crate::plot::write(&figure, path)?;
         crate::console::err(&format!("wrote {}\n", path.display()));

@@ -385,7 +385,12 @@ pub struct PlotArgs {
     /// Size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "900x600")]
     pub size: String,
-    /// The frequency grid (default: each model's own sweep).
+    /// `--kind bode`: draw the phase wrapped into (-180, 180] degrees. By default it is
+    /// unwrapped (continuous across +-180, as python-control and MATLAB draw it).
+    #[arg(long)]
+    pub wrap_phase: bool,
+    /// The frequency grid (default: each model's own sweep); `--lin` also makes the
+    /// frequency axis linear.
     #[command(flatten)]
     pub sweep: SweepArgs,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]

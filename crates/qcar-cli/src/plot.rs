@@ -1,19 +1,25 @@
-//! `qcar plot`: figures with plotters, as SVG or PNG. Transmissibility (|T| against a
-//! log-frequency axis), Bode (magnitude and phase) and the pole-zero map, one curve or
+//! `qcar plot`: figures with plotters, as SVG or PNG. Transmissibility (|T| against the
+//! frequency), Bode (magnitude and unwrapped phase) and the pole-zero map, one curve or
 //! marker set per model, with a legend; the response PSD on a random road (log-log), one
-//! curve per model and output. Text uses DejaVu Sans, compiled in, so a PNG renders the
-//! same on a machine without fonts.
+//! curve per model and output. The frequency axis is linear for a linear sweep, else
+//! logarithmic; the panels' geometry (clipping, dashes, legend placement) is in `draw`.
+//! Text uses DejaVu Sans, compiled in, so a PNG renders the same on a machine without
+//! fonts.
+
+mod draw;
 
 use crate::frf::{check_outputs, pick_channel, sweep_from_args};
 use crate::load::{Project, Setting};
 use crate::ride::{RoadCase, output_unit, speed_setting};
 use crate::{ChannelArgs, Failure, PlotArgs, PlotKind, Scale, SweepArgs};
+use draw::{Axis, Marker, MarkerKind, Panel, Sample};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use qcar::analysis::iso2631::Weighting;
 use qcar::analysis::ride::{RideError, RidePsd, Road};
 use qcar::analysis::{poles, zeros};
 use qcar::c64;
+use qcar::model::Spacing;
 use std::f64::consts::TAU;
 use std::path::Path;
 
@@ -21,6 +27,8 @@ use std::path::Path;
 pub struct Curve {
     pub label: String,
     pub frequency_hz: Vec<f64>,
+    /// The frequencies are linearly spaced (a `lin` sweep): drawn on a linear axis.
+    pub lin: bool,
     pub values: Vec<c64>,
     /// Poles and zeros, in Hz (`s / 2 pi`), for the pole-zero map.
     pub poles_hz: Vec<c64>,
@@ -39,6 +47,8 @@ pub struct Figure {
     pub y_label: String,
     pub curves: Vec<Curve>,
     pub size: (u32, u32),
+    /// Bode: the phase wrapped into (-180, 180] instead of unwrapped.
+    pub wrap_phase: bool,
 }
 
 /// Values of `--param` a plot draws at most: each curve is kept until the figure is
@@ -127,14 +137,18 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
                 Some((case, v, _)) => {
                     let sweep = sweep_from_args(compiled, &args.sweep)?;
                     let prefix = prefixed.then_some(label.as_str());
-                    psd_curves(
+                    let mut curves = psd_curves(
                         compiled,
                         prefix,
                         outputs,
                         case.road,
                         *v,
                         &sweep.frequencies_hz(),
-                    )
+                    )?;
+                    for c in &mut curves {
+                        c.lin = sweep.spacing == Spacing::Lin;
+                    }
+                    Ok(curves)
                 }
             }
         };
@@ -224,6 +238,7 @@ pub fn run(args: &PlotArgs) -> Result<(), Failure> {
         y_label: channel_name,
         curves,
         size,
+        wrap_phase: args.wrap_phase,
     };
     write(&figure, &args.output_file)
 }
@@ -291,6 +306,7 @@ pub fn curve(
     Ok(Curve {
         label,
         frequency_hz,
+        lin: sweep.spacing == Spacing::Lin,
         values,
         poles_hz,
         zeros_hz,
@@ -389,6 +405,7 @@ pub fn psd_curves(
         curves.push(Curve {
             label,
             frequency_hz: frequency_hz.to_vec(),
+            lin: false,
             values: Vec::new(),
             poles_hz: Vec::new(),
             zeros_hz: Vec::new(),
@@ -485,62 +502,60 @@ fn parse_size(text: &str) -> Result<(u32, u32), Failure> {
     Ok((w, h))
 }
 
-/// The paper's look first: a black solid line, then dashed and coloured ones.
-fn style(k: usize) -> (RGBColor, bool) {
-    const COLOURS: [RGBColor; 6] = [
-        RGBColor(0, 0, 0),
-        RGBColor(214, 39, 40),
-        RGBColor(31, 119, 180),
-        RGBColor(44, 160, 44),
-        RGBColor(255, 127, 14),
-        RGBColor(148, 103, 189),
-    ];
-    (COLOURS[k % COLOURS.len()], k % 2 == 1)
-}
-
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
     root.fill(&WHITE)?;
     let root = root.titled(&fig.title, ("sans-serif", 22))?;
     match fig.kind {
-        PlotKind::Transmissibility => magnitude_panel(&root, fig, true)?,
+        PlotKind::Transmissibility => draw::panel(&root, &magnitude_panel(fig, true))?,
         PlotKind::Bode => {
             let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 3 / 5);
-            magnitude_panel(&top, fig, false)?;
-            phase_panel(&bottom, fig)?;
+            draw::panel(&top, &magnitude_panel(fig, false))?;
+            draw::panel(&bottom, &phase_panel(fig))?;
         }
-        PlotKind::Polezero => pole_zero_panel(&root, fig)?,
-        PlotKind::Psd => psd_panel(&root, fig)?,
+        PlotKind::Polezero => draw::panel(&root, &pole_zero_panel(fig))?,
+        PlotKind::Psd => draw::panel(&root, &psd_panel(fig))?,
     }
     root.present()
 }
 
-fn frequency_range(fig: &Figure) -> (f64, f64) {
-    let lo = fig
-        .curves
-        .iter()
-        .filter_map(|c| c.frequency_hz.first().copied())
-        .fold(f64::INFINITY, f64::min);
-    let hi = fig
-        .curves
-        .iter()
-        .filter_map(|c| c.frequency_hz.last().copied())
-        .fold(f64::NEG_INFINITY, f64::max);
-    if lo < hi {
-        (lo, hi)
+/// The frequency axis: linear when every curve's sweep is, else logarithmic (over the
+/// positive frequencies).
+fn frequency_axis(fig: &Figure) -> Axis {
+    let linear = !fig.curves.is_empty() && fig.curves.iter().all(|c| c.lin);
+    let usable = |f: f64| f.is_finite() && (linear || f > 0.0);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for f in fig.curves.iter().flat_map(|c| &c.frequency_hz) {
+        if usable(*f) {
+            (lo, hi) = (lo.min(*f), hi.max(*f));
+        }
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (1.0, 10.0);
+    }
+    if lo >= hi {
+        (lo, hi) = if linear {
+            (lo - 1.0, hi + 1.0)
+        } else {
+            (lo * 0.5, lo * 2.0)
+        };
+    }
+    if linear {
+        Axis::linear(lo, hi)
     } else {
-        (lo * 0.5, lo * 2.0)
+        Axis::log(lo, hi)
     }
 }
 
 /// `(frequency, y)` runs without NaN or infinite values, so a singular frequency or an
-/// exact zero breaks the line instead of bending it.
-fn runs(c: &Curve, y: impl Fn(c64) -> f64) -> Vec<Vec<(f64, f64)>> {
+/// exact zero breaks the line instead of bending it; on a log frequency axis, only
+/// positive frequencies.
+fn runs(frequency_hz: &[f64], y: &[f64], x: &Axis, y_log: bool) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-    for (&f, &v) in c.frequency_hz.iter().zip(&c.values) {
-        let y = y(v);
-        if y.is_finite() {
+    for (&f, &y) in frequency_hz.iter().zip(y) {
+        let drawable = y.is_finite() && (!y_log || y > 0.0) && (!x.log || f > 0.0);
+        if drawable {
             out.last_mut().expect("never empty").push((f, y));
         } else if !out.last().expect("never empty").is_empty() {
             out.push(Vec::new());
@@ -550,144 +565,179 @@ fn runs(c: &Curve, y: impl Fn(c64) -> f64) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
-fn magnitude_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    fig: &Figure,
-    x_label: bool,
-) -> DrawResult<DB> {
-    let (f0, f1) = frequency_range(fig);
-    let y = |v: c64| match fig.scale {
-        Scale::Db => 20.0 * v.norm().log10(),
-        Scale::Linear | Scale::Log => v.norm(),
-    };
-    let all: Vec<Vec<Vec<(f64, f64)>>> = fig.curves.iter().map(|c| runs(c, y)).collect();
-    let values = all.iter().flatten().flatten().map(|p| p.1);
-    let (mut lo, mut hi) = values
-        .clone()
-        .filter(|v| fig.scale != Scale::Log || *v > 0.0)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
+/// The largest value a linear magnitude axis must show: every finite value but the core
+/// of an unresolved peak, a sampled maximum more than 2.5 times the values two grid
+/// points either side (or infinite). Near an undamped resonance |T| ~ A / |f - fr|, so
+/// its sampled top is at least 3 times those values and depends only on how close a grid
+/// point falls; a peak whose half-power width spans a grid point or more is below 2.5
+/// times them and sets the axis. `None` when no value is finite.
+pub fn linear_top(values: &[f64]) -> Option<f64> {
+    let n = values.len();
+    let mut excluded = vec![false; n];
+    let at = |k: usize| values[k].is_finite().then_some(values[k]);
+    for k in 0..n {
+        let v = values[k];
+        if v.is_nan() {
+            continue;
+        }
+        let below = |j: Option<usize>| j.and_then(|j| values.get(j)).is_none_or(|u| !(*u > v));
+        if !(below(k.checked_sub(1)) && below(Some(k + 1))) {
+            continue;
+        }
+        let sides: Vec<f64> = [k.checked_sub(2), Some(k + 2)]
+            .into_iter()
+            .flatten()
+            .filter(|&j| j < n)
+            .filter_map(at)
+            .collect();
+        let base = sides.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if v.is_infinite() || (!sides.is_empty() && v > 2.5 * base) {
+            for e in excluded
+                .iter_mut()
+                .take((k + 2).min(n))
+                .skip(k.saturating_sub(1))
+            {
+                *e = true;
+            }
+        }
+    }
+    values
+        .iter()
+        .zip(&excluded)
+        .filter(|(v, e)| v.is_finite() && !**e)
+        .map(|(v, _)| *v)
+        .reduce(f64::max)
+}
+
+/// The phase in degrees at each frequency: unwrapped (continuous, as python-control's
+/// and MATLAB's `bode`: each step the one of least magnitude modulo 360, across a
+/// singular point too), starting from the principal value at the first frequency; or
+/// wrapped into (-180, 180]. NaN where the response is not finite or exactly zero.
+pub fn phase_degrees(values: &[c64], wrap: bool) -> Vec<f64> {
+    let mut out = Vec::with_capacity(values.len());
+    let mut last: Option<(f64, f64)> = None; // (principal, unwrapped)
+    for v in values {
+        if !(v.re.is_finite() && v.im.is_finite()) || (v.re == 0.0 && v.im == 0.0) {
+            out.push(f64::NAN);
+            continue;
+        }
+        let principal = v.im.atan2(v.re).to_degrees();
+        let shown = match last {
+            _ if wrap => principal,
+            None => principal,
+            Some((p, u)) => {
+                // numpy.unwrap: the step taken into [-180, 180), +180 kept for a step of +180.
+                let step = principal - p;
+                let mut wrapped = (step + 180.0).rem_euclid(360.0) - 180.0;
+                if wrapped == -180.0 && step > 0.0 {
+                    wrapped = 180.0;
+                }
+                u + wrapped
+            }
+        };
+        last = Some((principal, shown));
+        out.push(shown);
+    }
+    out
+}
+
+fn legend_lines(fig: &Figure) -> Vec<(String, Sample)> {
+    fig.curves
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (c.label.clone(), Sample::Line(draw::style(k))))
+        .collect()
+}
+
+fn magnitude_panel(fig: &Figure, x_label: bool) -> Panel {
+    let x = frequency_axis(fig);
+    let magnitude: Vec<Vec<f64>> = fig
+        .curves
+        .iter()
+        .map(|c| {
+            c.values
+                .iter()
+                .map(|v| match fig.scale {
+                    Scale::Db => 20.0 * v.norm().log10(),
+                    Scale::Linear | Scale::Log => v.norm(),
+                })
+                .collect()
+        })
+        .collect();
+    let log = fig.scale == Scale::Log;
+    let lines: Vec<Vec<Vec<(f64, f64)>>> = fig
+        .curves
+        .iter()
+        .zip(&magnitude)
+        .map(|(c, m)| runs(&c.frequency_hz, m, &x, log))
+        .collect();
+    let (mut lo, mut hi) = lines
+        .iter()
+        .flatten()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
         });
     if !(lo.is_finite() && hi.is_finite()) {
-        (lo, hi) = (0.0, 1.0);
+        (lo, hi) = if log { (0.1, 1.0) } else { (0.0, 1.0) };
     }
+    let y = match fig.scale {
+        Scale::Log => {
+            // Deep notches would squash the rest: keep 14 decades below the top.
+            let lo = lo.max(hi * 1e-14);
+            Axis::log(lo / 1.5, hi * 1.5)
+        }
+        Scale::Db => {
+            let lo = lo.max(hi - 280.0);
+            let pad = 0.05 * (hi - lo).max(1.0);
+            Axis::linear(lo - pad, hi + pad)
+        }
+        Scale::Linear => {
+            // An undamped spike does not set the axis (it is cut at the frame).
+            let top = magnitude
+                .iter()
+                .filter_map(|m| linear_top(m))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let top = if top.is_finite() { top } else { hi };
+            let lo = 0.0f64.min(lo);
+            Axis::linear(lo, top.max(lo + f64::EPSILON) * 1.05 + f64::EPSILON)
+        }
+    };
     let y_desc = match fig.scale {
         Scale::Db => format!("|{}| [dB]", fig.y_label),
         _ => format!("|{}|", fig.y_label),
     };
-    let mut chart = ChartBuilder::on(area);
-    chart
-        .margin(12)
-        .x_label_area_size(if x_label { 45 } else { 30 })
-        .y_label_area_size(75);
-    match fig.scale {
-        Scale::Log => {
-            // Deep notches would squash the rest: keep 14 decades below the top.
-            let lo = lo.max(hi * 1e-14);
-            let mut chart =
-                chart.build_cartesian_2d((f0..f1).log_scale(), (lo..hi * 1.5).log_scale())?;
-            chart
-                .configure_mesh()
-                .x_desc(if x_label { "frequency [Hz]" } else { "" })
-                .y_desc(y_desc)
-                .x_label_formatter(&|x| axis_number(*x))
-                .y_label_formatter(&|y| format!("{y:.0e}"))
-                .label_style(("sans-serif", 14))
-                .draw()?;
-            curves(&mut chart, fig, &all, true)?;
-        }
-        Scale::Db | Scale::Linear => {
-            let (lo, hi) = if fig.scale == Scale::Db {
-                let lo = lo.max(hi - 280.0);
-                let pad = 0.05 * (hi - lo).max(1.0);
-                (lo - pad, hi + pad)
-            } else {
-                (0.0f64.min(lo), hi * 1.05 + f64::EPSILON)
-            };
-            let mut chart = chart.build_cartesian_2d((f0..f1).log_scale(), lo..hi)?;
-            chart
-                .configure_mesh()
-                .x_desc(if x_label { "frequency [Hz]" } else { "" })
-                .y_desc(y_desc)
-                .x_label_formatter(&|x| axis_number(*x))
-                .y_label_formatter(&|y| axis_number(*y))
-                .label_style(("sans-serif", 14))
-                .draw()?;
-            curves(&mut chart, fig, &all, true)?;
-        }
+    Panel {
+        x,
+        y,
+        x_desc: if x_label {
+            "frequency [Hz]".into()
+        } else {
+            String::new()
+        },
+        y_desc,
+        x_format: axis_number,
+        y_format: if log { exponent } else { axis_number },
+        lines: lines
+            .into_iter()
+            .enumerate()
+            .map(|(k, runs)| (draw::style(k), runs))
+            .collect(),
+        markers: Vec::new(),
+        legend: legend_lines(fig),
     }
-    Ok(())
 }
 
-/// Draws every curve's runs with its style and one legend entry per curve.
-fn curves<'a, DB: DrawingBackend + 'a, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
-    fig: &Figure,
-    all: &[Vec<Vec<(f64, f64)>>],
-    legend: bool,
-) -> DrawResult<DB>
-where
-    X: Ranged<ValueType = f64>,
-    Y: Ranged<ValueType = f64>,
-{
-    for (k, (c, runs)) in fig.curves.iter().zip(all).enumerate() {
-        let (colour, dashed) = style(k);
-        let line = colour.stroke_width(2);
-        for (r, run) in runs.iter().enumerate() {
-            let series = if dashed {
-                chart.draw_series(DashedLineSeries::new(run.iter().copied(), 8, 5, line))?
-            } else {
-                chart.draw_series(LineSeries::new(run.iter().copied(), line))?
-            };
-            if r == 0 && legend {
-                series.label(c.label.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
-                });
-            }
-        }
-    }
-    if !legend {
-        return Ok(());
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-}
-
-/// The PSD runs of each curve between `lo` and infinity: a singular point (NaN), a zero
-/// and a value below the axis break the line, so nothing is drawn outside the frame.
-fn psd_runs(c: &Curve, lo: f64) -> Vec<Vec<(f64, f64)>> {
-    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-    for (&f, &y) in c.frequency_hz.iter().zip(&c.psd) {
-        if f > 0.0 && y.is_finite() && y >= lo {
-            out.last_mut().expect("never empty").push((f, y));
-        } else if !out.last().expect("never empty").is_empty() {
-            out.push(Vec::new());
-        }
-    }
-    out.retain(|r| !r.is_empty());
-    out
-}
-
-fn psd_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
-    let drawn = fig
+fn psd_panel(fig: &Figure) -> Panel {
+    let x = frequency_axis(fig);
+    let lines: Vec<Vec<Vec<(f64, f64)>>> = fig
         .curves
         .iter()
-        .flat_map(|c| psd_runs(c, f64::MIN_POSITIVE));
-    let (mut f0, mut f1, mut lo, mut hi) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
-    for (f, y) in drawn.flatten() {
-        (f0, f1, lo, hi) = (f0.min(f), f1.max(f), lo.min(y), hi.max(y));
-    }
-    if f0 >= f1 {
-        (f0, f1) = if f0.is_finite() {
-            (f0 * 0.5, f0 * 2.0)
-        } else {
-            (0.1, 100.0)
-        };
+        .map(|c| runs(&c.frequency_hz, &c.psd, &x, true))
+        .collect();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for (_, y) in lines.iter().flatten().flatten() {
+        (lo, hi) = (lo.min(*y), hi.max(*y));
     }
     if lo >= hi {
         (lo, hi) = if lo.is_finite() {
@@ -698,52 +748,86 @@ fn psd_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) ->
     }
     // Deep notches would squash the rest: keep 14 decades below the top.
     let lo = lo.max(hi * 1e-14) / 1.5;
-    let hi = hi * 1.5;
-    let all: Vec<Vec<Vec<(f64, f64)>>> = fig.curves.iter().map(|c| psd_runs(c, lo)).collect();
-    let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(75)
-        .build_cartesian_2d((f0..f1).log_scale(), (lo..hi).log_scale())?;
-    chart
-        .configure_mesh()
-        .x_desc("frequency [Hz]")
-        .y_desc(fig.y_label.as_str())
-        .x_label_formatter(&|x| axis_number(*x))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    curves(&mut chart, fig, &all, true)
+    Panel {
+        x,
+        y: Axis::log(lo, hi * 1.5),
+        x_desc: "frequency [Hz]".into(),
+        y_desc: fig.y_label.clone(),
+        x_format: axis_number,
+        y_format: exponent,
+        lines: lines
+            .into_iter()
+            .enumerate()
+            .map(|(k, runs)| (draw::style(k), runs))
+            .collect(),
+        markers: Vec::new(),
+        legend: legend_lines(fig),
+    }
 }
 
-fn phase_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
-    let (f0, f1) = frequency_range(fig);
-    let all: Vec<Vec<Vec<(f64, f64)>>> = fig
-        .curves
-        .iter()
-        .map(|c| runs(c, |v| v.im.atan2(v.re).to_degrees()))
-        .collect();
-    let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(75)
-        .build_cartesian_2d((f0..f1).log_scale(), -180.0..180.0)?;
-    chart
-        .configure_mesh()
-        .x_desc("frequency [Hz]")
-        .y_desc("phase [deg]")
-        .x_label_formatter(&|x| axis_number(*x))
-        .y_label_formatter(&|y| axis_number(*y))
-        .y_labels(9)
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    curves(&mut chart, fig, &all, false)
+fn phase_panel(fig: &Figure) -> Panel {
+    let x = frequency_axis(fig);
+    let mut lines = Vec::new();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (k, c) in fig.curves.iter().enumerate() {
+        let phase = phase_degrees(&c.values, fig.wrap_phase);
+        let mut curve = runs(&c.frequency_hz, &phase, &x, false);
+        if fig.wrap_phase {
+            // No line across the panel where the phase wraps.
+            curve = curve
+                .into_iter()
+                .flat_map(|run| {
+                    let mut parts: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+                    for p in run {
+                        let last = parts.last_mut().expect("never empty");
+                        if last.last().is_some_and(|q| (p.1 - q.1).abs() > 180.0) {
+                            parts.push(vec![p]);
+                        } else {
+                            last.push(p);
+                        }
+                    }
+                    parts
+                })
+                .collect();
+        }
+        for (_, y) in curve.iter().flatten() {
+            (lo, hi) = (lo.min(*y), hi.max(*y));
+        }
+        lines.push((draw::style(k), curve));
+    }
+    let (lo, hi) = if fig.wrap_phase || !lo.is_finite() {
+        (-180.0, 180.0)
+    } else {
+        let (lo, hi) = ((lo / 45.0).floor() * 45.0, (hi / 45.0).ceil() * 45.0);
+        if hi - lo < 90.0 {
+            (lo - 45.0, hi + 45.0)
+        } else {
+            (lo, hi)
+        }
+    };
+    // A hair beyond the round ends, so a curve lying on one is inside the frame.
+    let pad = 1e-6 * (hi - lo);
+    Panel {
+        x,
+        y: Axis {
+            degrees: true,
+            ..Axis::linear(lo - pad, hi + pad)
+        },
+        x_desc: "frequency [Hz]".into(),
+        y_desc: if fig.wrap_phase {
+            "phase [deg]".into()
+        } else {
+            "phase [deg, unwrapped]".into()
+        },
+        x_format: axis_number,
+        y_format: axis_number,
+        lines,
+        markers: Vec::new(),
+        legend: Vec::new(),
+    }
 }
 
-fn pole_zero_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    fig: &Figure,
-) -> DrawResult<DB> {
+fn pole_zero_panel(fig: &Figure) -> Panel {
     let points = fig
         .curves
         .iter()
@@ -756,61 +840,45 @@ fn pole_zero_panel<DB: DrawingBackend>(
         im1 = im1.max(s.im.abs());
     }
     let span = (re1 - re0).max(im1).max(1e-3);
-    let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(75)
-        .build_cartesian_2d(
-            (re0 - 0.08 * span)..(re1 + 0.08 * span),
-            (-1.08 * im1.max(1e-3))..(1.08 * im1.max(1e-3)),
-        )?;
-    chart
-        .configure_mesh()
-        .x_desc("Re s / 2pi [Hz]")
-        .y_desc("Im s / 2pi [Hz]")
-        .x_label_formatter(&|x| axis_number(*x))
-        .y_label_formatter(&|y| axis_number(*y))
-        .label_style(("sans-serif", 14))
-        .draw()?;
+    let im1 = im1.max(1e-3);
+    let mut markers = Vec::new();
+    let mut legend = Vec::new();
     for (k, c) in fig.curves.iter().enumerate() {
-        let (colour, _) = style(k);
-        let stroke = colour.stroke_width(2);
-        // Both roots of each pair: the analyses list the one with Im >= 0.
-        let mirror = |list: &[c64]| -> Vec<(f64, f64)> {
-            list.iter()
-                .flat_map(|s| [(s.re, s.im), (s.re, -s.im)])
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .collect()
-        };
-        chart
-            .draw_series(
-                mirror(&c.poles_hz)
-                    .into_iter()
-                    .map(|p| Cross::new(p, 6, stroke)),
-            )?
-            .label(format!("{} poles", c.label))
-            .legend(move |(x, y)| Cross::new((x + 10, y), 6, stroke));
-        chart
-            .draw_series(
-                mirror(&c.zeros_hz)
-                    .into_iter()
-                    .map(|p| Circle::new(p, 6, stroke)),
-            )?
-            .label(format!("{} zeros", c.label))
-            .legend(move |(x, y)| Circle::new((x + 10, y), 6, stroke));
+        let colour = draw::style(k).colour;
+        for (list, kind, what) in [
+            (&c.poles_hz, MarkerKind::Cross, "poles"),
+            (&c.zeros_hz, MarkerKind::Circle, "zeros"),
+        ] {
+            // Both roots of each pair: the analyses list the one with Im >= 0.
+            for s in list.iter().filter(|s| s.re.is_finite() && s.im.is_finite()) {
+                for at in [(s.re, s.im), (s.re, -s.im)] {
+                    markers.push(Marker { at, kind, colour });
+                }
+            }
+            legend.push((format!("{} {what}", c.label), Sample::Marker(kind, colour)));
+        }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
+    Panel {
+        x: Axis::linear(re0 - 0.08 * span, re1 + 0.08 * span),
+        y: Axis::linear(-1.08 * im1, 1.08 * im1),
+        x_desc: "Re s / 2pi [Hz]".into(),
+        y_desc: "Im s / 2pi [Hz]".into(),
+        x_format: axis_number,
+        y_format: axis_number,
+        lines: Vec::new(),
+        markers,
+        legend,
+    }
 }
 
 /// Axis numbers as an engineer writes them: 0.1, 1, 10, 100, 1000.
 fn axis_number(x: f64) -> String {
     crate::text::num(x, 3)
+}
+
+/// A log axis's numbers: 1e-3, 1e0, 1e3.
+fn exponent(y: f64) -> String {
+    format!("{y:.0e}")
 }
 
 #[cfg(test)]
