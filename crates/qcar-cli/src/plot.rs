@@ -506,7 +506,19 @@ type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::Er
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<DB> {
     root.fill(&WHITE)?;
-    let root = root.titled(&fig.title, ("sans-serif", 22))?;
+    // A few pixels clear of the figure's edge, so no text touches it.
+    let root = root.margin(6, 4, 4, 4);
+    // The title's font, smaller when the title is wider than the figure.
+    let width = root.dim_in_pixel().0;
+    let mut font = 22;
+    while font > 9
+        && root
+            .estimate_text_size(&fig.title, &("sans-serif", font).into_text_style(&root))
+            .is_ok_and(|(w, _)| w + 8 > width)
+    {
+        font -= 1;
+    }
+    let root = root.titled(&fig.title, ("sans-serif", font))?;
     match fig.kind {
         PlotKind::Transmissibility => draw::panel(&root, &magnitude_panel(fig, true))?,
         PlotKind::Bode => {
