@@ -958,6 +958,80 @@ mod tests {
         }
     }
 
+    /// |T| = 1/|1 - r^2 + 2 i zeta r| of a base-driven SDOF on a log grid.
+    fn sdof(zeta: f64, points: usize) -> (Vec<f64>, Vec<c64>) {
+        let r: Vec<f64> = (0..points)
+            .map(|k| 10f64.powf(-2.0 + 4.0 * k as f64 / (points - 1) as f64))
+            .collect();
+        let t = r
+            .iter()
+            .map(|&r| {
+                let num = c64::new(1.0, 2.0 * zeta * r);
+                num / c64::new(1.0 - r * r, 2.0 * zeta * r)
+            })
+            .collect();
+        (r, t)
+    }
+
+    #[test]
+    fn an_undamped_spike_sets_no_linear_axis_a_resolved_peak_does() {
+        // Undamped: the sampled top depends on how near a grid point falls to r = 1;
+        // the axis is set by the flanks, far below it.
+        let (_, t) = sdof(0.0, 2000);
+        let m: Vec<f64> = t.iter().map(|v| v.norm()).collect();
+        let sampled = m.iter().copied().fold(0.0, f64::max);
+        let top = linear_top(&m).unwrap();
+        assert!(sampled > 100.0 && top < sampled / 2.5, "{top} of {sampled}");
+        // An exact hit (infinite) is no different.
+        let mut hit = m.clone();
+        let k = hit.iter().position(|v| *v == sampled).unwrap();
+        hit[k] = f64::INFINITY;
+        assert_eq!(linear_top(&hit), Some(top));
+        // Damped (zeta = 0.05, peak ~ 1/(2 zeta) = 10.05, half-power width 0.1 = 20
+        // grid steps): the whole peak sets the axis.
+        let (_, t) = sdof(0.05, 2000);
+        let m: Vec<f64> = t.iter().map(|v| v.norm()).collect();
+        let sampled = m.iter().copied().fold(0.0, f64::max);
+        assert_eq!(linear_top(&m), Some(sampled));
+        assert!(
+            (sampled - (1.0f64 + 0.01).sqrt() / 0.1).abs() < 0.05,
+            "{sampled}"
+        );
+        // Nothing finite: nothing to set.
+        assert_eq!(linear_top(&[f64::NAN, f64::INFINITY]), None);
+    }
+
+    #[test]
+    fn the_phase_is_unwrapped_like_numpy_and_wrapped_on_request() {
+        // Two SDOF stages in series: phase 0 at low r, -180 per stage above its
+        // resonance, each `arg` of the closed form; the product's principal value
+        // wraps at -180, the unwrapped phase goes on to about -360 (minus the dampers'
+        // lead of their zeros, which tends to +90 per stage: -180 in all at high r).
+        let (r, t) = sdof(0.1, 400);
+        let two: Vec<c64> = t.iter().map(|v| v * v).collect();
+        let phase = phase_degrees(&two, false);
+        let expected: Vec<f64> = t.iter().map(|v| 2.0 * v.arg().to_degrees()).collect();
+        for ((p, e), r) in phase.iter().zip(&expected).zip(&r) {
+            assert!((p - e).abs() < 1e-9, "r {r}: {p} vs {e}");
+        }
+        assert!(phase.iter().any(|p| *p < -180.0));
+        let wrapped = phase_degrees(&two, true);
+        for (w, p) in wrapped.iter().zip(&phase) {
+            assert!(*w > -180.0 && *w <= 180.0);
+            let turns = (p - w) / 360.0;
+            assert!((turns - turns.round()).abs() < 1e-9);
+        }
+        // Across a singular point (NaN) and an exact zero the unwrapping goes on.
+        let mut gap = two.clone();
+        gap[200] = c64::new(f64::NAN, 0.0);
+        gap[201] = c64::new(0.0, 0.0);
+        let with_gap = phase_degrees(&gap, false);
+        assert!(with_gap[200].is_nan() && with_gap[201].is_nan());
+        for k in (0..400).filter(|k| *k < 200 || *k > 201) {
+            assert!((with_gap[k] - phase[k]).abs() < 1e-9, "{k}");
+        }
+    }
+
     #[test]
     fn psd_units_are_squared_per_hertz() {
         assert_eq!(psd_unit("m"), "m^2/Hz");

@@ -764,12 +764,12 @@ mod tests {
                     .sum()
             })
             .collect();
-        // 60 pixels: on 0-10, 15-25, 30-40 (round the corner), 45-55, then 60.
+        // 60 pixels: on 0-10, 15-25, 30-40 (after the corner), 45-55.
         assert_eq!(lengths.len(), 4, "{pieces:?}");
         for l in &lengths {
             assert!((l - 10.0).abs() < 1e-9, "{lengths:?}");
         }
-        assert_eq!(pieces[2], vec![(30.0, 0.0), (30.0, 0.0), (30.0, 10.0)]);
+        assert_eq!(pieces[2], vec![(30.0, 0.0), (30.0, 10.0)]);
         assert_eq!(dashes(&line, &[]), vec![line.to_vec()]);
     }
 
