@@ -81,6 +81,8 @@ pub fn run_poles(args: &EigenArgs) -> Result<(), Failure> {
 pub fn run_zeros(args: &ZerosArgs) -> Result<(), Failure> {
     let loaded = load(&args.model)?;
     let model = &loaded.model;
+    // An unknown output is a usage error with a hint, before the channel is looked up.
+    crate::frf::check_outputs(model, std::slice::from_ref(&args.output))?;
     let (o, i) =
         analysis::channel(model, &args.output, args.input.as_deref()).map_err(numerical)?;
     let (output, input) = (&model.outputs[o].name, &model.inputs[i].name);

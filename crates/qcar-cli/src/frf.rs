@@ -160,10 +160,30 @@ pub fn check_outputs(model: &Model, names: &[String]) -> Result<(), Failure> {
                 Some(s) => format!("did you mean `{s}`?"),
                 None => format!("the model's outputs: {}", name_list(&names)),
             };
-            return Err(Failure::Usage(format!("unknown output `{name}` ({hint})")));
+            let file = if looks_like_a_file(name) {
+                format!("; --output names a channel of the model: to write a file, use -o {name}")
+            } else {
+                String::new()
+            };
+            return Err(Failure::Usage(format!(
+                "unknown output `{name}` ({hint}){file}"
+            )));
         }
     }
     Ok(())
+}
+
+/// A value of `--output` that reads as a file name (a path separator, or an extension
+/// of a file qcar reads or writes) was meant for `-o`.
+pub fn looks_like_a_file(name: &str) -> bool {
+    const EXTENSIONS: [&str; 10] = [
+        "csv", "json", "png", "svg", "txt", "tsv", "mtx", "npz", "dat", "qcar",
+    ];
+    name.contains(['/', '\\'])
+        || std::path::Path::new(name)
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
 /// The model's sweep with the command line's changes, checked (see [`check_reach`]).

@@ -70,7 +70,8 @@ enum Command {
     Peaks(PeaksArgs),
     /// Where model A's |T| is below model B's (and at least --factor times below).
     Compare(CompareArgs),
-    /// Solve for the parameter value that puts a zero (or a pole) at a frequency.
+    /// Solve for the parameter value that puts a zero or a pole at a frequency (--zero-at,
+    /// --pole-at), or the largest |T| in a band at a level (--peak-at).
     Tune(TuneArgs),
     /// A parameter study: peaks, notches, zeros and poles for each value of a parameter.
     Sweep(StudyArgs),
@@ -106,9 +107,11 @@ pub struct RideArgs {
     /// OUTPUT=wk|wd|none (repeatable).
     #[arg(long, value_name = "OUTPUT=W")]
     pub weight: Vec<String>,
-    /// Only this output (repeatable; names a channel of the model); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file: that
+    /// is -o; repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
+    /// How to print the RMS table: aligned text, CSV or JSON.
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
     pub format: FrfFormat,
     /// Write to this file instead of stdout.
@@ -139,7 +142,8 @@ pub struct SweepArgs {
 /// The channel of a study: one output (default: the model's only one) and one input.
 #[derive(Args, Debug, Clone)]
 pub struct ChannelArgs {
-    /// The output (default: the model's only output).
+    /// The output channel: the name of an `output` of the model (default: its only one).
+    /// Not a file.
     #[arg(long)]
     pub output: Option<String>,
     /// The input (default: the model's only input).
@@ -160,7 +164,8 @@ pub struct AnalyzeArgs {
 pub struct PeaksArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Only this output (repeatable); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file;
+    /// repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     /// Only this input; default all.
@@ -168,6 +173,7 @@ pub struct PeaksArgs {
     pub input: Option<String>,
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// How to print the peaks and notches: aligned text or JSON.
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
 }
@@ -218,6 +224,7 @@ pub struct CompareArgs {
     /// Weight an acceleration output by ISO 2631-1: OUTPUT=wk|wd|none (repeatable).
     #[arg(long, value_name = "OUTPUT=W")]
     pub weight: Vec<String>,
+    /// How to print the comparison: aligned text or JSON.
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
@@ -253,6 +260,7 @@ pub struct TuneArgs {
     /// The grid for the peaks before and after.
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// How to print the solution: aligned text or JSON.
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
 }
@@ -286,8 +294,9 @@ pub struct StudyArgs {
     /// Write to this file instead of stdout (atomically: a shard's file is whole or absent).
     #[arg(short = 'o', long = "output-file", value_name = "FILE")]
     pub output_file: Option<PathBuf>,
-    /// The output (default: the model's only output). `--metric ride` takes several
-    /// (repeatable; default all outputs); the other metrics take one.
+    /// The output channel: the name of an `output` of the model, not a file (default:
+    /// its only one). `--metric ride` takes several (repeatable; default all outputs);
+    /// the other metrics take one.
     #[arg(long)]
     pub output: Vec<String>,
     /// The input (default: the model's only input); not used by `ride`, whose road drives
@@ -313,6 +322,7 @@ pub struct StudyArgs {
     pub weight: Vec<String>,
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// How to print one row per value: aligned text, CSV or JSON.
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
     pub format: FrfFormat,
 }
@@ -348,8 +358,8 @@ pub struct PlotArgs {
     /// The magnitude axis: dB, linear, or logarithmic |T| (`--kind psd` is always log-log).
     #[arg(long, value_enum, default_value_t = Scale::Db)]
     pub scale: Scale,
-    /// The output (default: the model's only output). `--kind psd`: repeatable, default
-    /// all outputs.
+    /// The output channel: the name of an `output` of the model, not a file (that is -o;
+    /// default: its only one). `--kind psd`: repeatable, default all outputs.
     #[arg(long)]
     pub output: Vec<String>,
     /// The input (default: the model's only input). Not for `--kind psd`, where the road
@@ -421,6 +431,7 @@ pub enum Scale {
 pub struct EigenArgs {
     #[command(flatten)]
     pub model: ModelArgs,
+    /// How to print: aligned text or JSON.
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
     /// Only the K of smallest |s| (poles) or lowest frequency (modes), by a sparse
@@ -433,19 +444,22 @@ pub struct EigenArgs {
 pub struct ZerosArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// The output of the channel.
+    /// The output of the channel: the name of an `output` of the model (not a file).
     #[arg(long)]
     pub output: String,
     /// The input of the channel (default: the model's only input).
     #[arg(long)]
     pub input: Option<String>,
+    /// How to print the zeros: aligned text or JSON.
     #[arg(long, value_enum, default_value_t = TableFormat::Table)]
     pub format: TableFormat,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TableFormat {
+    /// Aligned text for reading.
     Table,
+    /// One JSON document.
     Json,
 }
 
@@ -479,6 +493,7 @@ pub enum DiagnosticFormat {
 pub struct MatricesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
+    /// How to write the matrices: one JSON document, or Matrix Market files.
     #[arg(long, value_enum, default_value_t = MatrixFormat::Json)]
     pub format: MatrixFormat,
     /// JSON: the output file (default stdout). mtx: the path prefix of the files
@@ -490,7 +505,9 @@ pub struct MatricesArgs {
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MatrixFormat {
+    /// One JSON document (sparse triplets).
     Json,
+    /// Matrix Market files, one per matrix.
     Mtx,
 }
 
@@ -498,7 +515,8 @@ pub enum MatrixFormat {
 pub struct FrfArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Only this output (repeatable); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file: that
+    /// is -o; repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     /// The frequency grid (default: the model's `sweep`).
@@ -509,6 +527,7 @@ pub struct FrfArgs {
     /// Kubernetes indexed Job (JOB_COMPLETION_INDEX). `qcar merge` joins the shards.
     #[arg(long, value_name = "K/N|auto")]
     pub shard: Option<String>,
+    /// How to print the responses: aligned text, CSV or JSON.
     #[arg(long, value_enum, default_value_t = FrfFormat::Table)]
     pub format: FrfFormat,
     /// Write to this file instead of stdout.
@@ -529,8 +548,11 @@ pub struct MergeArgs {
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrfFormat {
+    /// Aligned text for reading.
     Table,
+    /// Comma-separated values with a header line.
     Csv,
+    /// One JSON document.
     Json,
 }
 
