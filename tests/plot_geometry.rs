@@ -143,7 +143,10 @@ fn texts(svg: &str) -> Vec<(String, f64, f64, f64, bool, String)> {
 }
 
 /// The tick labels under `frame` (x) and left of it (y): (pixel, value).
-fn ticks(svg: &str, frame: &Rect) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+/// (pixel, value) of each tick.
+type Ticks = Vec<(f64, f64)>;
+
+fn ticks(svg: &str, frame: &Rect) -> (Ticks, Ticks) {
     let mut x = Vec::new();
     let mut y = Vec::new();
     for (anchor, px, py, _, rotated, text) in texts(svg) {
@@ -313,6 +316,8 @@ fn every_curve_is_drawn_inside_its_axes_in_svg_and_png() {
     }
 }
 
+type Polyline = Vec<(f64, f64)>;
+
 /// The dash pattern of a colour's polylines: the lengths of the pieces, rounded.
 fn pieces(points: &[&Vec<(f64, f64)>]) -> Vec<i64> {
     points.iter().map(|p| length(p).round() as i64).collect()
@@ -328,8 +333,8 @@ fn each_curve_has_its_colour_and_dash_and_the_legend_shows_both_clear_of_the_dat
         let text = svg(&format!("dash-{name}.svg"), &args);
         let (axes, legend) = frames(&text);
         let legend = legend.unwrap_or_else(|| panic!("{name}: no legend"));
-        let mut by_colour: BTreeMap<String, (Vec<Vec<(f64, f64)>>, Vec<Vec<(f64, f64)>>)> =
-            BTreeMap::new();
+        // Per colour: the legend sample's pieces and the curve's.
+        let mut by_colour: BTreeMap<String, (Vec<Polyline>, Vec<Polyline>)> = BTreeMap::new();
         for (colour, points) in lines(&text) {
             let entry = by_colour.entry(colour).or_default();
             if points.iter().all(|p| legend.strictly_contains(*p)) {

@@ -592,7 +592,10 @@ pub fn linear_top(values: &[f64]) -> Option<f64> {
         if v.is_nan() {
             continue;
         }
-        let below = |j: Option<usize>| j.and_then(|j| values.get(j)).is_none_or(|u| !(*u > v));
+        let below = |j: Option<usize>| {
+            j.and_then(|j| values.get(j))
+                .is_none_or(|u| u.partial_cmp(&v) != Some(std::cmp::Ordering::Greater))
+        };
         if !(below(k.checked_sub(1)) && below(Some(k + 1))) {
             continue;
         }

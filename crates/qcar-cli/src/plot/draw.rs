@@ -354,6 +354,9 @@ pub enum Sample {
     Marker(MarkerKind, RGBColor),
 }
 
+/// A curve's unbroken runs of points.
+pub type Runs = Vec<Vec<(f64, f64)>>;
+
 /// One panel: its axes and what is drawn in them.
 pub struct Panel {
     pub x: Axis,
@@ -363,7 +366,7 @@ pub struct Panel {
     pub x_format: fn(f64) -> String,
     pub y_format: fn(f64) -> String,
     /// Per curve: its style and its runs in data units (unclipped).
-    pub lines: Vec<(Style, Vec<Vec<(f64, f64)>>)>,
+    pub lines: Vec<(Style, Runs)>,
     pub markers: Vec<Marker>,
     /// Legend entries; none drawn when empty.
     pub legend: Vec<(String, Sample)>,
