@@ -577,3 +577,62 @@ fn an_undamped_spike_does_not_set_a_linear_axis_but_a_damped_peak_does() {
         axes[0].y
     );
 }
+
+/// On a sparse linear grid the line to a point above the axis leaves it where the
+/// straight segment between the two grid points crosses the frame, not at the outside
+/// point's frequency (as clamping the point onto the frame would draw it).
+#[test]
+fn a_line_leaves_the_axes_where_its_segment_crosses_the_frame() {
+    // sdof: T = 1/(1 - f^2) (f0 = 1 Hz) at 0.1, 0.3, ..., 2.9 Hz.
+    let text = svg(
+        "sparse.svg",
+        &[
+            SDOF, "--scale", "linear", "--lin", "--from", "0.1", "--to", "2.9Hz", "--points", "15",
+        ],
+    );
+    let (axes, _) = frames(&text);
+    let frame = axes[0];
+    let (x, y) = ticks(&text, &frame);
+    let (x0, x1) = (x[0], *x.last().unwrap());
+    let (y0, y1) = (y[0], *y.last().unwrap());
+    let hz = |px: f64| x0.1 + (px - x0.0) * (x1.1 - x0.1) / (x1.0 - x0.0);
+    let value = |py: f64| y0.1 + (py - y0.0) * (y1.1 - y0.1) / (y1.0 - y0.0);
+    let t = |f: f64| 1.0 / (1.0 - f * f).abs();
+    let top = value(frame.y);
+    // The spike (5.3 at 0.9 Hz, 4.8 at 1.1 Hz, the grid points next to it left out)
+    // sets no axis: the top is the 1.3 Hz value's, 1.45, and 5 %.
+    assert!((top / (t(1.3) * 1.05) - 1.0).abs() < 0.02, "top {top}");
+    let exit = 0.5 + 0.2 * (top - t(0.5)) / (t(0.7) - t(0.5));
+    let entry = 1.1 + 0.2 * (t(1.1) - top) / (t(1.1) - t(1.3));
+    let curve: Vec<Vec<(f64, f64)>> = lines(&text)
+        .into_iter()
+        .filter(|(_, p)| p.iter().all(|q| frame.contains(*q)))
+        .map(|(_, p)| p)
+        .collect();
+    let on_top: Vec<f64> = curve
+        .iter()
+        .flatten()
+        .filter(|p| (p.1 - frame.y).abs() <= 1.0)
+        .map(|p| hz(p.0))
+        .collect();
+    let pixel_hz = (x1.1 - x0.1) / (x1.0 - x0.0);
+    assert_eq!(on_top.len(), 2, "{on_top:?}");
+    assert!(
+        (on_top[0] - exit).abs() < 1.5 * pixel_hz,
+        "left at {} Hz, expected {exit}",
+        on_top[0]
+    );
+    assert!(
+        (on_top[1] - entry).abs() < 1.5 * pixel_hz,
+        "back at {} Hz, expected {entry}",
+        on_top[1]
+    );
+    // Nothing runs along the frame.
+    for w in curve.iter().flat_map(|p| p.windows(2)) {
+        let along = (w[0].1 - frame.y).abs() <= 1.0 && (w[1].1 - frame.y).abs() <= 1.0;
+        assert!(
+            !along || (w[1].0 - w[0].0).abs() <= 2.0,
+            "along the frame: {w:?}"
+        );
+    }
+}

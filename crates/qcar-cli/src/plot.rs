@@ -578,8 +578,8 @@ fn runs(frequency_hz: &[f64], y: &[f64], x: &Axis, y_log: bool) -> Vec<Vec<(f64,
 }
 
 /// The largest value a linear magnitude axis must show: every finite value but the core
-/// of an unresolved peak, a sampled maximum more than 2.5 times the values two grid
-/// points either side (or infinite). Near an undamped resonance |T| ~ A / |f - fr|, so
+/// (the maximum and the grid points next to it) of an unresolved peak, a sampled maximum
+/// more than 2.5 times the values two grid points either side (or infinite). Near an undamped resonance |T| ~ A / |f - fr|, so
 /// its sampled top is at least 3 times those values and depends only on how close a grid
 /// point falls; a peak whose half-power width spans a grid point or more is below 2.5
 /// times them and sets the axis. `None` when no value is finite.
