@@ -207,6 +207,7 @@ fn every_kind() -> Vec<(&'static str, Vec<String>)> {
             "small",
             s(&[FOUR, &fig8, "--kind", "bode", "--size", "400x300"]),
         ),
+        ("many", s(&[&fig11, "--param", "beta=1..8:50"])),
     ]
 }
 
@@ -256,6 +257,25 @@ fn every_curve_is_drawn_inside_its_axes_in_svg_and_png() {
             assert!(markers >= 4, "{name}: {markers} markers");
         } else {
             assert!(drawn > 100, "{name}: {drawn} points");
+        }
+        // No tick label under the legend (DejaVu Sans digits are 0.64 em wide).
+        if let Some(l) = legend {
+            for (anchor, x, y, size, rotated, text) in texts(&text) {
+                if rotated || text.parse::<f64>().is_err() {
+                    continue;
+                }
+                let w = 0.64 * size * text.len() as f64;
+                let (left, right) = match anchor.as_str() {
+                    "middle" => (x - w / 2.0, x + w / 2.0),
+                    "end" => (x - w, x),
+                    _ => (x, x + w),
+                };
+                let overlaps = right > l.x && left < l.x + l.w && y > l.y && y < l.y + l.h;
+                assert!(
+                    !overlaps,
+                    "{name}: the label {text} at ({x}, {y}) under the legend {l:?}"
+                );
+            }
         }
 
         // The PNG, laid out as the SVG: its coloured pixels (the curves' second and
@@ -326,7 +346,8 @@ fn pieces(points: &[&Vec<(f64, f64)>]) -> Vec<i64> {
 #[test]
 fn each_curve_has_its_colour_and_dash_and_the_legend_shows_both_clear_of_the_data() {
     for (name, args) in every_kind() {
-        if name == "polezero" {
+        // (50 curves share colours and dashes: distinct in the pair, checked in draw.rs.)
+        if name == "polezero" || name == "many" {
             continue;
         }
         let args: Vec<&str> = args.iter().map(String::as_str).collect();

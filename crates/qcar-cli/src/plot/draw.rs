@@ -578,9 +578,11 @@ pub fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -
         let at = match free {
             Some(at) => at,
             None => {
-                chart = build(right.max(w + 2 * g))?;
+                // Clear of the last x tick label, half of which is right of the axes.
+                let off = g.max(x_label_w / 2 + 6);
+                chart = build(right.max(off + w + 6))?;
                 (lines, markers, dim) = to_pixels(&chart);
-                (dim.0 as i32 + g, 0)
+                (dim.0 as i32 + off, 0)
             }
         };
         legend = Some((at, (w, h), font, line));
