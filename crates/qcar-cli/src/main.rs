@@ -72,7 +72,8 @@ enum Command {
     Peaks(PeaksArgs),
     /// Where model A's |T| is below model B's (and at least --factor times below).
     Compare(CompareArgs),
-    /// Solve for the parameter value that puts a zero (or a pole) at a frequency.
+    /// Solve for the parameter value that puts a zero or a pole at a frequency (--zero-at,
+    /// --pole-at), or the largest |T| in a band at a level (--peak-at).
     Tune(TuneArgs),
     /// A parameter study: peaks, notches, zeros and poles for each value of a parameter.
     Sweep(StudyArgs),
@@ -149,7 +150,8 @@ pub struct RideArgs {
     /// OUTPUT=wk|wd|none (repeatable).
     #[arg(long, value_name = "OUTPUT=W")]
     pub weight: Vec<String>,
-    /// Only this output (repeatable; names a channel of the model); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file: that
+    /// is -o; repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     #[command(flatten)]
@@ -179,7 +181,8 @@ pub struct SweepArgs {
 /// The channel of a study: one output (default: the model's only one) and one input.
 #[derive(Args, Debug, Clone)]
 pub struct ChannelArgs {
-    /// The output (default: the model's only output).
+    /// The output channel: the name of an `output` of the model (default: its only one).
+    /// Not a file.
     #[arg(long)]
     pub output: Option<String>,
     /// The input (default: the model's only input).
@@ -210,7 +213,8 @@ pub struct AnalyzeArgs {
 pub struct PeaksArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Only this output (repeatable); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file;
+    /// repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     /// Only this input; default all.
@@ -333,8 +337,9 @@ pub struct StudyArgs {
     /// CSV: leave out the header line (to append shards).
     #[arg(long)]
     pub no_header: bool,
-    /// The output (default: the model's only output). `--metric ride` takes several
-    /// (repeatable; default all outputs); the other metrics take one.
+    /// The output channel: the name of an `output` of the model, not a file (default:
+    /// its only one). `--metric ride` takes several (repeatable; default all outputs);
+    /// the other metrics take one.
     #[arg(long)]
     pub output: Vec<String>,
     /// The input (default: the model's only input); not used by `ride`, whose road drives
@@ -395,8 +400,8 @@ pub struct PlotArgs {
     /// The magnitude axis: dB, linear, or logarithmic |T| (`--kind psd` is always log-log).
     #[arg(long, value_enum, default_value_t = Scale::Db)]
     pub scale: Scale,
-    /// The output (default: the model's only output). `--kind psd`: repeatable, default
-    /// all outputs.
+    /// The output channel: the name of an `output` of the model, not a file (that is -o;
+    /// default: its only one). `--kind psd`: repeatable, default all outputs.
     #[arg(long)]
     pub output: Vec<String>,
     /// The input (default: the model's only input). Not for `--kind psd`, where the road
@@ -432,7 +437,12 @@ pub struct PlotArgs {
     /// Size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "900x600")]
     pub size: String,
-    /// The frequency grid (default: each model's own sweep).
+    /// `--kind bode`: draw the phase wrapped into (-180, 180] degrees. By default it is
+    /// unwrapped (continuous across +-180, as python-control and MATLAB draw it).
+    #[arg(long)]
+    pub wrap_phase: bool,
+    /// The frequency grid (default: each model's own sweep); `--lin` also makes the
+    /// frequency axis linear.
     #[command(flatten)]
     pub sweep: SweepArgs,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
@@ -475,7 +485,7 @@ pub struct EigenArgs {
 pub struct ZerosArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// The output of the channel.
+    /// The output of the channel: the name of an `output` of the model (not a file).
     #[arg(long)]
     pub output: String,
     /// The input of the channel (default: the model's only input).
@@ -515,6 +525,7 @@ pub enum DiagnosticFormat {
 pub struct MatricesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
+    /// How to write the matrices: one JSON document, or Matrix Market files.
     #[arg(long, value_enum, default_value_t = MatrixFormat::Json)]
     pub format: MatrixFormat,
     /// JSON: the output file (default stdout). mtx: the path prefix of the files
@@ -526,7 +537,9 @@ pub struct MatricesArgs {
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MatrixFormat {
+    /// One JSON document (sparse triplets).
     Json,
+    /// Matrix Market files, one per matrix.
     Mtx,
 }
 
@@ -534,7 +547,8 @@ pub enum MatrixFormat {
 pub struct FrfArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Only this output (repeatable); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file: that
+    /// is -o; repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     /// The frequency grid (default: the model's `sweep`).
