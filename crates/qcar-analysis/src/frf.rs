@@ -249,6 +249,28 @@ pub struct SweepSystem<'m> {
     refiner: Option<Refiner>,
     /// Whether the tridiagonal fast path (no stored `L`, no refinement) is used.
     fast_tridiagonal: bool,
+    /// What [`SweepSystem::rough_response`] needs (small refined chains only).
+    rough: Option<RoughBounds>,
+}
+
+/// Models of at most this many free coordinates (chains: the tridiagonal solver) offer
+/// [`SweepSystem::rough_response`], the unrefined solve with an error bound.
+pub const ROUGH_LIMIT: usize = 64;
+
+/// The sizes behind the rounding of a small chain's assembled `Z_ff(w)` and right-hand
+/// sides, for the error bound of [`SweepSystem::rough_response`]: per band entry (the
+/// tridiagonal layout of [`Band`]) and per input and free row, the sums over the elements
+/// of `|z_e d'_a d'_b|` for each matrix (the stiffness's `|k| (1 + |loss|)`), in the
+/// scaled variables; and `gamma`, the relative rounding that covers assembling, forming
+/// and the residual's own arithmetic.
+#[derive(Debug)]
+struct RoughBounds {
+    mass: Vec<f64>,
+    damping: Vec<f64>,
+    stiffness: Vec<f64>,
+    /// Per input: `[mass, damping, stiffness]` per free row (engine order).
+    rhs: Vec<Vec<[f64; 3]>>,
+    gamma: f64,
 }
 
 /// One element in the engine's scaled variables: its terms are
@@ -367,6 +389,9 @@ pub struct SweepWorkspace {
     /// of double-double accumulators.
     residual: Vec<c64>,
     accumulator: Vec<CDd>,
+    /// [`SweepSystem::rough_response`]'s columns: the input's and one per free term of
+    /// the output (the largest output's count), two frequencies' worth.
+    rough: Vec<c64>,
     /// The estimated relative error of the last frequency solved (0 where the sweep does
     /// not refine).
     error: f64,
@@ -489,6 +514,9 @@ impl<'m> SweepSystem<'m> {
         let refiner = (nf > 0 && !model.inputs.is_empty() && !model.outputs.is_empty())
             .then(|| refiner(model, &columns, &inverse, &coord_scale, &rho));
         let fast_tridiagonal = tridiagonal && refiner.is_none();
+        let rough = (tridiagonal && refiner.is_some() && nf <= ROUGH_LIMIT)
+            .then(|| rough_bounds(model, &columns, &inverse, &coord_scale))
+            .flatten();
         Ok(SweepSystem {
             model,
             engine,
@@ -500,6 +528,7 @@ impl<'m> SweepSystem<'m> {
             rho,
             refiner,
             fast_tridiagonal,
+            rough,
         })
     }
 
@@ -585,6 +614,13 @@ impl<'m> SweepSystem<'m> {
                 vec![CDd::default(); nf]
             } else {
                 Vec::new()
+            },
+            rough: match &self.rough {
+                Some(_) => {
+                    let terms = self.outputs.iter().map(|o| o.free.len()).max().unwrap_or(0);
+                    vec![zero; nf * (1 + terms) * PAIR]
+                }
+                None => Vec::new(),
             },
             error: 0.0,
             pair_error: [0.0; PAIR],
@@ -1011,6 +1047,170 @@ impl<'m> SweepSystem<'m> {
         worst
     }
 
+    /// The unrefined response of output `output` to input `input` at `omega` (rad/s) with
+    /// a bound on its relative error: `(T, bound)` such that the exact response of the
+    /// element data `T*` has `|T - T*| <= bound |T|`. Only for small chains (at most
+    /// [`ROUGH_LIMIT`] free coordinates, the tridiagonal solver, no delayed inputs) and
+    /// where `Z_ff` is not singular; `None` otherwise (the caller takes
+    /// [`SweepSystem::responses_into`]).
+    ///
+    /// The bound is Skeel's componentwise one, as LAPACK's `zgerfs` forms it: the error of
+    /// the solution `y` is `Z^-1 r` for the exact residual `r = b - Z y` of the element
+    /// data, and `|r| <= |r~| + gamma (|Z| |y| + |b|)` where `r~` is the residual computed
+    /// in double precision from the assembled band and `|Z|`, `|b|` are the sums of the
+    /// elements' sizes (so the rounding of assembling, of forming `Z(w)` and of the
+    /// residual itself are all covered, cancellations included). The output `c^T y`
+    /// then errs by at most `sum_r |c_r| |Z^-1|_(r,:) (|r~| + gamma (...))`, and row `r` of
+    /// `Z^-1` is its column (`Z` is complex symmetric), one solve with the factors just
+    /// computed. Where LAPACK estimates `|Z^-1| v` by a norm estimator, this takes the
+    /// rows exactly (from the computed factors: their own error is of second order, and
+    /// the bound is doubled for it), plus the rounding of evaluating the output.
+    /// Cost: one elimination, with the input's column and one column `e_r` per free term
+    /// of the output, and a residual of the three diagonals, against the refinement's
+    /// elimination, double-double residual and correction solves.
+    pub fn rough_response(
+        &self,
+        omega: f64,
+        ws: &mut SweepWorkspace,
+        output: usize,
+        input: usize,
+    ) -> Option<(c64, f64)> {
+        let [r] = self.rough_batch::<1>([omega], ws, output, input);
+        r
+    }
+
+    /// [`SweepSystem::rough_response`] at two frequencies, solved side by side (see
+    /// [`SweepSystem::responses_pair_into`]); each result is exactly the single call's.
+    pub fn rough_pair_response(
+        &self,
+        omegas: [f64; 2],
+        ws: &mut SweepWorkspace,
+        output: usize,
+        input: usize,
+    ) -> [Option<(c64, f64)>; 2] {
+        self.rough_batch::<PAIR>(omegas, ws, output, input)
+    }
+
+    fn rough_batch<const K: usize>(
+        &self,
+        omegas: [f64; K],
+        ws: &mut SweepWorkspace,
+        output: usize,
+        input: usize,
+    ) -> [Option<(c64, f64)>; K] {
+        let none = [None; K];
+        let Some(rough) = self.rough.as_ref() else {
+            return none;
+        };
+        let Engine::Band(b) = &self.engine else {
+            return none;
+        };
+        let nf = self.model.n_free;
+        let n_in = self.rhs.len();
+        let Some(eval) = self.outputs.get(output) else {
+            return none;
+        };
+        // One elimination solves the input's column and, for each free term `r` of the
+        // output, `Z u = e_r`.
+        let cols = 1 + eval.free.len();
+        let block = nf * cols;
+        if input >= n_in || nf == 0 || nf > ROUGH_LIMIT || K > PAIR || ws.rough.len() < K * block {
+            return none;
+        }
+        let w2 = omegas.map(|w| w * w);
+        let zero = c64::new(0.0, 0.0);
+        for s in 0..K {
+            let x = &mut ws.rough[s * block..(s + 1) * block];
+            x.fill(zero);
+            for e in &self.rhs[input] {
+                x[e.row] = c64::new(
+                    w2[s] * e.mass - e.stiffness.re,
+                    -omegas[s] * e.damping - e.stiffness.im,
+                );
+            }
+            for (k, &(row, _)) in eval.free.iter().enumerate() {
+                x[(k + 1) * nf + row] = c64::new(1.0, 0.0);
+            }
+            ws.residual[s * nf..(s + 1) * nf].copy_from_slice(&x[..nf]);
+        }
+        let ok = band::solve_tridiagonal_batch::<K>(
+            nf,
+            |t| {
+                let (k, m, c) = (b.stiffness[t], b.mass[t], b.damping[t]);
+                std::array::from_fn(|s| k + c64::new(-w2[s] * m, omegas[s] * c))
+            },
+            &mut ws.values,
+            &mut ws.rough[..K * block],
+            cols,
+        );
+        let mut prescribed = 0.0;
+        if let Some(p) = self.input_coord[input] {
+            for &(i, c) in &eval.prescribed {
+                if i == p {
+                    prescribed += c;
+                }
+            }
+        }
+        let f = eval.sigma * self.rho[input];
+        let terms = (eval.free.len() + eval.prescribed.len() + 4) as f64;
+        std::array::from_fn(|s| {
+            if !ok[s] {
+                return None;
+            }
+            let (omega, w2) = (omegas[s], w2[s]);
+            let x = &ws.rough[s * block..(s + 1) * block];
+            let y = &x[..nf];
+            let rhs = &ws.residual[s * nf..(s + 1) * nf];
+            let sizes = &rough.rhs[input];
+            let z = |t: usize| b.stiffness[t] + c64::new(-w2 * b.mass[t], omega * b.damping[t]);
+            let g = |t: usize| rough.stiffness[t] + omega * rough.damping[t] + w2 * rough.mass[t];
+            // The bound on each row's exact residual (see `rough_response`).
+            let mut w = [0.0f64; ROUGH_LIMIT];
+            for i in 0..nf {
+                let [m, c, k] = sizes[i];
+                let t = 3 * i + 1;
+                let mut r = rhs[i] - z(t) * y[i];
+                let mut size = l1(rhs[i]) + k + omega * c + w2 * m + g(t) * l1(y[i]);
+                if i > 0 {
+                    r -= z(t - 2) * y[i - 1];
+                    size += g(t - 2) * l1(y[i - 1]);
+                }
+                if i + 1 < nf {
+                    r -= z(t + 2) * y[i + 1];
+                    size += g(t + 2) * l1(y[i + 1]);
+                }
+                w[i] = l1(r) + rough.gamma * size;
+            }
+            // The error of `c^T y`: row `r` of `Z^-1` (its column `u`) against the
+            // residual bound, doubled for the error of `u` itself.
+            let (mut value, mut size, mut error) = (zero, 0.0f64, 0.0f64);
+            for (k, &(row, c)) in eval.free.iter().enumerate() {
+                value += y[row] * c;
+                size += c.abs() * l1(y[row]);
+                let u = &x[(k + 1) * nf..(k + 2) * nf];
+                let row_error: f64 = u.iter().zip(&w[..nf]).map(|(u, w)| l1(*u) * w).sum();
+                error += c.abs() * 2.0 * row_error;
+            }
+            let total = modulus(value * f + prescribed);
+            // Evaluating the sum, scaling it and the gain: a few roundings of the terms'
+            // sizes.
+            let bound =
+                (f * error + 4.0 * terms * f64::EPSILON * (f * size + prescribed.abs())) / total;
+            if !(bound.is_finite() && total > 0.0) {
+                return None;
+            }
+            let t = match eval.gain {
+                Gain::One => value * f + prescribed,
+                Gain::Velocity => (value * f + prescribed) * c64::new(0.0, omega),
+                Gain::Acceleration => (value * f + prescribed) * (-omega * omega),
+                Gain::Element(e) => {
+                    (value * f + prescribed) * self.model.elements[e].impedance(omega)
+                }
+            };
+            t.is_finite().then_some((t, bound))
+        })
+    }
+
     /// Every response (output-major: for each output, one value per input) at one
     /// frequency `omega` (rad/s) into `out` (length [`SweepSystem::n_responses`]);
     /// `false`, with `out` untouched, where `Z_ff` is singular. Allocates nothing.
@@ -1265,6 +1465,13 @@ impl<'m> SweepSystem<'m> {
     }
 }
 
+/// `|re| + |im|`, an upper bound of `|z|` (by at most `sqrt 2`) without a square root:
+/// what the error bounds of [`SweepSystem::rough_response`] take for every size.
+#[inline(always)]
+fn l1(z: c64) -> f64 {
+    z.re.abs() + z.im.abs()
+}
+
 /// `|z|` for the refinement's error estimates: `sqrt(re^2 + im^2)` where no square can
 /// over- or underflow harmfully (within an ulp of `hypot`), libm's `hypot` elsewhere.
 /// `hypot` is exact to the last bit but was a tenth of a 5-DOF study's time, spent on
@@ -1509,6 +1716,81 @@ fn refiner(
         groups,
         loads,
     }
+}
+
+/// The element sizes of a small chain for [`SweepSystem::rough_response`]'s bound (see
+/// [`RoughBounds`]); `None` where a model has delayed inputs or an element couples free
+/// rows outside the three diagonals (its cancelled sum would be a rounding the bound
+/// does not see).
+fn rough_bounds(
+    model: &Model,
+    columns: &[InputKind],
+    inverse: &[usize],
+    d: &[f64],
+) -> Option<RoughBounds> {
+    let nf = model.n_free;
+    if !model.delayed.is_empty() {
+        return None;
+    }
+    let mut mass = vec![0.0; 3 * nf];
+    let mut damping = vec![0.0; 3 * nf];
+    let mut stiffness = vec![0.0; 3 * nf];
+    let mut count = vec![0usize; 3 * nf];
+    let mut rhs = vec![vec![[0.0; 3]; nf]; columns.len()];
+    let mut rhs_count = vec![vec![0usize; nf]; columns.len()];
+    for e in &model.elements {
+        if e.coefficient == 0.0 {
+            continue;
+        }
+        let (size, slot) = match e.kind.matrix() {
+            MatrixKind::Mass => (e.coefficient.abs(), 0),
+            MatrixKind::Damping => (e.coefficient.abs(), 1),
+            MatrixKind::Stiffness => (e.coefficient.abs() * (1.0 + e.loss.abs()), 2),
+        };
+        for &(i, ci) in &e.form.terms {
+            if i >= nf {
+                continue;
+            }
+            let a = inverse[i];
+            for &(j, cj) in &e.form.terms {
+                let v = size * (ci * d[i]).abs() * (cj * d[j]).abs();
+                if j < nf {
+                    let b = inverse[j];
+                    if a.abs_diff(b) > 1 {
+                        return None;
+                    }
+                    let t = 3 * b + 1 + a - b;
+                    [&mut mass, &mut damping, &mut stiffness][slot][t] += v;
+                    count[t] += 1;
+                } else {
+                    for (k, kind) in columns.iter().enumerate() {
+                        if matches!(kind, InputKind::Displacement { coord } if *coord == j) {
+                            rhs[k][a][slot] += v;
+                            rhs_count[k][a] += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let most = count
+        .iter()
+        .chain(rhs_count.iter().flatten())
+        .copied()
+        .max()
+        .unwrap_or(0);
+    // Each assembled entry is a sum of `most` products of a few factors, rounded; forming
+    // `k + i w c - w^2 m` and the residual's complex products and sums add a few more
+    // roundings of the same sizes. `(most + 10)` units of `4 eps` covers them all with
+    // room to spare.
+    let gamma = 4.0 * (most as f64 + 10.0) * f64::EPSILON;
+    Some(RoughBounds {
+        mass,
+        damping,
+        stiffness,
+        rhs,
+        gamma,
+    })
 }
 
 /// A double-double number `hi + lo` (`|lo| <= ulp(hi) / 2`): about 32 digits, for the

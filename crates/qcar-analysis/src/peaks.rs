@@ -163,6 +163,8 @@ impl Coordinate {
 pub struct ChannelResponse<'m> {
     system: SweepSystem<'m>,
     index: usize,
+    /// The model's number of inputs (the responses are output-major).
+    inputs: usize,
     workspace: SweepWorkspace,
     out: Vec<c64>,
 }
@@ -176,6 +178,7 @@ impl<'m> ChannelResponse<'m> {
         Ok(ChannelResponse {
             system,
             index: output * model.inputs.len() + input,
+            inputs: model.inputs.len(),
             workspace,
             out,
         })
@@ -197,7 +200,83 @@ impl<'m> ChannelResponse<'m> {
     pub fn magnitude(&mut self, frequency_hz: f64) -> f64 {
         self.value(frequency_hz).norm()
     }
+
+    /// `|T|` at `frequency_hz` unrefined, with a bound on its relative error against
+    /// the exact response (see [`SweepSystem::rough_response`]); `None` where the system
+    /// offers no such bound (a model that is not a small chain) or `Z_ff` is singular.
+    pub fn rough_magnitude(&mut self, frequency_hz: f64) -> Option<(f64, f64)> {
+        let (output, input) = (
+            self.index / self.inputs.max(1),
+            self.index % self.inputs.max(1),
+        );
+        self.system
+            .rough_response(TAU * frequency_hz, &mut self.workspace, output, input)
+            .map(|(t, bound)| (t.norm(), bound))
+    }
+
+    /// [`ChannelResponse::rough_magnitude`] at two frequencies, solved side by side
+    /// (each result exactly the single call's).
+    pub fn rough_pair_magnitude(&mut self, frequency_hz: [f64; 2]) -> [Option<(f64, f64)>; 2] {
+        let (output, input) = (
+            self.index / self.inputs.max(1),
+            self.index % self.inputs.max(1),
+        );
+        self.system
+            .rough_pair_response(
+                frequency_hz.map(|f| TAU * f),
+                &mut self.workspace,
+                output,
+                input,
+            )
+            .map(|r| r.map(|(t, bound)| (t.norm(), bound)))
+    }
+
+    /// The refined peaks and notches of this channel over `frequency_hz` (increasing),
+    /// with its poles and zeros: [`extrema_with_roots`], the grid scanned unrefined where
+    /// the system bounds the error (see [`ChannelResponse::rough_magnitude`]). The result
+    /// is exactly [`extrema_with_roots`]'s with [`ChannelResponse::magnitude`].
+    pub fn extrema(&mut self, frequency_hz: &[f64], roots: &ChannelRoots) -> Vec<Extremum> {
+        extrema_sampled(frequency_hz, roots, self)
+    }
 }
+
+/// What the extremum search evaluates: `exact` is the refined magnitude, `rough` an
+/// unrefined one with a bound on its relative error (or `None`: take `exact`).
+trait Sampler {
+    fn exact(&mut self, frequency_hz: f64) -> f64;
+    fn rough(&mut self, frequency_hz: f64) -> Option<(f64, f64)>;
+    fn rough_pair(&mut self, frequency_hz: [f64; 2]) -> [Option<(f64, f64)>; 2] {
+        frequency_hz.map(|f| self.rough(f))
+    }
+}
+
+impl Sampler for ChannelResponse<'_> {
+    fn exact(&mut self, frequency_hz: f64) -> f64 {
+        self.magnitude(frequency_hz)
+    }
+    fn rough(&mut self, frequency_hz: f64) -> Option<(f64, f64)> {
+        self.rough_magnitude(frequency_hz)
+    }
+    fn rough_pair(&mut self, frequency_hz: [f64; 2]) -> [Option<(f64, f64)>; 2] {
+        self.rough_pair_magnitude(frequency_hz)
+    }
+}
+
+/// A magnitude function alone: every sample exact.
+struct Exact<F>(F);
+
+impl<F: FnMut(f64) -> f64> Sampler for Exact<F> {
+    fn exact(&mut self, frequency_hz: f64) -> f64 {
+        (self.0)(frequency_hz)
+    }
+    fn rough(&mut self, _: f64) -> Option<(f64, f64)> {
+        None
+    }
+}
+
+/// A rough sample is used only where its error bound is below this (relative); above
+/// it the sample is evaluated exactly.
+const ROUGH_TOL: f64 = 1e-8;
 
 /// The grid's extrema (see [`find_extrema`]), each refined on `magnitude` (a function of
 /// the frequency in Hz) between its grid neighbours to [`REFINE_TOL`] relative.
@@ -462,9 +541,7 @@ pub fn channel_extrema_seeded(
     roots: &ChannelRoots,
 ) -> Result<Vec<Extremum>, FrfError> {
     let mut channel = ChannelResponse::new(model, output, input)?;
-    Ok(extrema_with_roots(frequency_hz, roots, |f| {
-        channel.magnitude(f)
-    }))
+    Ok(channel.extrema(frequency_hz, roots))
 }
 
 /// The refined extrema of `magnitude` (a function of the frequency in Hz) over
@@ -473,11 +550,27 @@ pub fn channel_extrema_seeded(
 pub fn extrema_with_roots(
     frequency_hz: &[f64],
     roots: &ChannelRoots,
-    mut magnitude: impl FnMut(f64) -> f64,
+    magnitude: impl FnMut(f64) -> f64,
+) -> Vec<Extremum> {
+    extrema_sampled(frequency_hz, roots, &mut Exact(magnitude))
+}
+
+/// [`extrema_with_roots`] on a [`Sampler`]. The grid is sampled roughly where the sampler
+/// can (each sample an interval `|T| (1 +- bound)` holding the exact magnitude); a sample
+/// that may be an extremum for some values in those intervals has itself and its two
+/// neighbours evaluated exactly. Every other sample is then not an extremum for the
+/// exact values either (they lie in the intervals), and every candidate is decided on
+/// exact values, so the extrema, and their refinement (which reads only a candidate's
+/// and its neighbours' samples), are those of the all-exact scan.
+fn extrema_sampled(
+    frequency_hz: &[f64],
+    roots: &ChannelRoots,
+    sampler: &mut impl Sampler,
 ) -> Vec<Extremum> {
     let (Some(&lo), Some(&hi)) = (frequency_hz.first(), frequency_hz.last()) else {
         return Vec::new();
     };
+    let mut magnitude = |f: f64| sampler.exact(f);
     let axis: Vec<AxisRoot> = roots
         .axis(lo, hi)
         .into_iter()
@@ -494,18 +587,56 @@ pub fn extrema_with_roots(
             .iter()
             .any(|a| (f - a.frequency_hz).abs() <= COINCIDENT * a.frequency_hz)
     });
-    let mut samples: Vec<(f64, f64, bool)> =
-        grid.iter().map(|&f| (f, magnitude(f), false)).collect();
+    // (frequency, magnitude, fixed, relative half-width of the interval: 0 when exact)
+    let mut samples: Vec<(f64, f64, bool, f64)> = Vec::with_capacity(grid.len() + axis.len());
+    for pair in grid.chunks(2) {
+        let rough = match *pair {
+            [a, b] => sampler.rough_pair([a, b]),
+            [a] => [sampler.rough(a), None],
+            _ => [None, None],
+        };
+        for (&f, r) in pair.iter().zip(rough) {
+            samples.push(match r {
+                Some((m, bound)) if m.is_finite() && m > 0.0 && bound <= ROUGH_TOL => {
+                    // The exact evaluation is itself within the refinement's target of
+                    // the exact response: the interval holds it too.
+                    (f, m, false, 2.0 * bound + 4.0 * crate::frf::ACCURACY_TARGET)
+                }
+                _ => (f, sampler.exact(f), false, 0.0),
+            });
+        }
+    }
     for a in axis.iter().filter(|a| a.order() != 0) {
         let value = if a.order() > 0 { f64::INFINITY } else { 0.0 };
-        samples.push((a.frequency_hz, value, true));
+        samples.push((a.frequency_hz, value, true, 0.0));
     }
     samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = samples.len();
+    let interval = |s: &(f64, f64, bool, f64)| (s.1 * (1.0 - s.3), s.1 * (1.0 + s.3));
+    for i in 1..n.saturating_sub(1) {
+        if samples[i].2 || samples[i - 1..=i + 1].iter().all(|s| s.3 == 0.0) {
+            continue;
+        }
+        let (a, b, c) = (
+            interval(&samples[i - 1]),
+            interval(&samples[i]),
+            interval(&samples[i + 1]),
+        );
+        let peak = b.1 > a.0 && b.1 >= c.0;
+        let notch = b.0 < a.1 && b.0 <= c.1;
+        if peak || notch {
+            for s in &mut samples[i - 1..=i + 1] {
+                if s.3 != 0.0 {
+                    *s = (s.0, sampler.exact(s.0), false, 0.0);
+                }
+            }
+        }
+    }
     let f: Vec<f64> = samples.iter().map(|s| s.0).collect();
     let m: Vec<f64> = samples.iter().map(|s| s.1).collect();
     let fixed: Vec<bool> = samples.iter().map(|s| s.2).collect();
     let guess = (roots.poles.is_none(), roots.zeros.is_none());
-    refine(&f, &m, &fixed, guess, magnitude)
+    refine(&f, &m, &fixed, guess, |f| sampler.exact(f))
 }
 
 /// The poles and the channel's zeros (rad/s) as one list, poles first: see

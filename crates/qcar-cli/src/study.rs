@@ -17,7 +17,7 @@ use crate::text::{num, quantity as with_unit, table};
 use crate::{ChannelArgs, Failure, FrfFormat, Metric, StudyArgs};
 use qcar::analysis::{
     ChannelResponse, ChannelRoots, EigenError, EigenSystem, Extremum, ExtremumKind, SEED_LIMIT,
-    extrema_with_roots, oscillatory_hz, poles, zeros,
+    oscillatory_hz, poles, zeros,
 };
 use qcar::model::Model;
 use qcar::model::units::Dim;
@@ -410,7 +410,7 @@ fn row(
     let numerical = |e: qcar::analysis::FrfError| Failure::Numerical(e.to_string());
     // One channel (one set-up of the sweep system) for the peak search and the band ends.
     let mut channel = ChannelResponse::new(model, o, i).map_err(numerical)?;
-    let extrema = extrema_with_roots(grid, &seeds, |f| channel.magnitude(f));
+    let extrema = channel.extrema(grid, &seeds);
     let mut largest = |b: (f64, f64)| band_max(&extrema, &mut channel, grid, b);
     let in_band = |kind| -> Vec<Extremum> {
         extrema
