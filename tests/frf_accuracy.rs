@@ -687,3 +687,159 @@ fn a_channel_reused_across_frequencies_is_the_closed_form() {
     }
     assert!(worst <= 1e-12, "worst relative error {worst:e}");
 }
+
+// ---------------------------------------------------------------------------------------
+// The unrefined solve's error bound (`SweepSystem::rough_response`), which lets a study
+// scan its grid without refinement.
+
+/// A random small chain on a moving base: 2..12 masses from 1e-3 to 1e3 kg, springs from
+/// 10 N/m to 1e8 N/m (stiffness ratios up to 1e7 side by side), some hysteretic, some
+/// dampers, a force at its far end; outputs of one free term, two free terms (a
+/// difference), a velocity, an acceleration and an element's force.
+fn random_chain(seed: u64) -> String {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let n = 2 + (uniform(&mut state) * 11.0) as usize;
+    let mut text = String::from("input road\n");
+    for i in 0..n {
+        let m = 10f64.powf(-3.0 + 6.0 * uniform(&mut state));
+        text.push_str(&format!("mass m{i} = {m:e} kg\n"));
+    }
+    for i in 0..n {
+        let from = if i == 0 {
+            "road".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        let k = 10f64.powf(1.0 + 7.0 * uniform(&mut state));
+        let loss = if uniform(&mut state) < 0.5 { 0.0 } else { 0.1 };
+        text.push_str(&format!(
+            "spring k{i} ({from}, m{i}) k = {k:e} N/m, loss = {loss}\n"
+        ));
+        if uniform(&mut state) < 0.4 {
+            let c = 10f64.powf(-1.0 + 3.0 * uniform(&mut state));
+            text.push_str(&format!("damper c{i} ({from}, m{i}) c = {c:e} N*s/m\n"));
+        }
+    }
+    text.push_str(&format!(
+        "force push at m{last}\noutput far = m{last}\noutput rel = m{last} - m0\n\
+         output v = vel(m{mid})\noutput a = acc(m0)\noutput F = force(k{last})\n",
+        last = n - 1,
+        mid = n / 2
+    ));
+    text
+}
+
+/// Where `rough_response` gives a bound, the unrefined response is within it of the
+/// double-double reference, on random small chains (well and badly conditioned, lossless
+/// ones included, across their resonances), for every output and both inputs.
+#[test]
+fn the_unrefined_error_bound_holds_on_random_chains() {
+    let (mut bounded, mut tight, mut refused) = (0usize, 0usize, 0usize);
+    for seed in 0..60u64 {
+        let text = random_chain(seed);
+        let model = compile(&text);
+        let system = qcar::analysis::SweepSystem::new(&model).unwrap();
+        let mut ws = system.workspace();
+        for &f in &log_grid(0.01, 1e4, 57) {
+            let reference = reference(&model, f);
+            for (o, output) in model.outputs.iter().enumerate() {
+                for (i, input) in model.inputs.iter().enumerate() {
+                    let exact = reference
+                        .iter()
+                        .find(|r| r.0 == output.name && r.1 == input.name)
+                        .unwrap()
+                        .2;
+                    let Some((t, bound)) = system.rough_response(TAU * f, &mut ws, o, i) else {
+                        refused += 1;
+                        continue;
+                    };
+                    bounded += 1;
+                    let error = (t - exact).norm() / t.norm();
+                    assert!(
+                        error <= bound,
+                        "seed {seed}, {} / {} at {f} Hz: error {error:e} above the bound \
+                         {bound:e}\n{text}",
+                        output.name,
+                        input.name
+                    );
+                    if bound <= 1e-8 {
+                        tight += 1;
+                    }
+                }
+            }
+        }
+    }
+    // The bound is there (the test can fail) and mostly useful.
+    assert!(
+        bounded > 10_000 && tight > bounded / 2,
+        "{bounded} {tight} {refused}"
+    );
+}
+
+/// Near an undamped resonance (a few ulps away, condition number ~1 / eps) the unrefined
+/// answer is poor, and the bound says so: it covers the error and is far above what a
+/// study accepts, so the scan evaluates such a sample refined.
+#[test]
+fn the_unrefined_error_bound_is_large_where_the_solve_is_ill_conditioned() {
+    let model = compile(
+        "input road\nmass a = 1 kg\nmass b = 1 kg\nspring k0 (road, a) k = 1 kN/m\n\
+         spring k1 (a, b) k = 1 kN/m\noutput x = b\noutput d = b - a\n",
+    );
+    let f0 = (1000.0 * (3.0 - 5f64.sqrt()) / 2.0).sqrt() / TAU;
+    let system = qcar::analysis::SweepSystem::new(&model).unwrap();
+    let mut ws = system.workspace();
+    let mut checked = 0;
+    for k in (-6..=6).filter(|&k: &i32| k != 0) {
+        let f = f0 * (1.0 + k as f64 * 4.0 * f64::EPSILON);
+        let reference = reference(&model, f);
+        for o in 0..2 {
+            let Some((t, bound)) = system.rough_response(TAU * f, &mut ws, o, 0) else {
+                continue;
+            };
+            let error = (t - reference[o].2).norm() / t.norm();
+            assert!(error <= bound, "{f} Hz: error {error:e}, bound {bound:e}");
+            assert!(bound > 1e-6, "{f} Hz: bound {bound:e}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "{checked}");
+    // Far from it the bound is small.
+    let (_, bound) = system
+        .rough_response(TAU * 0.5 * f0, &mut ws, 0, 0)
+        .unwrap();
+    assert!(bound < 1e-12, "{bound:e}");
+}
+
+/// A study's extrema search with the unrefined scan (`ChannelResponse::extrema`) finds
+/// exactly the extrema, frequencies and magnitudes bit for bit, of the all-refined scan
+/// (`extrema_with_roots` on `ChannelResponse::magnitude`), on the paper's 5-DOF model over
+/// beta and on random chains.
+#[test]
+fn the_unrefined_scan_finds_the_refined_scans_extrema() {
+    use qcar::analysis::{ChannelResponse, ChannelRoots, extrema_with_roots};
+    let mut models: Vec<Model> = [1.0, 4.0, 37.5, 100.0, 200.0]
+        .iter()
+        .map(|beta| {
+            compile_model(
+                "models/paper/antiresonant_5dof.qcar",
+                None,
+                &[("beta", &format!("{beta}"))],
+            )
+        })
+        .collect();
+    models.extend((0..12u64).map(|seed| compile(&random_chain(seed))));
+    let grid = log_grid(0.1, 1000.0, 2000);
+    let mut found = 0;
+    for model in &models {
+        for o in 0..model.outputs.len() {
+            let roots = ChannelRoots::of(model, o, 0);
+            let mut scanned = ChannelResponse::new(model, o, 0).unwrap();
+            let mut refined = ChannelResponse::new(model, o, 0).unwrap();
+            let fast = scanned.extrema(&grid, &roots);
+            let slow = extrema_with_roots(&grid, &roots, |f| refined.magnitude(f));
+            assert_eq!(fast, slow, "{} output {o}", model.name);
+            found += fast.len();
+        }
+    }
+    assert!(found > 50, "{found}");
+}
