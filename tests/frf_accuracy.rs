@@ -792,11 +792,11 @@ fn the_unrefined_error_bound_is_large_where_the_solve_is_ill_conditioned() {
     for k in (-6..=6).filter(|&k: &i32| k != 0) {
         let f = f0 * (1.0 + k as f64 * 4.0 * f64::EPSILON);
         let reference = reference(&model, f);
-        for o in 0..2 {
+        for (o, exact) in reference.iter().enumerate() {
             let Some((t, bound)) = system.rough_response(TAU * f, &mut ws, o, 0) else {
                 continue;
             };
-            let error = (t - reference[o].2).norm() / t.norm();
+            let error = (t - exact.2).norm() / t.norm();
             assert!(error <= bound, "{f} Hz: error {error:e}, bound {bound:e}");
             assert!(bound > 1e-6, "{f} Hz: bound {bound:e}");
             checked += 1;
