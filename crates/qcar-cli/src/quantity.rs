@@ -11,7 +11,7 @@
 use qcar::model::units::Dim;
 use qcar::model::{Quantity, eval_constant, frequency_hz};
 use qcar::syntax::ast::{Expr, ExprKind};
-use qcar::syntax::{Diagnostic, FileId, parse_expr};
+use qcar::syntax::{FileId, parse_expr};
 
 /// A value typed on the command line, parsed and evaluated.
 #[derive(Debug, Clone)]
@@ -21,13 +21,7 @@ pub struct Given {
 }
 
 /// One diagnostic of the language as a line: its message and first hint.
-pub fn sentence(d: &Diagnostic) -> String {
-    let mut line = d.message.clone();
-    if let Some(hint) = d.hints.first() {
-        line.push_str(&format!(" ({hint})"));
-    }
-    line
-}
+pub use qcar::load::sentence;
 
 /// Parses `text` as one expression of the language.
 fn parse(text: &str) -> Result<Expr, String> {

@@ -30,3 +30,6 @@ pub use qcar_analysis::{
 };
 pub use qcar_model::{CompileOptions, Model, Override, compile, compile_str};
 pub use qcar_syntax::{Diagnostic, FileId, Severity, Span, parse};
+
+pub mod load;
+pub mod render;
