@@ -245,3 +245,13 @@ def test_bad_calls_raise_qcar_errors(paper):
     with pytest.raises(qcar.QcarError, match="not a frequency"):
         paper.frf([1.0, float("nan")])
     assert issubclass(qcar.QcarError, Exception)
+
+
+def test_the_example_prints_what_it_says():
+    example = ROOT / "examples" / "python" / "quarter_car.py"
+    run = subprocess.run(
+        [os.sys.executable, str(example)], capture_output=True, text=True, check=True
+    )
+    pasted = {line[2:].rstrip() for line in example.read_text().splitlines() if line.startswith("# ")}
+    for line in run.stdout.splitlines():
+        assert line.rstrip() in pasted, line
