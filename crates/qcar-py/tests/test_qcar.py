@@ -255,3 +255,16 @@ def test_the_example_prints_what_it_says():
     pasted = {line[2:].rstrip() for line in example.read_text().splitlines() if line.startswith("# ")}
     for line in run.stdout.splitlines():
         assert line.rstrip() in pasted, line
+
+
+def test_the_readme_session_is_real(monkeypatch):
+    import doctest
+
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Use from Python", 1)[1]
+    block = section.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(ROOT)
+    test = doctest.DocTestParser().get_doctest(block, {}, "README", "README.md", 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    assert runner.failures == 0 and runner.tries >= 5
