@@ -722,6 +722,76 @@ fn compare<'py>(
     Ok(d)
 }
 
+/// tune(model, param, target_hz, root="zero", output=None, input=None, range=None) -> dict
+///
+/// The value of `param` (SI) that puts a zero of the channel (output, input), or a pole
+/// with `root="pole"`, at `target_hz` (its natural frequency |s| / 2 pi, Hz), as `qcar
+/// tune --zero-at` / `--pole-at`: the search starts at the param's value in `model` and
+/// widens by factors of 2, or scans `range` = (lo, hi) in SI when given; the root is
+/// placed to 1e-9 relative. Returns `value`, `achieved_hz` and `evaluations`.
+#[pyfunction]
+#[pyo3(signature = (model, param, target_hz, root = "zero", output = None, input = None, range = None))]
+#[allow(clippy::too_many_arguments)]
+fn tune<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    param: &str,
+    target_hz: f64,
+    root: &str,
+    output: Option<&str>,
+    input: Option<&str>,
+    range: Option<(f64, f64)>,
+) -> PyResult<Bound<'py, PyDict>> {
+    if !(target_hz.is_finite() && target_hz > 0.0) {
+        return Err(error(format!(
+            "target_hz {target_hz}: a frequency in Hz, > 0"
+        )));
+    }
+    let target = match root {
+        "zero" => {
+            let (o, i) = model.channel(output, input)?;
+            analysis::TuneTarget::Zero {
+                output: o,
+                input: i,
+            }
+        }
+        "pole" => analysis::TuneTarget::Pole,
+        other => return Err(error(format!("root {other:?}: \"zero\" or \"pole\""))),
+    };
+    let Some(p) = model.model.param(param) else {
+        let names: Vec<&str> = model.model.params.iter().map(|p| p.name.as_str()).collect();
+        return Err(error(format!(
+            "unknown param `{param}` (the model's params: {})",
+            qcar::syntax::name_list(&names)
+        )));
+    };
+    let (start, dim) = (p.value, p.dim);
+    let project = &model.project;
+    let build = |value: f64| -> Result<Model, String> {
+        // Never through text that cannot hold it (`inf` would read back as a name).
+        if !value.is_finite() {
+            return Err("the search reached a value beyond the range of double precision".into());
+        }
+        let text = qcar::load::si_text(value, dim);
+        let setting = Setting::value_of(STUDY, param, param, text.clone(), text);
+        project
+            .compile(&[setting], false)
+            .map(|l| l.model)
+            .map_err(|e| match e {
+                LoadError::Usage(m) => m,
+                LoadError::Invalid { .. } => "the model does not compile".to_string(),
+            })
+    };
+    let tuned = py
+        .detach(|| analysis::tune(build, start, range, target_hz, target))
+        .map_err(|e| error(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("value", tuned.value)?;
+    d.set_item("achieved_hz", tuned.achieved_hz)?;
+    d.set_item("evaluations", tuned.evaluations)?;
+    Ok(d)
+}
+
 /// qcar: compile .qcar models of linear lumped mechanical networks and analyse them.
 /// Frequencies are in Hz (`freqs_hz`, `frequency_hz`), poles and zeros in rad/s.
 #[pymodule]
@@ -732,6 +802,7 @@ fn qcar_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(study, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(tune, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

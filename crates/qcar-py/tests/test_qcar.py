@@ -268,3 +268,20 @@ def test_the_readme_session_is_real(monkeypatch):
     runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
     runner.run(test)
     assert runner.failures == 0 and runner.tries >= 5
+
+
+def test_tune_places_the_antiresonance_where_the_closed_form_says(paper):
+    # wz = sqrt(kis / (mis alpha (alpha - 1))), kis = (1 + beta) k0: the lever mass that
+    # puts the zero at 100 Hz.
+    target_hz = 100.0
+    p = paper.params
+    kis = (1 + p["beta"]) * p["k0"]
+    want = kis / ((2 * math.pi * target_hz) ** 2 * p["alpha"] * (p["alpha"] - 1))
+    got = qcar.tune(paper, "mis", target_hz, output="T")
+    assert got["value"] == pytest.approx(want, rel=1e-8)
+    assert got["achieved_hz"] == pytest.approx(target_hz, rel=1e-9)
+    tuned = paper.with_params(mis=f"{got['value']!r} kg")
+    zeros = tuned.zeros("T")
+    assert np.min(np.abs(np.abs(zeros) / (2 * np.pi) - target_hz)) <= 1e-8 * target_hz
+    with pytest.raises(qcar.QcarError, match="unknown param `nope`"):
+        qcar.tune(paper, "nope", target_hz)

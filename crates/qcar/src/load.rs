@@ -278,6 +278,29 @@ impl Project {
     }
 }
 
+/// The expression text of an SI value of dimension `dim`, which the language reads back
+/// bit-exactly: Rust writes the shortest decimal that parses back to the same `f64`, and
+/// the SI unit (`N/m`, `kg*m^2`, `kg*m^3*s^-1`) has scale 1. A bare number stays bare.
+pub fn si_text(value: f64, dim: qcar_model::units::Dim) -> String {
+    match si_unit(dim) {
+        Some(unit) => format!("{value:e} {unit}"),
+        None => format!("{value:e}"),
+    }
+}
+
+/// The SI unit of a dimension as the language writes it; `None` for a bare number or a
+/// dimensionless one.
+pub fn si_unit(dim: qcar_model::units::Dim) -> Option<String> {
+    match dim {
+        qcar_model::units::Dim::Known(e) if !e.is_none() => {
+            // The dimension's display is its SI unit, then maybe a gloss: `N*m (J)`.
+            let shown = e.to_string();
+            Some(shown.split(' ').next().unwrap_or("").to_string())
+        }
+        _ => None,
+    }
+}
+
 /// The command line's text, `FLAG NAME=VALUE` for each override, and where each value
 /// starts in it.
 fn command_line(given: &[&Setting]) -> (String, Vec<usize>) {
