@@ -32,6 +32,8 @@ create_exception!(
 const SET: &str = "set";
 /// The name a study's value's messages show (`study ks=... (value 3kg): ...`).
 const STUDY: &str = "study";
+/// The name a search's value's messages show (`tune mis (value 1e-1 kg): ...`).
+const TUNE: &str = "tune";
 
 fn error(message: impl Into<String>) -> PyErr {
     QcarError::new_err(message.into())
@@ -773,7 +775,7 @@ fn tune<'py>(
             return Err("the search reached a value beyond the range of double precision".into());
         }
         let text = qcar::load::si_text(value, dim);
-        let setting = Setting::value_of(STUDY, param, param, text.clone(), text);
+        let setting = Setting::value_of(TUNE, param, param, text.clone(), text);
         project
             .compile(&[setting], false)
             .map(|l| l.model)

@@ -49,10 +49,11 @@ pub fn sentence(d: &Diagnostic) -> String {
     line
 }
 
-/// A param override given on the command line.
+/// A param override given on the command line (or in the Python module's `set`).
 #[derive(Debug, Clone)]
 pub struct Setting {
-    /// The flag that gave it: `--set`, `--set-a`, `--set-b`, `--param`, `--range`.
+    /// The flag that gave it: `--set`, `--set-a`, `--set-b`, `--param`, `--range` (the
+    /// Python module's `set`, `study`, `tune`).
     pub flag: &'static str,
     /// The flag's argument as typed: `ks=30kN/m`, `ks=15kN/m..30kN/m:4`, `0.1kg..2kg`.
     pub arg: String,
