@@ -137,10 +137,10 @@ fn json(loaded: &Loaded, set: &[String]) -> serde_json::Value {
         .warnings
         .iter()
         .map(|d| {
-            let text = crate::diagnostics::render_all(
+            let text = qcar::render::render_all(
                 &loaded.sources,
                 std::slice::from_ref(d),
-                DiagnosticFormat::Short,
+                DiagnosticFormat::Short.into(),
                 false,
             );
             serde_json::json!({ "message": d.message, "text": text.trim_end() })

@@ -94,10 +94,10 @@ pub fn run(args: &SnapshotArgs) -> Result<(), Failure> {
 /// `DIR/FILE-STEM.json`, or `DIR/FILE-STEM@CASE.json`.
 fn snapshot_path(dir: &Path, project: &Project, model: &Model) -> PathBuf {
     let stem = project
-        .path
+        .path()
         .file_stem()
         .map_or_else(|| model.name.clone(), |s| s.to_string_lossy().into_owned());
-    let name = match &project.case {
+    let name = match project.case() {
         Some(case) => format!("{stem}@{case}.json"),
         None => format!("{stem}.json"),
     };
