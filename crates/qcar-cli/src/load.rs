@@ -223,13 +223,12 @@ impl Project {
             set: overrides,
             default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
         };
-        let parsed = qcar::parse(sources.main_text(), FileId::MAIN).into_result();
         let mut loader = FileLoader {
             sources: &mut sources,
             paths: vec![path.clone()],
         };
-        let result = parsed
-            .and_then(|file| qcar::model::compile_with_loader(&file, &options, Some(&mut loader)));
+        // `self.text` is the text `sources` holds for the main file.
+        let result = qcar::model::compile_source(&self.text, &options, Some(&mut loader));
         match result {
             Ok(model) => {
                 if report {

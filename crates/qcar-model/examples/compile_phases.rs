@@ -4,11 +4,14 @@
 //!
 //!     cargo run --release -p qcar-model --example compile_phases -- FILE [NAME=NUMBER ...]
 //!
+//! It compiles with `compile_source` (the `qcar` binary's way); with QCAR_WHOLE_TREE set,
+//! with `parse` and then `compile_with_loader` on the whole tree, the phases apart.
+//!
 //! CPU time is the process's (user + system, /proc/self/stat), so a busy machine does not
 //! inflate it; memory is resident memory above the start (the allocator is the `qcar`
 //! binary's, mimalloc): after each phase, and the peak during it (Linux only).
 
-use qcar_model::{CompileOptions, Override, SourceLoader, compile_with_loader};
+use qcar_model::{CompileOptions, Override, SourceLoader, compile_source, compile_with_loader};
 use qcar_syntax::{FileId, parse, parse_expr};
 /// The allocator the `qcar` binary uses, so that resident memory is what it would be.
 #[global_allocator]
@@ -95,25 +98,33 @@ fn main() {
     reset_peak();
     let source = std::fs::read_to_string(path).expect("a readable UTF-8 file");
     let t = phase("read", t);
-    let parsed = parse(&source, FileId::MAIN);
-    assert!(
-        parsed.errors.is_empty(),
-        "syntax errors: {:?}",
-        parsed.errors
-    );
-    let t = phase("parse", t);
     let dir = std::path::Path::new(path)
         .parent()
         .unwrap_or(std::path::Path::new("."));
     let mut files = Files(dir.to_path_buf(), Vec::new());
-    let model = match compile_with_loader(&parsed.file, &options, Some(&mut files)) {
+    let model = if std::env::var_os("QCAR_WHOLE_TREE").is_some() {
+        let parsed = parse(&source, FileId::MAIN);
+        assert!(
+            parsed.errors.is_empty(),
+            "syntax errors: {:?}",
+            parsed.errors
+        );
+        let t = phase("parse (whole tree)", t);
+        let model = compile_with_loader(&parsed.file, &options, Some(&mut files));
+        let t = phase("compile", t);
+        drop(parsed);
+        let _ = phase("drop the tree", t);
+        model
+    } else {
+        let model = compile_source(&source, &options, Some(&mut files));
+        let _ = phase("parse + compile", t);
+        model
+    };
+    let model = match model {
         Ok(m) => m,
         Err(d) => panic!("compile errors: {:?}", &d[..d.len().min(3)]),
     };
-    let t = phase("compile", t);
-    drop(parsed);
     drop(source);
-    let _ = phase("drop source and tree", t);
 
     let n = model.elements.len().max(1) as f64;
     let m = &model.matrices;
@@ -138,9 +149,9 @@ fn main() {
             peak.saturating_sub(start_rss) as f64 / n
         );
     }
-    let total: f64 = rows.iter().take(3).map(|r| r.1).sum();
+    let total: f64 = rows.iter().map(|r| r.1).sum();
     println!(
-        "read + parse + compile: {total:.3} s cpu, {:.3} us per element; the matrices' own arrays {:.0} B/el",
+        "total: {total:.3} s cpu, {:.3} us per element; the matrices' own arrays {:.0} B/el",
         total / n * 1e6,
         matrices as f64 / n,
     );

@@ -52,11 +52,42 @@ pub fn compile_with_loader(
     options: &CompileOptions,
     loader: Option<&mut dyn crate::imports::SourceLoader>,
 ) -> Result<Model, Vec<Diagnostic>> {
+    let (built, diags) = build(file, None, options, loader);
+    finish(built, diags)
+}
+
+/// Parses and compiles the text of the model file ([`FileId::MAIN`]): the same model and
+/// the same diagnostics as [`compile_with_loader`] on [`qcar_syntax::parse`]'s tree (its
+/// syntax errors, if any), in less memory. The file is parsed with
+/// [`qcar_syntax::parse_stubbed`], so a top-level element statement's tree exists only
+/// while it is lowered (parsed again from `source` then, and dropped), and the tree is
+/// dropped before the network is checked and assembled.
+///
+/// [`FileId::MAIN`]: qcar_syntax::FileId::MAIN
+pub fn compile_source(
+    source: &str,
+    options: &CompileOptions,
+    loader: Option<&mut dyn crate::imports::SourceLoader>,
+) -> Result<Model, Vec<Diagnostic>> {
+    let file = qcar_syntax::parse_stubbed(source, qcar_syntax::FileId::MAIN).into_result()?;
+    let (built, diags) = build(&file, Some(source), options, loader);
+    drop(file);
+    finish(built, diags)
+}
+
+/// The model without its matrices (see [`Compiler::build`]) and the diagnostics so far;
+/// `source` is the text of `file`, for its stubs.
+fn build<'a>(
+    file: &'a ast::SourceFile,
+    source: Option<&'a str>,
+    options: &'a CompileOptions,
+    loader: Option<&mut dyn crate::imports::SourceLoader>,
+) -> (Option<(Model, Vec<bool>)>, Diagnostics) {
     let mut diags = Diagnostics::default();
     let params = params::evaluate(&file.stmts, options, &mut diags);
     // A file in the core language is lowered as it is.
     if !elaborate::needs_elaboration(&file.stmts) {
-        return lower(Flat::plain(file), params, diags, options);
+        return lower(Flat::plain(file), source, params, diags, options);
     }
     let (libraries, import_diags) = crate::imports::load_imports(file, loader);
     let imports_failed = import_diags.iter().any(Diagnostic::is_error);
@@ -72,24 +103,29 @@ pub fn compile_with_loader(
     );
     let mut all = Diagnostics::default();
     all.extend(diags);
-    lower(flat, params, all, options)
+    lower(flat, source, params, all, options)
 }
 
-/// Lowers the flat statements, then drops them and the compiler's tables before the
-/// network is checked and assembled, so that the matrices take the room they leave.
+/// Lowers the flat statements, then drops them and the compiler's tables, so that the
+/// network's checks and matrices ([`finish`]) take the room they leave.
 fn lower<'a>(
     flat: Flat<'a>,
+    source: Option<&'a str>,
     params: Params<'a>,
     diags: Diagnostics,
     options: &'a CompileOptions,
+) -> (Option<(Model, Vec<bool>)>, Diagnostics) {
+    let mut cx = Compiler::new(&flat, source, params, diags);
+    cx.declare();
+    let built = cx.build(options);
+    (built, cx.diags)
+}
+
+/// Checks and assembles a built model; every diagnostic on failure.
+fn finish(
+    built: Option<(Model, Vec<bool>)>,
+    mut diags: Diagnostics,
 ) -> Result<Model, Vec<Diagnostic>> {
-    let (built, mut diags) = {
-        let mut cx = Compiler::new(&flat, params, diags);
-        cx.declare();
-        let built = cx.build(options);
-        (built, cx.diags)
-    };
-    drop(flat);
     let model =
         built.and_then(|(model, grounded)| crate::lower::finish(model, &grounded, &mut diags));
     let diagnostics = diags.into_vec();

@@ -222,7 +222,7 @@ impl<'a> Flat<'a> {
     /// `None` if an index failed (its error is reported).
     pub fn write_base(
         &self,
-        path: &'a Path,
+        path: &Path,
         env: EnvId,
         out: &mut String,
         params: &mut Params<'a>,
@@ -253,7 +253,7 @@ impl<'a> Flat<'a> {
     /// in the params-only scope ([`BoundScope`]).
     pub fn index(
         &self,
-        expr: &'a Expr,
+        expr: &Expr,
         env: EnvId,
         params: &mut Params<'a>,
         diags: &mut Vec<Diagnostic>,
@@ -281,7 +281,7 @@ impl<'a> Scope<'a> for BoundScope<'_, 'a> {
         self.diags.push(d);
     }
 
-    fn path(&mut self, path: &'a Path, span: Span, env: EnvId) -> Option<Value> {
+    fn path(&mut self, path: &Path, span: Span, env: EnvId) -> Option<Value> {
         if let Some(ident) = path.simple_name() {
             match self.flat.lookup(&ident.text, env) {
                 Some(Local::LoopVar(v)) => {

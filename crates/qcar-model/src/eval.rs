@@ -68,7 +68,7 @@ impl Value {
 pub(crate) trait Scope<'a> {
     fn report(&mut self, d: Diagnostic);
     /// The value `path` names in `env` (reporting an unknown name itself).
-    fn path(&mut self, path: &'a ast::Path, span: Span, env: EnvId) -> Option<Value>;
+    fn path(&mut self, path: &ast::Path, span: Span, env: EnvId) -> Option<Value>;
     /// A declared name: its span and what it is ("a param"), for the warning on a unit
     /// that is also a name. Asking counts nothing as used.
     fn declared(&self, name: &str) -> Option<(Span, &'static str)>;
@@ -99,7 +99,7 @@ const FUNCTIONS: &[(&str, usize)] = &[
 /// smallest expression that produced it.
 pub(crate) fn eval<'a, S: Scope<'a> + ?Sized>(
     s: &mut S,
-    expr: &'a ast::Expr,
+    expr: &ast::Expr,
     env: EnvId,
 ) -> Option<Value> {
     let value = match &expr.kind {
@@ -160,7 +160,7 @@ pub(crate) fn eval<'a, S: Scope<'a> + ?Sized>(
 /// [`eval`], requiring a number; `what` names it in the message ("a loss factor").
 pub(crate) fn eval_scalar<'a, S: Scope<'a> + ?Sized>(
     s: &mut S,
-    expr: &'a ast::Expr,
+    expr: &ast::Expr,
     env: EnvId,
     what: &str,
 ) -> Option<Quantity> {
@@ -181,7 +181,7 @@ pub(crate) fn eval_scalar<'a, S: Scope<'a> + ?Sized>(
 /// [`eval`], requiring a form.
 pub(crate) fn eval_form<'a, S: Scope<'a> + ?Sized>(
     s: &mut S,
-    expr: &'a ast::Expr,
+    expr: &ast::Expr,
     env: EnvId,
     what: &str,
 ) -> Option<Form> {
@@ -208,7 +208,7 @@ pub(crate) const MAX_INDEX: f64 = 1e12;
 /// A whole, dimensionless number: an index or a loop bound.
 pub(crate) fn eval_whole<'a, S: Scope<'a> + ?Sized>(
     s: &mut S,
-    expr: &'a ast::Expr,
+    expr: &ast::Expr,
     env: EnvId,
     what: &str,
 ) -> Option<i64> {
@@ -258,10 +258,7 @@ pub(crate) fn short(v: f64) -> String {
 }
 
 /// A unit's SI scale, dimension and radians.
-fn resolve_unit<'a, S: Scope<'a> + ?Sized>(
-    s: &mut S,
-    unit: &'a ast::Unit,
-) -> Option<(f64, Exps, i8)> {
+fn resolve_unit<'a, S: Scope<'a> + ?Sized>(s: &mut S, unit: &ast::Unit) -> Option<(f64, Exps, i8)> {
     let mut scale = 1.0;
     let mut exps = Exps::NONE;
     let mut angle: i64 = 0;
@@ -333,8 +330,8 @@ fn out_of_range(span: Span) -> Diagnostic {
 
 fn call<'a, S: Scope<'a> + ?Sized>(
     s: &mut S,
-    func: &'a ast::Ident,
-    args: &'a [ast::Expr],
+    func: &ast::Ident,
+    args: &[ast::Expr],
     span: Span,
     env: EnvId,
 ) -> Option<Value> {

@@ -20,7 +20,8 @@ pub mod units;
 
 pub use assembly::assemble;
 pub use compile::{
-    CompileOptions, Override, compile, compile_with_loader, eval_constant, frequency_hz,
+    CompileOptions, Override, compile, compile_source, compile_with_loader, eval_constant,
+    frequency_hz,
 };
 pub use elaborate::thousands;
 pub use eval::{Form, Quantity, Value};
@@ -30,10 +31,10 @@ pub use lower::{MAX_POINTS, validate_sweep};
 pub use model::*;
 pub use qcar_syntax::{Diagnostic, FileId, Severity, Span};
 
-/// Parses and compiles a model held in a string (file id [`FileId::MAIN`]).
+/// Parses and compiles a model held in a string (file id [`FileId::MAIN`]), without
+/// imports: [`compile_source`] without a loader.
 pub fn compile_str(source: &str, options: &CompileOptions) -> Result<Model, Vec<Diagnostic>> {
-    let file = qcar_syntax::parse(source, FileId::MAIN).into_result()?;
-    compile(&file, options)
+    compile_source(source, options, None)
 }
 
 #[cfg(test)]

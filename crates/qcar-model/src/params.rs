@@ -447,7 +447,7 @@ impl<'a> Scope<'a> for Cx<'a, '_> {
         self.diags.push(d);
     }
 
-    fn path(&mut self, path: &'a ast::Path, span: Span, _env: EnvId) -> Option<Value> {
+    fn path(&mut self, path: &ast::Path, span: Span, _env: EnvId) -> Option<Value> {
         let name = path.simple_name().map(|i| i.text.as_str());
         if let Some(name) = name {
             if let Some((&key, _)) = self.p.params.get_key_value(name) {

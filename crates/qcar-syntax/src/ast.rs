@@ -64,6 +64,30 @@ pub struct Stmt {
     pub span: Span,
 }
 
+impl Stmt {
+    /// An element statement kept without its terminals and arguments by
+    /// [`crate::parse_stubbed`] (the grammar gives every element at least one terminal):
+    /// [`crate::reparse_statement`] gives it back whole.
+    pub fn is_stub(&self) -> bool {
+        matches!(&self.kind, StmtKind::Element { terminals, .. } if terminals.is_empty())
+    }
+
+    /// Drops the terminals and arguments of an element statement whose name has no index.
+    pub(crate) fn stub(&mut self) {
+        if let StmtKind::Element {
+            name,
+            terminals,
+            args,
+            ..
+        } = &mut self.kind
+            && name.index.is_none()
+        {
+            *terminals = Vec::new();
+            *args = Vec::new();
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum StmtKind {
     /// `model NAME ["description"]`

@@ -21,5 +21,6 @@ pub use errors::{Expected, SyntaxError};
 pub use keywords::is_keyword;
 pub use parser::{
     MAX_BLOCK_DEPTH, MAX_NESTING, MAX_OPERATORS, MAX_SYNTAX_ERRORS, Parsed, parse, parse_expr,
+    parse_stubbed, reparse_statement,
 };
 pub use span::{FileId, Span, Spanned, line_col};

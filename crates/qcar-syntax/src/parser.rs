@@ -62,17 +62,47 @@ impl Parsed {
 /// and its parts parsed on several threads; the result is exactly the one-thread parse
 /// (see [`parse_in_parts`]).
 pub fn parse(source: &str, file: FileId) -> Parsed {
+    parse_with(source, file, false)
+}
+
+/// [`parse`] for a compiler that reads each element statement once, in less memory: the
+/// tree of a top-level `spring`, `damper`, `inerter` or `lever` statement whose name has
+/// no index is not kept. It stands in the list as a *stub* ([`Stmt::is_stub`]): its kind,
+/// name and span, no terminals and no arguments; [`reparse_statement`] gives it back
+/// whole from the source when it is lowered. The errors are exactly [`parse`]'s, and so
+/// is every other statement. (A generated flat file is two thirds element statements,
+/// and their trees were most of its memory.)
+pub fn parse_stubbed(source: &str, file: FileId) -> Parsed {
+    parse_with(source, file, true)
+}
+
+/// The statement at `span` of `source` (a stub's span from [`parse_stubbed`]), parsed
+/// again whole: exactly the tree [`parse`] gives it, as the parser is in the same state
+/// at the start of every top-level statement. `None` if `span` is not one statement
+/// that parses without error.
+pub fn reparse_statement(source: &str, span: Span) -> Option<Stmt> {
+    let text = source.get(..span.end as usize)?;
+    let mut p = Parser::new(text, span.file);
+    p.pos = span.start as usize;
+    match p.stmt() {
+        Ok(stmt) if stmt.span == span && p.errors.is_empty() => Some(stmt),
+        _ => None,
+    }
+}
+
+fn parse_with(source: &str, file: FileId, stub: bool) -> Parsed {
     if source.len() >= PARALLEL_PARSE_BYTES
-        && let Some(parsed) = parse_in_parts(source, file)
+        && let Some(parsed) = parse_in_parts(source, file, stub)
     {
         return parsed;
     }
-    parse_serial(source, file)
+    parse_serial(source, file, stub)
 }
 
-/// [`parse`] on one thread.
-pub(crate) fn parse_serial(source: &str, file: FileId) -> Parsed {
+/// [`parse`] (or [`parse_stubbed`]) on one thread.
+pub(crate) fn parse_serial(source: &str, file: FileId, stub: bool) -> Parsed {
     let mut p = Parser::new(source, file);
+    p.stub_elements = stub;
     p.pos = bom_len(source);
     let stmts = p.statements(None);
     Parsed {
@@ -104,7 +134,7 @@ pub const PARALLEL_PARSE_BYTES: usize = 1 << 20;
 /// (a block, a parenthesis or a string that does not close; a stray `}`), and any
 /// error in any part sends the file to the one-thread parse, which reports exactly its
 /// own errors.
-pub(crate) fn parse_in_parts(source: &str, file: FileId) -> Option<Parsed> {
+pub(crate) fn parse_in_parts(source: &str, file: FileId, stub: bool) -> Option<Parsed> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
     let cuts = cut_points(source, threads);
     if cuts.len() < 3 {
@@ -112,6 +142,7 @@ pub(crate) fn parse_in_parts(source: &str, file: FileId) -> Option<Parsed> {
     }
     let part = |start: usize, end: usize| -> Option<Vec<Stmt>> {
         let mut p = Parser::new(&source[..end], file);
+        p.stub_elements = stub;
         p.pos = start.max(bom_len(source));
         let stmts = p.statements(None);
         p.errors.is_empty().then_some(stmts)
@@ -128,6 +159,7 @@ pub(crate) fn parse_in_parts(source: &str, file: FileId) -> Option<Parsed> {
         // capacity (one statement a line at most), so that it becomes the file's list
         // and the others are moved onto its end: no second copy of every statement.
         let mut p = Parser::new(&source[..cuts[1]], file);
+        p.stub_elements = stub;
         p.pos = bom_len(source);
         p.reserve_hint = Some(source.bytes().filter(|&b| b == b'\n').count() + 1);
         let stmts = p.statements(None);
@@ -247,6 +279,8 @@ struct Parser<'s> {
     /// How many statements the top-level list is to have room for, when that is more
     /// than this parser's text has lines (the first part of a file parsed in parts).
     reserve_hint: Option<usize>,
+    /// Top-level element statements are kept as stubs ([`parse_stubbed`]).
+    stub_elements: bool,
 }
 
 impl<'s> Parser<'s> {
@@ -263,6 +297,7 @@ impl<'s> Parser<'s> {
             stopped: false,
             eof_in_block_reported: false,
             reserve_hint: None,
+            stub_elements: false,
         }
     }
 
@@ -427,7 +462,10 @@ impl<'s> Parser<'s> {
             }
             let braces = self.braces;
             match self.stmt() {
-                Ok(stmt) => {
+                Ok(mut stmt) => {
+                    if open.is_none() && self.stub_elements {
+                        stmt.stub();
+                    }
                     stmts.push(stmt);
                     let t = self.peek();
                     let ends = matches!(t.kind, Tok::Newline | Tok::Eof)
@@ -590,6 +628,9 @@ impl<'s> Parser<'s> {
                 let terminals = self.list(false, Self::expr)?;
                 let mut args = Vec::new();
                 if self.peek().kind == Tok::Ident {
+                    // Room for one: most elements have one argument, so most lists are
+                    // allocated once and need no shrinking.
+                    args.reserve_exact(1);
                     args.push(self.arg()?);
                     // The comma between arguments is optional (`k = 1 loss = 0.1`).
                     while self.eat(",").is_some() || self.peek().kind == Tok::Ident {
@@ -785,6 +826,9 @@ impl<'s> Parser<'s> {
         if allow_empty && self.eat(")").is_some() {
             return Ok(items);
         }
+        // Room for two, an element's usual terminals, so that most lists are allocated
+        // once (the shrinking below then does nothing).
+        items.reserve_exact(2);
         loop {
             items.push(item(self)?);
             let t = self.peek();

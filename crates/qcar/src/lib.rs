@@ -28,5 +28,5 @@ pub use faer::c64;
 pub use qcar_analysis::{
     FrequencyResponse, Response, SweepOptions, frequency_response, frequency_response_with,
 };
-pub use qcar_model::{CompileOptions, Model, Override, compile, compile_str};
+pub use qcar_model::{CompileOptions, Model, Override, compile, compile_source, compile_str};
 pub use qcar_syntax::{Diagnostic, FileId, Severity, Span, parse};

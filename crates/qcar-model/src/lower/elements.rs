@@ -134,12 +134,12 @@ impl<'a> Compiler<'a> {
         false
     }
 
-    pub(super) fn element(
+    pub(super) fn element<'t>(
         &mut self,
         kind: &qcar_syntax::Spanned<ast::ElementKind>,
         name: &'a str,
-        terminals: &'a [ast::Expr],
-        args: &'a [ast::Arg],
+        terminals: &'t [ast::Expr],
+        args: &'t [ast::Arg],
         span: Span,
         env: crate::elaborate::EnvId,
     ) -> Option<(Element, bool)> {
@@ -153,8 +153,8 @@ impl<'a> Compiler<'a> {
         let (keyword, keys, required) = (spec.keyword, spec.keys, spec.required);
         let mut ok = true;
         // The arguments, by their key's position in `keys`.
-        let mut found: [Option<&'a ast::Expr>; 2] = [None; 2];
-        let get = |found: &[Option<&'a ast::Expr>; 2], key: &str| {
+        let mut found: [Option<&'t ast::Expr>; 2] = [None; 2];
+        let get = |found: &[Option<&'t ast::Expr>; 2], key: &str| {
             keys.iter().position(|k| *k == key).and_then(|i| found[i])
         };
         for arg in args {

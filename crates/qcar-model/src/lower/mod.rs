@@ -200,6 +200,8 @@ struct CoordDecl<'a> {
 
 pub(crate) struct Compiler<'a> {
     flat: &'a Flat<'a>,
+    /// The text of the model file, for its stubs (see [`qcar_syntax::parse_stubbed`]).
+    source: Option<&'a str>,
     symbols: Symbols<'a>,
     /// Declaration order of lets, for reporting.
     let_order: Vec<&'a str>,
@@ -224,11 +226,17 @@ pub(crate) struct Compiler<'a> {
 }
 
 impl<'a> Compiler<'a> {
-    pub fn new(flat: &'a Flat<'a>, params: Params<'a>, diags: Diagnostics) -> Self {
+    pub fn new(
+        flat: &'a Flat<'a>,
+        source: Option<&'a str>,
+        params: Params<'a>,
+        diags: Diagnostics,
+    ) -> Self {
         let mut cache = HashMap::default();
         cache.extend(params.let_values.iter().map(|(k, v)| (*k, v.clone())));
         Compiler {
             flat,
+            source,
             symbols: Symbols::default(),
             let_order: Vec::new(),
             params,
@@ -415,7 +423,7 @@ impl<'a> Compiler<'a> {
         dim
     }
 
-    fn mass_value(&mut self, i: usize, expr: &'a ast::Expr, env: EnvId) -> Option<Quantity> {
+    fn mass_value(&mut self, i: usize, expr: &ast::Expr, env: EnvId) -> Option<Quantity> {
         if let Some(q) = self.masses[i] {
             return q;
         }
@@ -445,7 +453,7 @@ impl<'a> Compiler<'a> {
     /// failed (reported).
     fn resolve_name(
         &mut self,
-        path: &'a ast::Path,
+        path: &ast::Path,
         env: EnvId,
     ) -> Option<Result<(&'a str, Decl<'a>), String>> {
         let mut buf = std::mem::take(&mut self.name_buf);
@@ -466,6 +474,24 @@ impl<'a> Compiler<'a> {
         });
         self.name_buf = buf;
         found
+    }
+
+    /// A stub's statement, parsed again whole from the source; an error if there is no
+    /// source or it does not give the statement back (neither happens to a stub of
+    /// [`crate::compile_source`]'s own parse).
+    fn reparse(&mut self, stmt: &ast::Stmt) -> Option<ast::Stmt> {
+        let whole = self
+            .source
+            .and_then(|source| qcar_syntax::reparse_statement(source, stmt.span));
+        if whole.is_none() {
+            let d = Diagnostic::error(
+                stmt.span,
+                "this statement's tree was not kept (a stub of `parse_stubbed`)",
+            )
+            .with_hint("compile a stubbed parse with `compile_source`, which has its text");
+            self.diags.push(d);
+        }
+        whole
     }
 
     // ---- pass 2: the model -----------------------------------------------------------------
@@ -538,6 +564,19 @@ impl<'a> Compiler<'a> {
                     args,
                     ..
                 } => {
+                    // A stub's tree lives only while it is lowered.
+                    let whole;
+                    let (terminals, args) = if stmt.is_stub() {
+                        whole = self.reparse(stmt);
+                        match whole.as_ref().map(|s| &s.kind) {
+                            Some(StmtKind::Element {
+                                terminals, args, ..
+                            }) => (&terminals[..], &args[..]),
+                            _ => continue,
+                        }
+                    } else {
+                        (&terminals[..], &args[..])
+                    };
                     if let Some((element, ground)) =
                         self.element(kind, decl_name, terminals, args, stmt.span, env)
                     {
@@ -768,7 +807,7 @@ impl<'a> Scope<'a> for Compiler<'a> {
         self.diags.push(d);
     }
 
-    fn path(&mut self, path: &'a ast::Path, span: Span, env: EnvId) -> Option<Value> {
+    fn path(&mut self, path: &ast::Path, span: Span, env: EnvId) -> Option<Value> {
         if let Some(ident) = path.simple_name() {
             match self.flat.lookup(&ident.text, env) {
                 Some(Local::LoopVar(v)) => {

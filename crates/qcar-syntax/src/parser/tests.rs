@@ -10,7 +10,10 @@
 //! silently made infinite; a unit power pest made 1 (`N/m^99999999999`) we keep, saturated. Where pest rejects a text, `parse` reports an error
 //! (except for a leading byte order mark, which we accept). `parse` never panics.
 
-use super::{MAX_NESTING, PARALLEL_PARSE_BYTES, parse, parse_expr, parse_in_parts, parse_serial};
+use super::{
+    MAX_NESTING, PARALLEL_PARSE_BYTES, parse, parse_expr, parse_in_parts, parse_serial,
+    parse_stubbed, reparse_statement,
+};
 use crate::ast::*;
 use crate::lexer::Lexer;
 use crate::oracle::parse_with_pest;
@@ -1403,16 +1406,16 @@ fn a_large_file_parsed_in_parts_is_the_one_thread_parse() {
     // still the one-thread parse).
     let text = flat_lines(20_000).join("\n") + "\n";
     assert!(text.len() >= PARALLEL_PARSE_BYTES);
-    let serial = parse_serial(&text, FILE);
+    let serial = parse_serial(&text, FILE, false);
     assert!(serial.errors.is_empty());
     if std::thread::available_parallelism().is_ok_and(|n| n.get() > 1) {
-        let parts = parse_in_parts(&text, FILE).expect("a flat file is cut");
+        let parts = parse_in_parts(&text, FILE, false).expect("a flat file is cut");
         assert_eq!(parts, serial);
     }
     assert_eq!(parse(&text, FILE), serial);
     // With `\r\n` line breaks and a byte order mark.
     let text = format!("\u{feff}{}\r\n", flat_lines(20_000).join("\r\n"));
-    assert_eq!(parse(&text, FILE), parse_serial(&text, FILE));
+    assert_eq!(parse(&text, FILE), parse_serial(&text, FILE, false));
 }
 
 #[test]
@@ -1421,19 +1424,119 @@ fn a_cut_inside_a_block_a_continuation_or_an_error_gives_the_one_thread_parse() 
     // the block, each part has an error, and the file goes to the one-thread parse.
     let lines = flat_lines(20_000);
     let text = format!("for i in 1 .. 2 {{\n{}\n}}\n", lines[2..].join("\n"));
-    assert_eq!(parse_in_parts(&text, FILE), None);
-    let serial = parse_serial(&text, FILE);
+    assert_eq!(parse_in_parts(&text, FILE, false), None);
+    let serial = parse_serial(&text, FILE, false);
     assert!(serial.errors.is_empty());
     assert_eq!(parse(&text, FILE), serial);
     // Every line continued with `\`: the text is one long statement (an error), the same
     // errors as on one thread.
     let text = lines.join(" \\\n") + "\n";
-    assert_eq!(parse(&text, FILE), parse_serial(&text, FILE));
+    assert_eq!(parse(&text, FILE), parse_serial(&text, FILE, false));
     // A syntax error in the middle of a large file: exactly the one-thread errors.
     let mut lines = flat_lines(20_000);
     lines[20_000] = "spring broken (road, m1) k = ".to_string();
     let text = lines.join("\n");
-    let serial = parse_serial(&text, FILE);
+    let serial = parse_serial(&text, FILE, false);
     assert_eq!(serial.errors.len(), 1);
     assert_eq!(parse(&text, FILE), serial);
+}
+
+/// `parse_stubbed` is `parse` with the top-level element statements whose name has no
+/// index kept as stubs (kind, name, span), and each stub parsed again from its span is
+/// exactly `parse`'s statement; the errors are `parse`'s.
+fn assert_stubbed_is_parse(text: &str) {
+    let whole = parse(text, FILE);
+    let stubbed = parse_stubbed(text, FILE);
+    assert_eq!(stubbed.errors, whole.errors, "{text:?}");
+    assert_eq!(stubbed.file.stmts.len(), whole.file.stmts.len(), "{text:?}");
+    for (s, w) in stubbed.file.stmts.iter().zip(&whole.file.stmts) {
+        let indexed = matches!(&w.kind, StmtKind::Element { name, .. } if name.index.is_some());
+        let element = matches!(w.kind, StmtKind::Element { .. });
+        assert_eq!(s.is_stub(), element && !indexed, "{text:?}: {w:?}");
+        assert!(!w.is_stub(), "parse keeps every tree whole: {w:?}");
+        if !s.is_stub() {
+            assert_eq!(s, w);
+            continue;
+        }
+        assert_eq!(s.span, w.span);
+        let (
+            StmtKind::Element {
+                kind: sk, name: sn, ..
+            },
+            StmtKind::Element {
+                kind: wk, name: wn, ..
+            },
+        ) = (&s.kind, &w.kind)
+        else {
+            unreachable!("both are elements")
+        };
+        assert_eq!((sk, sn), (wk, wn));
+        assert_eq!(
+            reparse_statement(text, s.span).as_ref(),
+            Some(w),
+            "{text:?}"
+        );
+    }
+}
+
+#[test]
+fn a_stubbed_parse_is_the_parse_and_its_stubs_parse_again_whole() {
+    let root = workspace();
+    let mut qcar = Vec::new();
+    for dir in ["models", "examples", "tests", "docs", "fuzz"] {
+        files_under(&root.join(dir), "qcar", &mut qcar);
+    }
+    let mut stubs = 0;
+    for path in &qcar {
+        let Ok(text) = std::fs::read_to_string(path) else {
+            continue;
+        };
+        assert_stubbed_is_parse(&text);
+        stubs += parse_stubbed(&text, FILE)
+            .file
+            .stmts
+            .iter()
+            .filter(|s| s.is_stub())
+            .count();
+    }
+    assert!(stubs >= 50, "only {stubs} stubs in the workspace's models");
+    for text in [
+        "spring s (a, b) k = 1 N/m\n  , loss = 0.1 # continued\n",
+        "spring s (a, b) k = 1; damper d (a) c = 2 N*s/m; lever l (a, b) ratio = 2 mass = 1 kg",
+        "\u{feff}inerter b (x, y) b = 5 kg\r\nspring s[1] (x, y) k = 1",
+        "for i in 1 .. 2 { spring s[i] (a, b) k = 1 }\nspring t (a, b) k = (1 + 2)",
+        "spring s (a, b) k = \nspring t (a, b) k = 1\nspring u (a b) k = 1",
+        "component c () (a) { spring s (a) k = 1 }\nuse c x () (p)\nspring s (p) k = 1",
+    ] {
+        assert_stubbed_is_parse(text);
+    }
+    // A large file, parsed in parts, with and without an error in it.
+    let text = flat_lines(20_000).join("\n") + "\n";
+    assert!(text.len() >= PARALLEL_PARSE_BYTES);
+    assert_stubbed_is_parse(&text);
+    let mut lines = flat_lines(20_000);
+    lines[20_000] = "spring broken (road, m1) k = ".to_string();
+    assert_stubbed_is_parse(&lines.join("\n"));
+}
+
+#[test]
+fn a_span_that_is_not_one_statement_is_not_parsed_again() {
+    let text = "spring s (a, b) k = 1\nspring t (a, b) k = 2\n";
+    let whole = parse(text, FILE).file.stmts;
+    assert_eq!(
+        reparse_statement(text, whole[1].span).as_ref(),
+        Some(&whole[1])
+    );
+    let two = whole[0].span.to(whole[1].span);
+    for span in [
+        two,
+        Span::new(FILE, 0, 5),
+        Span::new(FILE, 1, 21),
+        Span::new(FILE, 0, 1000),
+        Span::new(FILE, 30, 10),
+    ] {
+        assert_eq!(reparse_statement(text, span), None, "{span:?}");
+    }
+    let text = "spring s (a, b) k = 1\u{e9}";
+    assert_eq!(reparse_statement(text, Span::new(FILE, 0, 23)), None);
 }
