@@ -26,10 +26,6 @@ impl Sources {
         }
     }
 
-    pub fn main_text(&self) -> &str {
-        &self.files[0].1
-    }
-
     pub fn set_command_line(&mut self, text: String) {
         self.command_line = text;
     }
