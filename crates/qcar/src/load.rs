@@ -232,13 +232,14 @@ impl Project {
             set: overrides,
             default_name: path.file_stem().map(|s| s.to_string_lossy().into_owned()),
         };
-        let parsed = qcar_syntax::parse(sources.main_text(), FileId::MAIN).into_result();
         let mut loader = FileLoader {
             sources: &mut sources,
             paths: vec![path.clone()],
         };
-        let result = parsed
-            .and_then(|file| qcar_model::compile_with_loader(&file, &options, Some(&mut loader)));
+        // `self.text` is the text `sources` holds for the main file; its element
+        // statements are parsed again as they are lowered (`compile_source`), so their
+        // trees never exist all at once.
+        let result = qcar_model::compile_source(&self.text, &options, Some(&mut loader));
         match result {
             Ok(model) => Ok(Loaded { model, sources }),
             Err(diagnostics) => {
