@@ -124,9 +124,26 @@ pub fn generate(seed: u64) -> Net {
 
 /// A random network; `lossless` drops every loss factor (a real pencil).
 pub fn generate_with(seed: u64, lossless: bool) -> Net {
+    generate_opts(seed, lossless, false)
+}
+
+/// A random lossless network without `mass` coordinates: one to three nodes, whose only
+/// inertia is from inerters, levers and masses at forms (the extra elements, four to
+/// nine of them), so `M_ff` is usually singular.
+pub fn generate_massless(seed: u64) -> Net {
+    generate_opts(seed, true, true)
+}
+
+fn generate_opts(seed: u64, lossless: bool, massless: bool) -> Net {
     let mut rng = Rng(seed);
+    // The same draws either way, so `generate_with`'s networks do not change.
     let n_mass = 1 + rng.below(4);
     let n_node = rng.below(3);
+    let (n_mass, n_node) = if massless {
+        (0, n_node + 1)
+    } else {
+        (n_mass, n_node)
+    };
     let n_input = 1 + rng.below(2);
     let n_free = n_mass + n_node;
     let n = n_free + n_input;
@@ -188,7 +205,7 @@ pub fn generate_with(seed: u64, lossless: bool) -> Net {
             q,
         });
     }
-    let extra = rng.below(6);
+    let extra = rng.below(6) + if massless { 4 } else { 0 };
     for e in 0..extra {
         let kind = match rng.below(5) {
             0 => Kind::Spring {

@@ -3,7 +3,8 @@
 //! frequencies split across threads), poles, zeros and modes (dense, faer's QZ and self-adjoint
 //! eigen-solvers), the lowest modes and poles of a model of any size (sparse shift-invert
 //! Krylov-Schur, `lowest.rs`), and the peaks and notches of a response; the ISO 2631-1
-//! whole-body vibration weightings and comfort reactions (`iso2631`).
+//! whole-body vibration weightings and comfort reactions (`iso2631`); the real descriptor
+//! state space of a lossless model (`statespace`).
 //!
 //! Inputs are [`qcar_model::Model`]s; outputs are plain values. No IO. Frequencies are Hz
 //! in every public name that says `_hz`, rad/s (`omega`) inside.
@@ -20,6 +21,7 @@ mod peaks;
 mod pencil;
 pub mod ride;
 mod solve1d;
+mod statespace;
 mod tune;
 
 pub use compare::{
@@ -44,6 +46,7 @@ pub use peaks::{
     find_extrema, refined_extrema, seed_roots,
 };
 pub use solve1d::{bisect_sign, brent_min, brent_root};
+pub use statespace::{StateSpace, StateSpaceError, Triplets, state_space};
 pub use tune::{
     TUNE_TOL, TuneError, TuneTarget, Tuned, oscillatory_hz, root_frequencies, tune, tune_measure,
 };

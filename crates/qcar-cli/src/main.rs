@@ -17,6 +17,7 @@ mod load;
 mod lowest;
 mod matrices;
 mod merge;
+mod npz;
 mod output;
 mod peaks;
 mod plot;
@@ -474,11 +475,16 @@ pub enum DiagnosticFormat {
 pub struct MatricesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    #[arg(long, value_enum, default_value_t = MatrixFormat::Json)]
-    pub format: MatrixFormat,
-    /// JSON: the output file (default stdout). mtx: the path prefix of the files
-    /// (default: the model's name), written as PREFIX_M.mtx, PREFIX_C.mtx, PREFIX_K.mtx,
-    /// PREFIX_B.mtx, PREFIX_coords.txt and PREFIX_inputs.txt.
+    /// json: dense M, C, K and input columns; mtx: Matrix Market files; npz: numpy's .npz
+    /// (sparse CSC M, C, K, the input and output matrices, names); state-space: the real
+    /// descriptor system E x' = A x + B u, y = C x + D u as JSON. Default: from the
+    /// extension of -o (.json, .npz), else json.
+    #[arg(long, value_enum)]
+    pub format: Option<MatrixFormat>,
+    /// json, state-space: the output file (default stdout). npz: the file (required).
+    /// mtx: the path prefix of the files (default: the model's name), written as
+    /// PREFIX_M.mtx, PREFIX_C.mtx, PREFIX_K.mtx, PREFIX_B.mtx, PREFIX_coords.txt and
+    /// PREFIX_inputs.txt.
     #[arg(short = 'o', long = "output-file", value_name = "PATH")]
     pub output_file: Option<PathBuf>,
 }
@@ -487,6 +493,8 @@ pub struct MatricesArgs {
 pub enum MatrixFormat {
     Json,
     Mtx,
+    Npz,
+    StateSpace,
 }
 
 #[derive(Args, Debug)]
