@@ -18,13 +18,16 @@ use common::networks::{Net, Rng, generate_massless, generate_with, reference_res
 use qcar::analysis::{StateSpace, frequency_response, state_space};
 use qcar::c64;
 use qcar::faer::Mat;
+use qcar::faer::linalg::solvers::Solve;
 use qcar::model::{CompileOptions, Model};
 use std::f64::consts::TAU;
 use std::io::Read;
 use std::path::PathBuf;
 
 /// `C (s E - A)^-1 B + D` at `s = i omega`, output-major (`[o][j]`), by faer's dense LU
-/// with full pivoting on the descriptor pencil (dense matrices given row-major).
+/// with full pivoting on the descriptor pencil (dense matrices given row-major); with each
+/// value the size of the terms summed into it (`sum |C_ok| max |x_j| + |D_oj|`), the scale
+/// of its round-off.
 fn descriptor_response(
     e: &[Vec<f64>],
     a: &[Vec<f64>],
@@ -32,7 +35,7 @@ fn descriptor_response(
     c: &[Vec<f64>],
     d: &[Vec<f64>],
     omega: f64,
-) -> Vec<Vec<c64>> {
+) -> Vec<Vec<(c64, f64)>> {
     let ns = e.len();
     let ni = d.first().map_or(b.first().map_or(0, Vec::len), Vec::len);
     let s = c64::new(0.0, omega);
@@ -45,10 +48,13 @@ fn descriptor_response(
             (0..ni)
                 .map(|j| {
                     let mut v = c64::new(drow[j], 0.0);
+                    let x_max = (0..ns).map(|k| x[(k, j)].norm()).fold(0.0, f64::max);
+                    let mut size = drow[j].abs();
                     for (k, &ck) in crow.iter().enumerate() {
                         v += x[(k, j)] * ck;
+                        size += ck.abs() * x_max;
                     }
-                    v
+                    (v, size)
                 })
                 .collect()
         })
@@ -77,7 +83,8 @@ fn frequencies(seed: u64) -> Vec<f64> {
     (0..4).map(|_| rng.log_uniform(0.02, 30.0)).collect()
 }
 
-/// Largest relative difference seen, for the message of the summary test.
+/// Checks every channel at four frequencies; returns the largest relative difference
+/// from `frf` among the values that do not cancel, for the summary line.
 fn check(seed: u64, net: &Net, model: &Model, mats: &[Vec<Vec<f64>>; 5]) -> f64 {
     let [e, a, b, c, d] = mats;
     let freqs = frequencies(seed);
@@ -90,19 +97,23 @@ fn check(seed: u64, net: &Net, model: &Model, mats: &[Vec<Vec<f64>>; 5]) -> f64 
         for (output, input, reference, size) in reference_responses(net, f) {
             let o = outputs.iter().position(|n| *n == output).unwrap();
             let j = inputs.iter().position(|n| *n == input).unwrap();
-            let got = h[o][j];
+            let (got, ss_size) = h[o][j];
             let qcar_frf = frf.response(&output, &input).unwrap().values[k];
             // Against the reference: the reference's own floor (its terms' size).
             let what = format!("seed {seed}, {output}/{input} at {f} Hz\n{}", net.text);
             common::assert_close(got, reference, 1e-7, 1e-7 * size, &what);
-            // Against frf: the two solves differ by round-off only.
-            let scale = qcar_frf.norm().max(1e-9 * size);
+            // Against frf: the two solves differ by round-off only, relative to the value
+            // or, where it cancels (an exact 0), to the terms summed into it.
+            let scale = qcar_frf.norm().max(1e-6 * size.max(ss_size));
             let rel = (got - qcar_frf).norm() / scale;
             assert!(
-                rel <= 1e-8,
+                rel <= 1e-9,
                 "{what}: state space {got} vs frf {qcar_frf} (relative {rel:.2e})"
             );
-            worst = worst.max(rel);
+            // The summary: the relative difference of values that do not cancel.
+            if qcar_frf.norm() >= 1e-6 * size.max(ss_size) {
+                worst = worst.max(rel);
+            }
         }
     }
     worst
@@ -302,7 +313,9 @@ fn parse_npy(bytes: &[u8]) -> Npy {
             assert_eq!(body.len(), 16 * count);
             Npy::Num(
                 shape,
-                (0..count).map(|i| c64::new(f(2 * i), f(2 * i + 1))).collect(),
+                (0..count)
+                    .map(|i| c64::new(f(2 * i), f(2 * i + 1)))
+                    .collect(),
             )
         }
         u if u.starts_with("<U") => {
@@ -345,9 +358,17 @@ impl Npz {
             other => panic!("{key}: {other:?}"),
         }
     }
+    /// A 1-d string array.
     fn strings(&mut self, key: &str) -> Vec<String> {
         match self.get(key) {
-            Npy::Str(_, v) => v,
+            Npy::Str(shape, v) if shape.len() == 1 => v,
+            other => panic!("{key}: {other:?}"),
+        }
+    }
+    /// A 0-d string.
+    fn string(&mut self, key: &str) -> String {
+        match self.get(key) {
+            Npy::Str(shape, v) if shape.is_empty() => v.into_iter().next().unwrap(),
             other => panic!("{key}: {other:?}"),
         }
     }
@@ -446,8 +467,8 @@ fn npz_holds_the_json_matrices_and_gives_frf() {
             .collect();
         assert_eq!(coords, json_coords);
         assert_eq!(npz.num("n_free").1, vec![c64::new(nf as f64, 0.0)]);
-        assert_eq!(npz.strings("model"), vec!["random".to_string()]);
-        assert_eq!(npz.strings("case"), vec![String::new()]);
+        assert_eq!(npz.string("model"), "random");
+        assert_eq!(npz.string("case"), "");
         assert!(npz.strings("set").is_empty());
         let inputs: Vec<String> = model.inputs.iter().map(|i| i.name.clone()).collect();
         assert_eq!(npz.strings("inputs"), inputs);
@@ -464,9 +485,8 @@ fn npz_holds_the_json_matrices_and_gives_frf() {
             let s = c64::new(0.0, w);
             let z = Mat::<c64>::from_fn(nf, nf, |i, j| k[i][j] + s * c[i][j] + s * s * m[i][j]);
             let ni = inputs.len();
-            let mut x = Mat::<c64>::from_fn(nf, ni, |i, j| {
-                bk[i][j] + s * bc[i][j] + s * s * bm[i][j]
-            });
+            let mut x =
+                Mat::<c64>::from_fn(nf, ni, |i, j| bk[i][j] + s * bc[i][j] + s * s * bm[i][j]);
             z.full_piv_lu().solve_in_place(x.as_mut());
             for (output, input, reference, size) in reference_responses(&net, f) {
                 let o = outputs.iter().position(|x| *x == output).unwrap();

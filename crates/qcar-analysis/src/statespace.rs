@@ -293,9 +293,8 @@ pub fn state_space(model: &Model) -> Result<StateSpace, StateSpaceError> {
         }
     }
     // v' = a.
-    for i in 0..nf {
-        if acc_state[i] != usize::MAX {
-            let row = acc_state[i];
+    for (i, &row) in acc_state.iter().enumerate() {
+        if row != usize::MAX {
             e.add(row, nf + i, 1.0);
             a.add(row, row, 1.0);
         }

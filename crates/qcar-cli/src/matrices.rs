@@ -346,7 +346,11 @@ fn set_json(set: &[Setting]) -> serde_json::Value {
     )
 }
 
-fn state_space_json(model: &Model, set: &[Setting], ss: &analysis::StateSpace) -> serde_json::Value {
+fn state_space_json(
+    model: &Model,
+    set: &[Setting],
+    ss: &analysis::StateSpace,
+) -> serde_json::Value {
     serde_json::json!({
         "model": model.name,
         "case": model.case,

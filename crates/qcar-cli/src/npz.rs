@@ -60,8 +60,14 @@ impl Array {
     /// The `.npy` file: header then data, C order.
     pub fn npy(&self) -> Vec<u8> {
         let (descr, body) = match &self.data {
-            Data::F64(v) => ("<f8".to_string(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
-            Data::I64(v) => ("<i8".to_string(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+            Data::F64(v) => (
+                "<f8".to_string(),
+                v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            ),
+            Data::I64(v) => (
+                "<i8".to_string(),
+                v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            ),
             Data::C128(v) => (
                 "<c16".to_string(),
                 v.iter()
@@ -69,7 +75,12 @@ impl Array {
                     .collect(),
             ),
             Data::Str(v) => {
-                let width = v.iter().map(|s| s.chars().count()).max().unwrap_or(0).max(1);
+                let width = v
+                    .iter()
+                    .map(|s| s.chars().count())
+                    .max()
+                    .unwrap_or(0)
+                    .max(1);
                 let mut body: Vec<u8> = Vec::with_capacity(v.len() * width * 4);
                 for s in v {
                     let mut n = 0;
@@ -97,7 +108,10 @@ impl Array {
             format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
         // magic (6) + version (2) + length (2) + header + '\n', to a multiple of 64.
         let unpadded = 10 + header.len() + 1;
-        header.extend(std::iter::repeat_n(' ', unpadded.next_multiple_of(64) - unpadded));
+        header.extend(std::iter::repeat_n(
+            ' ',
+            unpadded.next_multiple_of(64) - unpadded,
+        ));
         header.push('\n');
         let mut out = Vec::with_capacity(10 + header.len() + body.len());
         out.extend_from_slice(b"\x93NUMPY\x01\x00");
