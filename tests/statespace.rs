@@ -102,16 +102,17 @@ fn check(seed: u64, net: &Net, model: &Model, mats: &[Vec<Vec<f64>>; 5]) -> f64 
             // Against the reference: the reference's own floor (its terms' size).
             let what = format!("seed {seed}, {output}/{input} at {f} Hz\n{}", net.text);
             common::assert_close(got, reference, 1e-7, 1e-7 * size, &what);
-            // Against frf: the two solves differ by round-off only, relative to the value
-            // or, where it cancels (an exact 0), to the terms summed into it.
-            let scale = qcar_frf.norm().max(1e-6 * size.max(ss_size));
+            // Against frf: the two solves differ by round-off only: 1e-9 of the value or,
+            // where it cancels (an exact 0), 1e-13 of the terms summed into it (seen over
+            // 600 networks: 4e-12 and 6e-15, the test's own dense LU of the pencil).
+            let scale = qcar_frf.norm().max(1e-4 * size.max(ss_size));
             let rel = (got - qcar_frf).norm() / scale;
             assert!(
                 rel <= 1e-9,
                 "{what}: state space {got} vs frf {qcar_frf} (relative {rel:.2e})"
             );
             // The summary: the relative difference of values that do not cancel.
-            if qcar_frf.norm() >= 1e-6 * size.max(ss_size) {
+            if qcar_frf.norm() >= 1e-4 * size.max(ss_size) {
                 worst = worst.max(rel);
             }
         }
