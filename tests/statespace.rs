@@ -253,6 +253,19 @@ fn a_hysteretic_model_is_refused_at_its_springs() {
     ] {
         assert!(err.contains(needle), "missing {needle:?} in\n{err}");
     }
+    // A delayed input has no rational one either.
+    let out = qcar(&[
+        "matrices",
+        "models/ride/half_car_delay.qcar",
+        "--format",
+        "state-space",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(
+        err.contains("`road_r` is a delayed input") && err.contains("half_car_delay.qcar:"),
+        "{err}"
+    );
     // The same model without loss has one.
     let out = qcar(&[
         "matrices",

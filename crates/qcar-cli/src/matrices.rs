@@ -326,7 +326,7 @@ fn refusal(model: &Model, e: &StateSpaceError) -> Diagnostic {
             Diagnostic::error(
                 model.delayed[delayed[0]].span,
                 format!(
-                    "no rational state space: {names} {} a delay (e^(-s T) is not rational)",
+                    "no rational state space: {names} {} a delayed input (e^(-s T) is not rational)",
                     if delayed.len() == 1 { "is" } else { "are" }
                 ),
             )
