@@ -3,7 +3,7 @@
 //! space `E x' = A x + B u`, `y = C x + D u` as JSON (lossless models).
 
 use crate::diagnostics::print_diagnostics;
-use crate::load::{Loaded, Setting, load};
+use crate::load::{Loaded, load};
 use crate::npz::{self, Array};
 use crate::{Failure, MatricesArgs, MatrixFormat};
 use qcar::analysis::{self, StateSpaceError};
@@ -56,8 +56,9 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                     model.n_coords()
                 )));
             }
-            let text =
-                serde_json::to_string_pretty(&json(model)).expect("JSON values serialise") + "\n";
+            let doc =
+                crate::emit::with_header(crate::emit::header(model, &args.model.set), json(model));
+            let text = crate::emit::pretty(&doc);
             emit(&loaded, args.output_file.as_ref(), text.as_bytes())?;
         }
         MatrixFormat::StateSpace => {
@@ -76,10 +77,11 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                     ss.states.len()
                 )));
             }
-            let set = Setting::parse_all("--set", &args.model.set)?;
-            let text = serde_json::to_string_pretty(&state_space_json(model, &set, &ss))
-                .expect("JSON values serialise")
-                + "\n";
+            let doc = crate::emit::with_header(
+                crate::emit::header(model, &args.model.set),
+                state_space_json(&ss),
+            );
+            let text = crate::emit::pretty(&doc);
             emit(&loaded, args.output_file.as_ref(), text.as_bytes())?;
         }
         MatrixFormat::Npz => {
@@ -94,8 +96,7 @@ pub fn run(args: &MatricesArgs) -> Result<(), Failure> {
                     d.name, model.inputs[d.source].name
                 )));
             }
-            let set = Setting::parse_all("--set", &args.model.set)?;
-            let bytes = npz::archive(&npz_arrays(model, &set))
+            let bytes = npz::archive(&npz_arrays(model, &args.model.set))
                 .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
             crate::output::refuse_inputs(std::slice::from_ref(path), &loaded.sources.paths())?;
             crate::output::write(path, &bytes)?;
@@ -337,24 +338,9 @@ fn refusal(model: &Model, e: &StateSpaceError) -> Diagnostic {
     }
 }
 
-/// `--set` overrides as the JSON documents carry them: `{NAME: EXPR}`, as typed.
-fn set_json(set: &[Setting]) -> serde_json::Value {
-    serde_json::Value::Object(
-        set.iter()
-            .map(|s| (s.name.clone(), serde_json::Value::String(s.value.clone())))
-            .collect(),
-    )
-}
-
-fn state_space_json(
-    model: &Model,
-    set: &[Setting],
-    ss: &analysis::StateSpace,
-) -> serde_json::Value {
+/// The state-space document (after the `model`, `case`, `set` header).
+fn state_space_json(ss: &analysis::StateSpace) -> serde_json::Value {
     serde_json::json!({
-        "model": model.name,
-        "case": model.case,
-        "set": set_json(set),
         "form": "descriptor",
         "equations": "E x' = A x + B u, y = C x + D u",
         "states": ss.states,
@@ -420,7 +406,7 @@ fn dense_array(rows: usize, cols: usize, v: Vec<c64>, complex: bool) -> Array {
 /// the JSON); `B_K`, `B_C`, `B_M` with `M_ff x'' + C_ff x' + K_ff x = B_K u + B_C u' +
 /// B_M u''`; `Y_x`, `Y_v`, `Y_a` with `y = Y_x X + Y_v X' + Y_a X''` over all coordinates
 /// `X`; the names, `n_free`, `model`, `case`, `set`.
-fn npz_arrays(model: &Model, set: &[Setting]) -> Vec<(String, Array)> {
+fn npz_arrays(model: &Model, set: &[String]) -> Vec<(String, Array)> {
     let n = model.n_coords();
     let nf = model.n_free;
     let ni = model.inputs.len();
@@ -580,7 +566,10 @@ fn npz_arrays(model: &Model, set: &[Setting]) -> Vec<(String, Array)> {
         "set".into(),
         Array::strings(
             set.iter()
-                .map(|s| format!("{}={}", s.name, s.value))
+                .map(|s| match s.split_once('=') {
+                    Some((name, value)) => format!("{}={}", name.trim(), value.trim()),
+                    None => s.clone(),
+                })
                 .collect(),
         ),
     ));
