@@ -163,6 +163,15 @@ fn every_command_matches_its_schema() {
             ],
         ),
         ("matrices", &["matrices", PAPER, "--format", "json"]),
+        (
+            "state-space",
+            &[
+                "matrices",
+                "models/paper/lever_isolator_sdof.qcar",
+                "--format",
+                "state-space",
+            ],
+        ),
     ];
     for (name, args) in runs {
         json_of(name, args);

@@ -237,6 +237,25 @@ SCHEMAS["matrices"] = doc("matrices", "The assembled matrices, dense (K = K_re +
     "inputs": arr(obj({"name": STR, "kind": STR, "column": arr(NUM)})),
 })
 
+SCHEMAS["state-space"] = doc(
+    "state-space",
+    "qcar matrices --format state-space: the real descriptor system E x' = A x + B u, "
+    "y = C x + D u of a lossless model, dense row-major, SI units (docs/analyses.md, "
+    "'The descriptor state space').", {
+        "form": {"const": "descriptor"},
+        "equations": STR,
+        "states": d("x:NAME, v:NAME per free coordinate, then a:NAME, u:IN, u':IN, u'':IN "
+                    "as needed.", arr(STR)),
+        "inputs": arr(STR),
+        "outputs": arr(STR),
+        "E": d("states x states.", arr(arr(NUM))),
+        "A": d("states x states.", arr(arr(NUM))),
+        "B": d("states x inputs.", arr(arr(NUM))),
+        "C": d("outputs x states.", arr(arr(NUM))),
+        "D": d("outputs x inputs.", arr(arr(NUM))),
+    })
+SCHEMAS["state-space"]["title"] = "qcar matrices --format state-space"
+
 if __name__ == "__main__":
     for name, schema in SCHEMAS.items():
         with open(os.path.join(HERE, f"{name}.schema.json"), "w") as fh:
