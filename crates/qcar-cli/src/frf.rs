@@ -57,7 +57,7 @@ pub fn run(args: &FrfArgs) -> Result<(), Failure> {
             &selected,
             shard_json.as_ref(),
         ),
-        Format::Csv => csv_to(w, model, &frf, &selected, ','),
+        Format::Csv => csv_to(w, &frf, &selected, ','),
         Format::Table => table_to(w, model, &frf, &selected),
     };
     args.out.write_stream(&loaded.sources.paths(), fill)
@@ -165,10 +165,30 @@ pub fn check_outputs(model: &Model, names: &[String]) -> Result<(), Failure> {
                 Some(s) => format!("did you mean `{s}`?"),
                 None => format!("the model's outputs: {}", name_list(&names)),
             };
-            return Err(Failure::Usage(format!("unknown output `{name}` ({hint})")));
+            let file = if looks_like_a_file(name) {
+                format!("; --output names a channel of the model: to write a file, use -o {name}")
+            } else {
+                String::new()
+            };
+            return Err(Failure::Usage(format!(
+                "unknown output `{name}` ({hint}){file}"
+            )));
         }
     }
     Ok(())
+}
+
+/// A value of `--output` that reads as a file name (a path separator, or an extension
+/// of a file qcar reads or writes) was meant for `-o`.
+pub fn looks_like_a_file(name: &str) -> bool {
+    const EXTENSIONS: [&str; 10] = [
+        "csv", "json", "png", "svg", "txt", "tsv", "mtx", "npz", "dat", "qcar",
+    ];
+    name.contains(['/', '\\'])
+        || std::path::Path::new(name)
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
 /// The model's sweep with the command line's changes, checked (see [`check_reach`]).
@@ -335,7 +355,6 @@ fn column_prefix(r: &qcar::Response) -> String {
 
 fn csv_to(
     w: &mut dyn Write,
-    model: &Model,
     frf: &FrequencyResponse,
     selected: &[usize],
     sep: char,
@@ -400,7 +419,13 @@ fn table_to(
 ) -> std::io::Result<()> {
     let mut header = vec!["f [Hz]".to_string()];
     for &i in selected {
-        let p = column_prefix(&frf.responses[i]);
+        // For people the output alone where the model has one input.
+        let r = &frf.responses[i];
+        let p = if model.inputs.len() > 1 {
+            column_prefix(r)
+        } else {
+            r.output.clone()
+        };
         header.extend([format!("|{p}|"), format!("{p} [dB]"), format!("{p} [deg]")]);
     }
     let header: Vec<&str> = header.iter().map(String::as_str).collect();

@@ -73,7 +73,8 @@ enum Command {
     Peaks(PeaksArgs),
     /// Where model A's |T| is below model B's (and at least --factor times below).
     Compare(CompareArgs),
-    /// Solve for the parameter value that puts a zero (or a pole) at a frequency.
+    /// Solve for the parameter value that puts a zero or a pole at a frequency (--zero-at,
+    /// --pole-at), or the largest |T| in a band at a level (--peak-at).
     Tune(TuneArgs),
     /// A parameter study: peaks, notches, zeros and poles for each value of a parameter.
     Sweep(StudyArgs),
@@ -150,7 +151,8 @@ pub struct RideArgs {
     /// OUTPUT=wk|wd|none (repeatable).
     #[arg(long, value_name = "OUTPUT=W")]
     pub weight: Vec<String>,
-    /// Only this output (repeatable; names a channel of the model); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file: that
+    /// is -o; repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     #[command(flatten)]
@@ -180,7 +182,8 @@ pub struct SweepArgs {
 /// The channel of a study: one output (default: the model's only one) and one input.
 #[derive(Args, Debug, Clone)]
 pub struct ChannelArgs {
-    /// The output (default: the model's only output).
+    /// The output channel: the name of an `output` of the model (default: its only one).
+    /// Not a file.
     #[arg(long)]
     pub output: Option<String>,
     /// The input (default: the model's only input).
@@ -211,7 +214,8 @@ pub struct AnalyzeArgs {
 pub struct PeaksArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Only this output (repeatable); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file;
+    /// repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     /// Only this input; default all.
@@ -334,8 +338,9 @@ pub struct StudyArgs {
     /// CSV: leave out the header line (to append shards).
     #[arg(long)]
     pub no_header: bool,
-    /// The output (default: the model's only output). `--metric ride` takes several
-    /// (repeatable; default all outputs); the other metrics take one.
+    /// The output channel: the name of an `output` of the model, not a file (default:
+    /// its only one). `--metric ride` takes several (repeatable; default all outputs);
+    /// the other metrics take one.
     #[arg(long)]
     pub output: Vec<String>,
     /// The input (default: the model's only input); not used by `ride`, whose road drives
@@ -396,8 +401,8 @@ pub struct PlotArgs {
     /// The magnitude axis: dB, linear, or logarithmic |T| (`--kind psd` is always log-log).
     #[arg(long, value_enum, default_value_t = Scale::Db)]
     pub scale: Scale,
-    /// The output (default: the model's only output). `--kind psd`: repeatable, default
-    /// all outputs.
+    /// The output channel: the name of an `output` of the model, not a file (that is -o;
+    /// default: its only one). `--kind psd`: repeatable, default all outputs.
     #[arg(long)]
     pub output: Vec<String>,
     /// The input (default: the model's only input). Not for `--kind psd`, where the road
@@ -433,7 +438,12 @@ pub struct PlotArgs {
     /// Size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "900x600")]
     pub size: String,
-    /// The frequency grid (default: each model's own sweep).
+    /// `--kind bode`: draw the phase wrapped into (-180, 180] degrees. By default it is
+    /// unwrapped (continuous across +-180, as python-control and MATLAB draw it).
+    #[arg(long)]
+    pub wrap_phase: bool,
+    /// The frequency grid (default: each model's own sweep); `--lin` also makes the
+    /// frequency axis linear.
     #[command(flatten)]
     pub sweep: SweepArgs,
     #[arg(long, value_enum, default_value_t = DiagnosticFormat::Rich)]
@@ -476,7 +486,7 @@ pub struct EigenArgs {
 pub struct ZerosArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// The output of the channel.
+    /// The output of the channel: the name of an `output` of the model (not a file).
     #[arg(long)]
     pub output: String,
     /// The input of the channel (default: the model's only input).
@@ -516,10 +526,10 @@ pub enum DiagnosticFormat {
 pub struct MatricesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// json: dense M, C, K and input columns; mtx: Matrix Market files; npz: numpy's .npz
-    /// (sparse CSC M, C, K, the input and output matrices, names); state-space: the real
-    /// descriptor system E x' = A x + B u, y = C x + D u as JSON. Default: from the
-    /// extension of -o (.json, .npz), else json.
+    /// How to write the matrices: json (dense M, C, K and input columns), mtx (Matrix
+    /// Market files), npz (numpy's .npz: sparse CSC M, C, K, the input and output
+    /// matrices, names) or state-space (the real descriptor system E x' = A x + B u,
+    /// y = C x + D u as JSON). Default: from the extension of -o (.json, .npz), else json.
     #[arg(long, value_enum)]
     pub format: Option<MatrixFormat>,
     /// json, state-space: the output file (default stdout). npz: the file (required).
@@ -532,9 +542,13 @@ pub struct MatricesArgs {
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MatrixFormat {
+    /// One JSON document (dense M, C, K, input columns).
     Json,
+    /// Matrix Market files, one per matrix.
     Mtx,
+    /// numpy's .npz: sparse CSC M, C, K, the input and output matrices, names (-o F.npz).
     Npz,
+    /// The real descriptor system E x' = A x + B u, y = C x + D u as JSON.
     StateSpace,
 }
 
@@ -542,7 +556,8 @@ pub enum MatrixFormat {
 pub struct FrfArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Only this output (repeatable); default all.
+    /// Only this output channel (the name of an `output` of the model, not a file: that
+    /// is -o; repeatable); default all.
     #[arg(long)]
     pub output: Vec<String>,
     /// The frequency grid (default: the model's `sweep`).
