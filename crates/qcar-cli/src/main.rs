@@ -18,6 +18,7 @@ mod load;
 mod lowest;
 mod matrices;
 mod merge;
+mod npz;
 mod output;
 mod peaks;
 mod plot;
@@ -525,22 +526,30 @@ pub enum DiagnosticFormat {
 pub struct MatricesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// How to write the matrices: one JSON document, or Matrix Market files.
-    #[arg(long, value_enum, default_value_t = MatrixFormat::Json)]
-    pub format: MatrixFormat,
-    /// JSON: the output file (default stdout). mtx: the path prefix of the files
-    /// (default: the model's name), written as PREFIX_M.mtx, PREFIX_C.mtx, PREFIX_K.mtx,
-    /// PREFIX_B.mtx, PREFIX_coords.txt and PREFIX_inputs.txt.
+    /// How to write the matrices: json (dense M, C, K and input columns), mtx (Matrix
+    /// Market files), npz (numpy's .npz: sparse CSC M, C, K, the input and output
+    /// matrices, names) or state-space (the real descriptor system E x' = A x + B u,
+    /// y = C x + D u as JSON). Default: from the extension of -o (.json, .npz), else json.
+    #[arg(long, value_enum)]
+    pub format: Option<MatrixFormat>,
+    /// json, state-space: the output file (default stdout). npz: the file (required).
+    /// mtx: the path prefix of the files (default: the model's name), written as
+    /// PREFIX_M.mtx, PREFIX_C.mtx, PREFIX_K.mtx, PREFIX_B.mtx, PREFIX_coords.txt and
+    /// PREFIX_inputs.txt.
     #[arg(short = 'o', long = "output-file", value_name = "PATH")]
     pub output_file: Option<PathBuf>,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MatrixFormat {
-    /// One JSON document (sparse triplets).
+    /// One JSON document (dense M, C, K, input columns).
     Json,
     /// Matrix Market files, one per matrix.
     Mtx,
+    /// numpy's .npz: sparse CSC M, C, K, the input and output matrices, names (-o F.npz).
+    Npz,
+    /// The real descriptor system E x' = A x + B u, y = C x + D u as JSON.
+    StateSpace,
 }
 
 #[derive(Args, Debug)]
