@@ -28,7 +28,7 @@ use faer::{Conj, Mat, MatMut, Par, c64};
 use qcar_model::{InputKind, LinearForm, MatrixKind, Model, OutputKind};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 /// The response of one output to one input over a frequency grid.
 #[derive(Debug, Clone)]
@@ -288,6 +288,114 @@ struct Refiner {
     groups: [Group; 3],
     /// Per input: the rows (engine order) and values of `D f / rho_j` for a force input.
     loads: Vec<Vec<(usize, f64)>>,
+    /// The tridiagonal engine's exact elements of one or two neighbouring free terms, in
+    /// row order, for the one-pass residual ([`Chain`]); `groups` are then empty.
+    chain: Option<Chain>,
+}
+
+/// The exact elements of a tridiagonal system (every element of a chain but the few at
+/// its ends), sorted by their first row, with `b = a + 1` for two terms and `b = a`,
+/// `cb = 0` for one, in structure-of-arrays form. Every force then lands on the row being
+/// finished or the next one, so the residual is one pass down the chain with both rows'
+/// compensated sums in registers, every element's force formed once, and no array of
+/// accumulators: the elements of [`Refiner::elements`] and the loads (a few rows at the
+/// ends) are summed first into `extra_rows`' accumulators, which start their rows' sums.
+/// Frequencies are taken `K` at a time, reading the element data once for all of them.
+#[derive(Debug, Default)]
+struct Chain {
+    a: Vec<u32>,
+    b: Vec<u32>,
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+    coefficient: Vec<f64>,
+    /// `coefficient * loss` (0 but for a stiffness).
+    loss: Vec<f64>,
+    /// The element's matrix: 0 stiffness, 1 damping, 2 mass.
+    kind: Vec<u8>,
+    /// Sorted: every free row a term of [`Refiner::elements`] or a load touches.
+    extra_rows: Vec<usize>,
+}
+
+impl Chain {
+    /// The accumulator of an extra row.
+    #[inline]
+    fn slot(&self, row: usize) -> usize {
+        self.extra_rows.binary_search(&row).unwrap_or(0)
+    }
+
+    /// `out_k = acc_k - Z' y_k` for `K` frequencies: `acc` holds each frequency's sums of
+    /// the extra rows (`extra_rows.len()` each, in turn), `y` and `out` one column each.
+    /// Every element's force `z_e (d'_e . y)` is rounded once and subtracted from its rows'
+    /// sums in Sum2 form, as [`Group::subtract_forces`] does; each frequency's arithmetic is
+    /// the same whatever `K`.
+    #[inline(always)]
+    fn residual<const K: usize>(
+        &self,
+        omegas: [f64; K],
+        acc: &[CDd],
+        y: [&[c64]; K],
+        out: &mut [&mut [c64]; K],
+    ) {
+        #[inline(always)]
+        fn sub(acc: &mut CDd, c: f64, f: c64) {
+            let (s, e) = two_sum(acc.re.hi, -c * f.re);
+            acc.re.hi = s;
+            acc.re.lo += e;
+            let (s, e) = two_sum(acc.im.hi, -c * f.im);
+            acc.im.hi = s;
+            acc.im.lo += e;
+        }
+        let n = out[0].len();
+        if n == 0 {
+            return;
+        }
+        let ne = self.extra_rows.len();
+        let w2 = omegas.map(|w| w * w);
+        let m = self.a.len();
+        let (a, b, ca, cb) = (&self.a[..m], &self.b[..m], &self.ca[..m], &self.cb[..m]);
+        let (coefficient, loss, kind) = (&self.coefficient[..m], &self.loss[..m], &self.kind[..m]);
+        let mut slot = 0usize;
+        let start = |row: usize, slot: &mut usize| -> [CDd; K] {
+            if *slot < ne && self.extra_rows[*slot] == row {
+                let s = *slot;
+                *slot += 1;
+                std::array::from_fn(|k| acc[k * ne + s])
+            } else {
+                [CDd::default(); K]
+            }
+        };
+        let mut cur = start(0, &mut slot);
+        let mut e = 0usize;
+        for i in 0..n {
+            let mut next = if i + 1 < n {
+                start(i + 1, &mut slot)
+            } else {
+                [CDd::default(); K]
+            };
+            while e < m && a[e] as usize == i {
+                let (ra, rb) = (i, b[e] as usize);
+                let (c, l) = (coefficient[e], loss[e]);
+                for k in 0..K {
+                    let z = match kind[e] {
+                        0 => c64::new(c, l),
+                        1 => c64::new(0.0, omegas[k] * c),
+                        _ => c64::new(-w2[k] * c, 0.0),
+                    };
+                    let f = (y[k][ra] * ca[e] + y[k][rb] * cb[e]) * z;
+                    sub(&mut cur[k], ca[e], f);
+                    if rb != ra {
+                        sub(&mut next[k], cb[e], f);
+                    }
+                }
+                e += 1;
+            }
+            for k in 0..K {
+                let s = &cur[k];
+                out[k][i] = c64::new(s.re.hi + s.re.lo, s.im.hi + s.im.lo);
+            }
+            cur = next;
+        }
+    }
 }
 
 /// Exact elements of one matrix with one or two free terms (`d' = ca e_a + cb e_b`, `cb`
@@ -487,7 +595,7 @@ impl<'m> SweepSystem<'m> {
         // Every sweep with something to compute is refined; only a chain with no input or
         // no output keeps the unrefined two-frequency tridiagonal path.
         let refiner = (nf > 0 && !model.inputs.is_empty() && !model.outputs.is_empty())
-            .then(|| refiner(model, &columns, &inverse, &coord_scale, &rho));
+            .then(|| refiner(model, &columns, &inverse, &coord_scale, &rho, tridiagonal));
         let fast_tridiagonal = tridiagonal && refiner.is_none();
         Ok(SweepSystem {
             model,
@@ -581,10 +689,14 @@ impl<'m> SweepSystem<'m> {
             } else {
                 Vec::new()
             },
-            accumulator: if refine {
-                vec![CDd::default(); nf]
-            } else {
-                Vec::new()
+            // The chain residual sums only its extra rows' elements in memory (two
+            // frequencies at a time); the others one column of sums.
+            accumulator: match &self.refiner {
+                Some(Refiner {
+                    chain: Some(chain), ..
+                }) => vec![CDd::default(); chain.extra_rows.len() * PAIR],
+                Some(_) => vec![CDd::default(); nf],
+                None => Vec::new(),
             },
             error: 0.0,
             pair_error: [0.0; PAIR],
@@ -880,15 +992,18 @@ impl<'m> SweepSystem<'m> {
         out: &mut [c64],
         accumulator: &mut [CDd],
     ) {
+        if let Some(chain) = &refiner.chain {
+            self.chain_residual::<1>(refiner, chain, [omega], [y], [out], accumulator);
+            return;
+        }
         let nf = self.model.n_free;
         let w2 = omega * omega;
         for (j, (y, out)) in y.chunks_exact(nf).zip(out.chunks_exact_mut(nf)).enumerate() {
             accumulator.fill(CDd::default());
+            let [stiffness, damping, mass] = &refiner.groups;
             for &(row, v) in &refiner.loads[j] {
                 accumulator[row].re = accumulator[row].re.add_f64(v);
             }
-            let input = self.input_coord[j];
-            let [stiffness, damping, mass] = &refiner.groups;
             stiffness.subtract_forces(y, accumulator, |e| {
                 c64::new(stiffness.coefficient[e], stiffness.loss[e])
             });
@@ -896,88 +1011,140 @@ impl<'m> SweepSystem<'m> {
                 c64::new(0.0, omega * damping.coefficient[e])
             });
             mass.subtract_forces(y, accumulator, |e| c64::new(-w2 * mass.coefficient[e], 0.0));
-            for e in &refiner.elements {
-                let terms = &refiner.terms[e.start..e.end];
-                if e.exact {
-                    // A form of powers of two (a coordinate, a difference of two): its
-                    // products are exact, so `d' . y` and the force `z_e d' . y` are each
-                    // rounded once, i.e. exact for a coefficient off by at most 2 eps
-                    // relative. The sum over a row's elements, where the cancellation is,
-                    // stays double-double. The residual is then exact for element data
-                    // perturbed by 2 eps each, and the refined responses are as accurate
-                    // as that perturbation allows (the element data's own conditioning,
-                    // not the assembled matrix's), at a fifth of the full cost.
-                    let mut t = c64::new(0.0, 0.0);
-                    for &(term, c) in terms {
-                        match term {
-                            Term::Free(row) => t += y[row] * c,
-                            Term::Prescribed(p) if Some(p) == input => t.re += c,
-                            Term::Prescribed(_) => {}
-                        }
-                    }
-                    let f = match e.matrix {
-                        MatrixKind::Stiffness => t * c64::new(e.coefficient, e.coefficient_loss),
-                        MatrixKind::Damping => t * c64::new(0.0, omega * e.coefficient),
-                        MatrixKind::Mass => t * (-w2 * e.coefficient),
-                    };
-                    for &(term, c) in terms {
-                        if let Term::Free(row) = term {
-                            let acc = &mut accumulator[row];
-                            acc.re = acc.re.add_f64(-c * f.re);
-                            acc.im = acc.im.add_f64(-c * f.im);
-                        }
-                    }
-                    continue;
+            self.subtract_element_forces(refiner, j, omega, y, accumulator, |row| row);
+            for (o, a) in out.iter_mut().zip(accumulator.iter()) {
+                *o = c64::new(a.re.hi + a.re.lo, a.im.hi + a.im.lo);
+            }
+        }
+    }
+
+    /// [`SweepSystem::residual`] of a tridiagonal system for `K` frequencies in one pass
+    /// ([`Chain::residual`]); `accumulator` holds `K` sums per extra row.
+    fn chain_residual<const K: usize>(
+        &self,
+        refiner: &Refiner,
+        chain: &Chain,
+        omegas: [f64; K],
+        y: [&[c64]; K],
+        out: [&mut [c64]; K],
+        accumulator: &mut [CDd],
+    ) {
+        let nf = self.model.n_free;
+        let ne = chain.extra_rows.len();
+        let mut out = out;
+        for j in 0..self.rhs.len() {
+            let col = j * nf..(j + 1) * nf;
+            for k in 0..K {
+                let acc = &mut accumulator[k * ne..(k + 1) * ne];
+                acc.fill(CDd::default());
+                for &(row, v) in &refiner.loads[j] {
+                    let s = chain.slot(row);
+                    acc[s].re = acc[s].re.add_f64(v);
                 }
-                let mut t = CDd::default();
+                let slot = |row| chain.slot(row);
+                self.subtract_element_forces(refiner, j, omegas[k], &y[k][col.clone()], acc, slot);
+            }
+            let mut cols = out.each_mut().map(|o| &mut o[col.clone()]);
+            chain.residual::<K>(
+                omegas,
+                &accumulator[..K * ne],
+                y.map(|y| &y[col.clone()]),
+                &mut cols,
+            );
+        }
+    }
+
+    /// The forces of [`Refiner::elements`] on input `j`'s column `y` subtracted from the
+    /// double-double sums `accumulator[index(row)]`.
+    fn subtract_element_forces(
+        &self,
+        refiner: &Refiner,
+        j: usize,
+        omega: f64,
+        y: &[c64],
+        accumulator: &mut [CDd],
+        index: impl Fn(usize) -> usize,
+    ) {
+        let w2 = omega * omega;
+        let input = self.input_coord[j];
+        for e in &refiner.elements {
+            let terms = &refiner.terms[e.start..e.end];
+            if e.exact {
+                // A form of powers of two (a coordinate, a difference of two): its
+                // products are exact, so `d' . y` and the force `z_e d' . y` are each
+                // rounded once, i.e. exact for a coefficient off by at most 2 eps
+                // relative. The sum over a row's elements, where the cancellation is,
+                // stays double-double. The residual is then exact for element data
+                // perturbed by 2 eps each, and the refined responses are as accurate
+                // as that perturbation allows (the element data's own conditioning,
+                // not the assembled matrix's), at a fifth of the full cost.
+                let mut t = c64::new(0.0, 0.0);
                 for &(term, c) in terms {
                     match term {
-                        Term::Free(row) => {
-                            t.re = t.re.add_product(c, y[row].re);
-                            t.im = t.im.add_product(c, y[row].im);
-                        }
-                        // The input's unit displacement (in the scaled variables, `y_p = 1`).
-                        Term::Prescribed(p) if Some(p) == input => t.re = t.re.add_f64(c),
+                        Term::Free(row) => t += y[row] * c,
+                        Term::Prescribed(p) if Some(p) == input => t.re += c,
                         Term::Prescribed(_) => {}
                     }
                 }
-                // The element's force `z_e t`.
                 let f = match e.matrix {
-                    MatrixKind::Stiffness => CDd {
-                        re: t
-                            .re
-                            .mul_f64(e.coefficient)
-                            .add(t.im.mul_f64(-e.coefficient_loss)),
-                        im: t
-                            .im
-                            .mul_f64(e.coefficient)
-                            .add(t.re.mul_f64(e.coefficient_loss)),
-                    },
-                    MatrixKind::Damping => {
-                        let a = omega * e.coefficient;
-                        CDd {
-                            re: t.im.mul_f64(-a),
-                            im: t.re.mul_f64(a),
-                        }
-                    }
-                    MatrixKind::Mass => {
-                        let a = -w2 * e.coefficient;
-                        CDd {
-                            re: t.re.mul_f64(a),
-                            im: t.im.mul_f64(a),
-                        }
-                    }
+                    MatrixKind::Stiffness => t * c64::new(e.coefficient, e.coefficient_loss),
+                    MatrixKind::Damping => t * c64::new(0.0, omega * e.coefficient),
+                    MatrixKind::Mass => t * (-w2 * e.coefficient),
                 };
                 for &(term, c) in terms {
                     if let Term::Free(row) = term {
-                        let acc = &mut accumulator[row];
-                        acc.re = acc.re.add(f.re.mul_f64(-c));
-                        acc.im = acc.im.add(f.im.mul_f64(-c));
+                        let acc = &mut accumulator[index(row)];
+                        acc.re = acc.re.add_f64(-c * f.re);
+                        acc.im = acc.im.add_f64(-c * f.im);
                     }
                 }
+                continue;
             }
-            for (o, a) in out.iter_mut().zip(accumulator.iter()) {
-                *o = c64::new(a.re.hi + a.re.lo, a.im.hi + a.im.lo);
+            let mut t = CDd::default();
+            for &(term, c) in terms {
+                match term {
+                    Term::Free(row) => {
+                        t.re = t.re.add_product(c, y[row].re);
+                        t.im = t.im.add_product(c, y[row].im);
+                    }
+                    // The input's unit displacement (in the scaled variables, `y_p = 1`).
+                    Term::Prescribed(p) if Some(p) == input => t.re = t.re.add_f64(c),
+                    Term::Prescribed(_) => {}
+                }
+            }
+            // The element's force `z_e t`.
+            let f = match e.matrix {
+                MatrixKind::Stiffness => CDd {
+                    re: t
+                        .re
+                        .mul_f64(e.coefficient)
+                        .add(t.im.mul_f64(-e.coefficient_loss)),
+                    im: t
+                        .im
+                        .mul_f64(e.coefficient)
+                        .add(t.re.mul_f64(e.coefficient_loss)),
+                },
+                MatrixKind::Damping => {
+                    let a = omega * e.coefficient;
+                    CDd {
+                        re: t.im.mul_f64(-a),
+                        im: t.re.mul_f64(a),
+                    }
+                }
+                MatrixKind::Mass => {
+                    let a = -w2 * e.coefficient;
+                    CDd {
+                        re: t.re.mul_f64(a),
+                        im: t.im.mul_f64(a),
+                    }
+                }
+            };
+            for &(term, c) in terms {
+                if let Term::Free(row) = term {
+                    let acc = &mut accumulator[index(row)];
+                    acc.re = acc.re.add(f.re.mul_f64(-c));
+                    acc.im = acc.im.add(f.im.mul_f64(-c));
+                }
             }
         }
     }
@@ -1121,13 +1288,27 @@ impl<'m> SweepSystem<'m> {
         let mut left = [f64::INFINITY; PAIR];
         let mut failed = [false; PAIR];
         for _ in 0..MAX_REFINEMENT_STEPS {
-            for k in 0..PAIR {
-                let r = &mut ws.residual[k * block..(k + 1) * block];
-                if active[k] {
-                    let y = &ws.x[k * block..(k + 1) * block];
-                    self.residual(refiner, omegas[k], y, r, &mut ws.accumulator);
-                } else {
-                    r.fill(c64::new(0.0, 0.0));
+            if let (Some(chain), [true, true]) = (&refiner.chain, active) {
+                // Both frequencies' residuals in one pass down the chain.
+                let (y0, y1) = ws.x[..PAIR * block].split_at(block);
+                let (r0, r1) = ws.residual[..PAIR * block].split_at_mut(block);
+                self.chain_residual::<PAIR>(
+                    refiner,
+                    chain,
+                    omegas,
+                    [y0, y1],
+                    [r0, r1],
+                    &mut ws.accumulator,
+                );
+            } else {
+                for k in 0..PAIR {
+                    let r = &mut ws.residual[k * block..(k + 1) * block];
+                    if active[k] {
+                        let y = &ws.x[k * block..(k + 1) * block];
+                        self.residual(refiner, omegas[k], y, r, &mut ws.accumulator);
+                    } else {
+                        r.fill(c64::new(0.0, 0.0));
+                    }
                 }
             }
             band::tridiagonal_resolve_batch::<PAIR>(
@@ -1405,11 +1586,15 @@ fn refiner(
     inverse: &[usize],
     d: &[f64],
     rho: &[f64],
+    tridiagonal: bool,
 ) -> Refiner {
     let nf = model.n_free;
     let mut elements = Vec::new();
     let mut terms = Vec::new();
     let mut groups: [Group; 3] = Default::default();
+    // The tridiagonal engine's elements for `Chain`, unsorted: (first row, b, ca, cb,
+    // coefficient, loss, kind).
+    let mut links: Vec<(u32, u32, f64, f64, f64, f64, u8)> = Vec::new();
     for e in &model.elements {
         if e.coefficient == 0.0 {
             continue;
@@ -1462,7 +1647,27 @@ fn refiner(
                 }
             }
         }
-        if exact && (1..=2).contains(&count) {
+        let kind = match e.kind.matrix() {
+            MatrixKind::Stiffness => 0u8,
+            MatrixKind::Damping => 1,
+            MatrixKind::Mass => 2,
+        };
+        if tridiagonal && exact && (1..=2).contains(&count) {
+            // First row first (`y_a ca + y_b cb` is the same sum either way round).
+            let (mut p, mut q) = (free[0], if count == 2 { free[1] } else { free[0] });
+            if count == 1 {
+                q.1 = 0.0;
+            } else if q.0 < p.0 {
+                std::mem::swap(&mut p, &mut q);
+            }
+            if count == 1 || q.0 == p.0 + 1 {
+                let loss = if kind == 0 { coefficient * e.loss } else { 0.0 };
+                links.push((p.0, q.0, p.1, q.1, coefficient, loss, kind));
+                terms.truncate(start);
+                continue;
+            }
+        }
+        if !tridiagonal && exact && (1..=2).contains(&count) {
             let g = &mut groups[match e.kind.matrix() {
                 MatrixKind::Stiffness => 0,
                 MatrixKind::Damping => 1,
@@ -1490,7 +1695,7 @@ fn refiner(
             end: terms.len(),
         });
     }
-    let loads = columns
+    let loads: Vec<Vec<(usize, f64)>> = columns
         .iter()
         .zip(rho)
         .map(|(kind, &rho)| match kind {
@@ -1503,11 +1708,54 @@ fn refiner(
                 .collect(),
         })
         .collect();
+    let chain = tridiagonal.then(|| {
+        // A counting sort by first row: `O(n)` (the elements of a chain come nearly in
+        // order, but the model's order is the user's).
+        let mut first = vec![0u32; nf + 1];
+        for l in &links {
+            first[l.0 as usize + 1] += 1;
+        }
+        for i in 0..nf {
+            first[i + 1] += first[i];
+        }
+        let mut sorted = vec![0u32; links.len()];
+        for (e, l) in links.iter().enumerate() {
+            let at = &mut first[l.0 as usize];
+            sorted[*at as usize] = e as u32;
+            *at += 1;
+        }
+        drop(first);
+        let pick = |f: &dyn Fn(&(u32, u32, f64, f64, f64, f64, u8)) -> f64| -> Vec<f64> {
+            sorted.iter().map(|&e| f(&links[e as usize])).collect()
+        };
+        let mut extra_rows: Vec<usize> = elements
+            .iter()
+            .flat_map(|e: &ResidualElement| &terms[e.start..e.end])
+            .filter_map(|&(t, _)| match t {
+                Term::Free(row) => Some(row),
+                Term::Prescribed(_) => None,
+            })
+            .chain(loads.iter().flatten().map(|&(row, _)| row))
+            .collect();
+        extra_rows.sort_unstable();
+        extra_rows.dedup();
+        Chain {
+            a: sorted.iter().map(|&e| links[e as usize].0).collect(),
+            b: sorted.iter().map(|&e| links[e as usize].1).collect(),
+            ca: pick(&|l| l.2),
+            cb: pick(&|l| l.3),
+            coefficient: pick(&|l| l.4),
+            loss: pick(&|l| l.5),
+            kind: sorted.iter().map(|&e| links[e as usize].6).collect(),
+            extra_rows,
+        }
+    });
     Refiner {
         elements,
         terms,
         groups,
         loads,
+        chain,
     }
 }
 
@@ -2062,14 +2310,30 @@ pub fn frequency_response_with(
     // Even, so that the tridiagonal solver's pairs do not straddle chunks.
     let chunk = n_freq.div_ceil(threads * 32).max(1).next_multiple_of(2);
     if threads > 1 && n_freq > 1 {
-        frequency_hz
-            .par_chunks(chunk)
-            .zip(flat.par_chunks_mut(chunk * stride))
-            .zip(status.par_chunks_mut(chunk))
-            .for_each_init(
-                || system.workspace(),
-                |ws, ((freqs, rows), flags)| run(ws, freqs, rows, flags),
-            );
+        // One workspace per worker, made once, each worker taking the next chunk until
+        // none is left: rayon's `for_each_init` makes one per job it splits off, and a
+        // chain's workspace is about 200 bytes a coordinate, allocated and zeroed again
+        // for every chunk. Which worker solves a chunk does not change its result.
+        let chunks = frequency_hz
+            .chunks(chunk)
+            .zip(flat.chunks_mut(chunk * stride))
+            .zip(status.chunks_mut(chunk));
+        let workers = threads.min(n_freq.div_ceil(chunk));
+        let queue = Mutex::new(chunks);
+        rayon::scope(|scope| {
+            for _ in 0..workers {
+                scope.spawn(|_| {
+                    let mut ws = system.workspace();
+                    loop {
+                        let next = queue.lock().unwrap_or_else(|e| e.into_inner()).next();
+                        let Some(((freqs, rows), flags)) = next else {
+                            break;
+                        };
+                        run(&mut ws, freqs, rows, flags);
+                    }
+                });
+            }
+        });
     } else {
         let mut ws = system.workspace();
         for ((freqs, rows), flags) in frequency_hz
