@@ -687,3 +687,132 @@ fn a_channel_reused_across_frequencies_is_the_closed_form() {
     }
     assert!(worst <= 1e-12, "worst relative error {worst:e}");
 }
+
+// ---------------------------------------------------------------------------------------
+// Random chains: the tridiagonal engine's one-pass residual.
+
+/// A random chain of `n` masses (1e-3 .. 1e3 kg) on a moving base: between neighbours a
+/// hysteretic spring (1 .. 1e8 N/m), written either way round, and now and then a damper,
+/// an inerter or a lever of ratio 2 (exact forms, in the chain's residual pass); levers of
+/// random ratio at both ends (one on the base: a prescribed term) and a spring to the base
+/// in the middle; a force at the far end; the statements shuffled; every output kind.
+fn random_chain(seed: u64, n: usize) -> String {
+    let mut state = seed;
+    let mut u = || uniform(&mut state);
+    let mut lines = Vec::new();
+    for i in 0..n {
+        lines.push(format!("mass m{i} = {:e} kg", 10f64.powf(-3.0 + 6.0 * u())));
+    }
+    for i in 0..n {
+        let prev = if i == 0 {
+            "road".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        let (a, b) = if u() < 0.5 {
+            (prev.clone(), format!("m{i}"))
+        } else {
+            (format!("m{i}"), prev.clone())
+        };
+        let k = 10f64.powf(8.0 * u());
+        let loss = 0.1 * u();
+        lines.push(format!(
+            "spring s{i} ({a}, {b}) k = {k:e} N/m, loss = {loss:.4}"
+        ));
+        if i == 0 {
+            continue;
+        }
+        let pick = u();
+        if pick < 0.25 {
+            let c = 10f64.powf(-1.0 + 4.0 * u());
+            lines.push(format!("damper d{i} ({a}, {b}) c = {c:e} N*s/m"));
+        } else if pick < 0.4 {
+            let m = 10f64.powf(-3.0 + 4.0 * u());
+            lines.push(format!("inerter b{i} ({a}, {b}) b = {m:e} kg"));
+        } else if pick < 0.5 {
+            let m = 10f64.powf(-3.0 + 4.0 * u());
+            lines.push(format!(
+                "lever l{i} ({prev}, m{i}) ratio = 2, mass = {m:e} kg"
+            ));
+        }
+    }
+    lines.push(format!(
+        "lever base_arm (road, m0) ratio = {:.4}, mass = {:e} kg",
+        1.1 + 3.0 * u(),
+        10f64.powf(-2.0 + 2.0 * u())
+    ));
+    lines.push(format!(
+        "lever tip_arm (m{}, m{}) ratio = {:.4}, mass = {:e} kg",
+        n - 2,
+        n - 1,
+        1.1 + 3.0 * u(),
+        10f64.powf(-2.0 + 2.0 * u())
+    ));
+    lines.push(format!(
+        "spring g0 (road, m{}) k = {:e} N/m",
+        n / 2,
+        10f64.powf(6.0 * u())
+    ));
+    // Shuffled (Fisher-Yates): the chain's order is found, not given.
+    for i in (1..lines.len()).rev() {
+        let j = (u() * (i + 1) as f64) as usize % (i + 1);
+        lines.swap(i, j);
+    }
+    let mut text = String::from("input road\n");
+    for line in lines {
+        text.push_str(&line);
+        text.push('\n');
+    }
+    text.push_str(&format!(
+        "force push at m{last}\noutput far = m{last}\noutput mid = acc(m{mid})\n\
+         output v = vel(m{one})\noutput F = force(s1)\n",
+        last = n - 1,
+        mid = n / 2,
+        one = 1
+    ));
+    text
+}
+
+#[test]
+fn random_chains_agree_with_the_double_double_reference() {
+    let mut worst = 0.0f64;
+    for seed in 0..8 {
+        let text = random_chain(seed, 12 + 5 * seed as usize);
+        let model = compile(&text);
+        let system = qcar::analysis::SweepSystem::new(&model).unwrap();
+        assert_eq!(
+            system.solver(),
+            qcar::analysis::SolverKind::Banded { lower: 1, upper: 1 },
+            "seed {seed}: not the tridiagonal engine\n{text}"
+        );
+        // An odd number of frequencies: pairs and a last one alone.
+        let freqs = log_grid(0.01, 1e4, 31);
+        let (w, _) = assert_accurate(&format!("random chain {seed}"), &model, &freqs, false);
+        worst = worst.max(w);
+        // Where the difference output `v` cancels (low frequencies) or a response is
+        // tiny, a frequency may be reported; the chain's residual reports no more of them
+        // than the sparse LU's general one.
+        let chain = sweep(&model, &freqs, Solver::Banded).inaccurate.len();
+        let general = sweep(&model, &freqs, Solver::SparseLu).inaccurate.len();
+        eprintln!("random chain {seed}: {chain} / {general} of 31 frequencies reported");
+        assert!(
+            chain <= general + 1,
+            "random chain {seed}: {chain} frequencies reported, {general} by the sparse LU"
+        );
+        // A frequency solved alone gives bitwise the sweep's value (solved in a pair).
+        let frf = sweep(&model, &freqs, Solver::Auto);
+        let mut scratch = Vec::new();
+        for (k, &f) in freqs.iter().enumerate() {
+            let alone = system.responses_at(TAU * f, &mut scratch).unwrap();
+            for (r, value) in alone.iter().enumerate() {
+                let paired = frf.responses[r].values[k];
+                assert!(
+                    value.re.to_bits() == paired.re.to_bits()
+                        && value.im.to_bits() == paired.im.to_bits(),
+                    "seed {seed} at {f} Hz, response {r}: {value} alone, {paired} in the sweep"
+                );
+            }
+        }
+    }
+    eprintln!("random chains: worst relative error {worst:e}");
+}

@@ -26,7 +26,6 @@ use faer::sparse::linalg::lu::{LuSymbolicParams, NumericLu, SymbolicLu, factoriz
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, Triplet};
 use faer::{Conj, Mat, MatMut, Par, c64};
 use qcar_model::{InputKind, LinearForm, MatrixKind, Model, OutputKind};
-use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::sync::{Mutex, OnceLock};
 
@@ -2306,7 +2305,7 @@ pub fn frequency_response_with(
         rayon::current_num_threads()
     };
     // Enough chunks to balance the threads and to report progress often; each needs no
-    // allocation of its own (workspaces are per rayon job).
+    // allocation of its own (one workspace per worker).
     // Even, so that the tridiagonal solver's pairs do not straddle chunks.
     let chunk = n_freq.div_ceil(threads * 32).max(1).next_multiple_of(2);
     if threads > 1 && n_freq > 1 {
