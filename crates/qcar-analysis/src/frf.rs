@@ -327,6 +327,8 @@ impl Chain {
     /// Every element's force `z_e (d'_e . y)` is rounded once and subtracted from its rows'
     /// sums in Sum2 form, as [`Group::subtract_forces`] does; each frequency's arithmetic is
     /// the same whatever `K`.
+    // (The row index `i` walks the elements, the frequencies' columns and the sums at once.)
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     fn residual<const K: usize>(
         &self,
@@ -1579,6 +1581,10 @@ fn input_scale(kind: &InputKind, d: &[f64]) -> f64 {
 
 /// The element forms in the engine's scaled variables (`d' = D d`, free terms by their
 /// engine row) and each force input's scaled load `D f / rho_j`.
+/// An element of a [`Chain`] before sorting: first row, second row, their form
+/// coefficients, coefficient, `coefficient * loss`, matrix.
+type Link = (u32, u32, f64, f64, f64, f64, u8);
+
 fn refiner(
     model: &Model,
     columns: &[InputKind],
@@ -1593,7 +1599,7 @@ fn refiner(
     let mut groups: [Group; 3] = Default::default();
     // The tridiagonal engine's elements for `Chain`, unsorted: (first row, b, ca, cb,
     // coefficient, loss, kind).
-    let mut links: Vec<(u32, u32, f64, f64, f64, f64, u8)> = Vec::new();
+    let mut links: Vec<Link> = Vec::new();
     for e in &model.elements {
         if e.coefficient == 0.0 {
             continue;
@@ -1724,7 +1730,7 @@ fn refiner(
             *at += 1;
         }
         drop(first);
-        let pick = |f: &dyn Fn(&(u32, u32, f64, f64, f64, f64, u8)) -> f64| -> Vec<f64> {
+        let pick = |f: &dyn Fn(&Link) -> f64| -> Vec<f64> {
             sorted.iter().map(|&e| f(&links[e as usize])).collect()
         };
         let mut extra_rows: Vec<usize> = elements
