@@ -1581,10 +1581,6 @@ fn input_scale(kind: &InputKind, d: &[f64]) -> f64 {
 
 /// The element forms in the engine's scaled variables (`d' = D d`, free terms by their
 /// engine row) and each force input's scaled load `D f / rho_j`.
-/// An element of a [`Chain`] before sorting: first row, second row, their form
-/// coefficients, coefficient, `coefficient * loss`, matrix.
-type Link = (u32, u32, f64, f64, f64, f64, u8);
-
 fn refiner(
     model: &Model,
     columns: &[InputKind],
@@ -1597,9 +1593,8 @@ fn refiner(
     let mut elements = Vec::new();
     let mut terms = Vec::new();
     let mut groups: [Group; 3] = Default::default();
-    // The tridiagonal engine's elements for `Chain`, unsorted: (first row, b, ca, cb,
-    // coefficient, loss, kind).
-    let mut links: Vec<Link> = Vec::new();
+    // The tridiagonal engine's elements for `Chain`, in the model's order until sorted.
+    let mut links = Chain::default();
     for e in &model.elements {
         if e.coefficient == 0.0 {
             continue;
@@ -1667,7 +1662,13 @@ fn refiner(
             }
             if count == 1 || q.0 == p.0 + 1 {
                 let loss = if kind == 0 { coefficient * e.loss } else { 0.0 };
-                links.push((p.0, q.0, p.1, q.1, coefficient, loss, kind));
+                links.a.push(p.0);
+                links.b.push(q.0);
+                links.ca.push(p.1);
+                links.cb.push(q.1);
+                links.coefficient.push(coefficient);
+                links.loss.push(loss);
+                links.kind.push(kind);
                 terms.truncate(start);
                 continue;
             }
@@ -1715,24 +1716,25 @@ fn refiner(
         .collect();
     let chain = tridiagonal.then(|| {
         // A counting sort by first row: `O(n)` (the elements of a chain come nearly in
-        // order, but the model's order is the user's).
+        // order, but the model's order is the user's). Each array is permuted in turn,
+        // so that the set-up holds one array's copy at a time, not a second chain.
         let mut first = vec![0u32; nf + 1];
-        for l in &links {
-            first[l.0 as usize + 1] += 1;
+        for &a in &links.a {
+            first[a as usize + 1] += 1;
         }
         for i in 0..nf {
             first[i + 1] += first[i];
         }
-        let mut sorted = vec![0u32; links.len()];
-        for (e, l) in links.iter().enumerate() {
-            let at = &mut first[l.0 as usize];
+        let mut sorted = vec![0u32; links.a.len()];
+        for (e, &a) in links.a.iter().enumerate() {
+            let at = &mut first[a as usize];
             sorted[*at as usize] = e as u32;
             *at += 1;
         }
         drop(first);
-        let pick = |f: &dyn Fn(&Link) -> f64| -> Vec<f64> {
-            sorted.iter().map(|&e| f(&links[e as usize])).collect()
-        };
+        fn permuted<T: Copy>(v: Vec<T>, order: &[u32]) -> Vec<T> {
+            order.iter().map(|&e| v[e as usize]).collect()
+        }
         let mut extra_rows: Vec<usize> = elements
             .iter()
             .flat_map(|e: &ResidualElement| &terms[e.start..e.end])
@@ -1745,13 +1747,13 @@ fn refiner(
         extra_rows.sort_unstable();
         extra_rows.dedup();
         Chain {
-            a: sorted.iter().map(|&e| links[e as usize].0).collect(),
-            b: sorted.iter().map(|&e| links[e as usize].1).collect(),
-            ca: pick(&|l| l.2),
-            cb: pick(&|l| l.3),
-            coefficient: pick(&|l| l.4),
-            loss: pick(&|l| l.5),
-            kind: sorted.iter().map(|&e| links[e as usize].6).collect(),
+            a: permuted(links.a, &sorted),
+            b: permuted(links.b, &sorted),
+            ca: permuted(links.ca, &sorted),
+            cb: permuted(links.cb, &sorted),
+            coefficient: permuted(links.coefficient, &sorted),
+            loss: permuted(links.loss, &sorted),
+            kind: permuted(links.kind, &sorted),
             extra_rows,
         }
     });
