@@ -1659,7 +1659,7 @@ fn l1(z: c64) -> f64 {
 /// `hypot` is exact to the last bit but was a tenth of a 5-DOF study's time, spent on
 /// estimates whose every use is a comparison with a threshold far from round-off.
 #[inline]
-fn modulus(z: c64) -> f64 {
+pub(crate) fn modulus(z: c64) -> f64 {
     let m = z.re.abs().max(z.im.abs());
     if m > 1e-150 && m < 1e150 {
         (z.re * z.re + z.im * z.im).sqrt()

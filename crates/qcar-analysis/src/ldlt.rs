@@ -27,7 +27,8 @@ use faer::sparse::linalg::cholesky::{
 use faer::{Accum, Conj, MatMut, MatRef, Par, Side, c64};
 
 /// A pivot below this fraction of the largest entry of its (updated) column is refused:
-/// the multipliers of an unpivoted elimination would then grow past `1 / tolerance`.
+/// the multipliers of an unpivoted elimination would then grow past `1 / tolerance`
+/// (sizes measured as `max(|re|, |im|)`, so past `sqrt(2) / tolerance` in modulus).
 pub(crate) const PIVOT_TOLERANCE: f64 = 1e-6;
 
 /// Columns of a panel factored by the unblocked kernel before one trailing `matmul`.
@@ -430,8 +431,11 @@ fn factor_panel(a: &mut [c64], nrows: usize, ncols: usize, scratch: &mut [c64]) 
             let (left, right) = a.split_at_mut((j + 1) * nrows);
             let col = &mut left[j * nrows..];
             let d = col[j];
-            let largest = col[j..].iter().fold(0.0f64, |m, v| m.max(v.norm()));
-            let dn = d.norm();
+            // Sizes as max(|re|, |im|), within a factor sqrt(2) of the modulus: libm's
+            // `hypot` on every entry of the factor was an eighth of a grid's sweep.
+            let size = |v: &c64| v.re.abs().max(v.im.abs());
+            let largest = col[j..].iter().fold(0.0f64, |m, v| m.max(size(v)));
+            let dn = size(&d);
             if dn <= PIVOT_TOLERANCE * largest || !dn.is_finite() || !largest.is_finite() {
                 return false;
             }

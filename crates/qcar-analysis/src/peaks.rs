@@ -211,7 +211,7 @@ impl<'m> ChannelResponse<'m> {
         );
         self.system
             .rough_response(TAU * frequency_hz, &mut self.workspace, output, input)
-            .map(|(t, bound)| (t.norm(), bound))
+            .map(rough_modulus)
     }
 
     /// [`ChannelResponse::rough_magnitude`] at two frequencies, solved side by side
@@ -228,7 +228,7 @@ impl<'m> ChannelResponse<'m> {
                 output,
                 input,
             )
-            .map(|r| r.map(|(t, bound)| (t.norm(), bound)))
+            .map(|r| r.map(rough_modulus))
     }
 
     /// The refined peaks and notches of this channel over `frequency_hz` (increasing),
@@ -801,4 +801,11 @@ mod seed_tests {
         let unseeded = refined_extrema(&grid, &samples, |f| channel.magnitude(f));
         assert!(seeded.len() > unseeded.len(), "{seeded:?} vs {unseeded:?}");
     }
+}
+
+/// `|T|` of a rough response and its bound: `sqrt(re^2 + im^2)` in place of libm's
+/// `hypot` (a twentieth of a study's time), which errs by at most two ulps where no
+/// square can over- or underflow, so the bound grows by four ulps to cover it.
+fn rough_modulus((t, bound): (c64, f64)) -> (f64, f64) {
+    (crate::frf::modulus(t), bound + 4.0 * f64::EPSILON)
 }
