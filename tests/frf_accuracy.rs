@@ -852,7 +852,7 @@ fn the_unrefined_scan_finds_the_refined_scans_extrema() {
 /// an inerter or a lever of ratio 2 (exact forms, in the chain's residual pass); levers of
 /// random ratio at both ends (one on the base: a prescribed term) and a spring to the base
 /// in the middle; a force at the far end; the statements shuffled; every output kind.
-fn random_chain(seed: u64, n: usize) -> String {
+fn random_long_chain(seed: u64, n: usize) -> String {
     let mut state = seed;
     let mut u = || uniform(&mut state);
     let mut lines = Vec::new();
@@ -933,7 +933,7 @@ fn random_chain(seed: u64, n: usize) -> String {
 fn random_chains_agree_with_the_double_double_reference() {
     let mut worst = 0.0f64;
     for seed in 0..8 {
-        let text = random_chain(seed, 12 + 5 * seed as usize);
+        let text = random_long_chain(seed, 12 + 5 * seed as usize);
         let model = compile(&text);
         let system = qcar::analysis::SweepSystem::new(&model).unwrap();
         assert_eq!(

@@ -258,6 +258,7 @@ impl SymbolicLdlt {
     pub(crate) fn workspace(&self) -> LdltWorkspace {
         LdltWorkspace {
             local: vec![usize::MAX; self.n],
+            rows_local: vec![0; self.max_rows],
             product: vec![c64::new(0.0, 0.0); self.max_rows * BLOCK],
             scaled: vec![c64::new(0.0, 0.0); self.max_rows * BLOCK],
         }
@@ -289,7 +290,13 @@ impl SymbolicLdlt {
                 let start = d_rows.partition_point(|&r| r < sb);
                 let mid = d_rows[start..].partition_point(|&r| r < se);
                 let below = d_rows.len() - start;
-                let to_local = |r: usize| if r < se { r - sb } else { local[r] };
+                // Each of `d`'s rows from `start` as a row of `s`'s panel, found once per
+                // updater (the loops below would look it up once per column of `d`).
+                let rows_local = &mut ws.rows_local[..below];
+                for (slot, &r) in rows_local.iter_mut().zip(&d_rows[start..]) {
+                    *slot = if r < se { r - sb } else { local[r] };
+                }
+                let rows_local = &*rows_local;
                 // Columns `j0..j1` of the update: `L_d[i, :] D_d L_d[j, :]^T` for rows
                 // `i >= j` of `d`'s rows from `start`.
                 for j0 in (0..mid).step_by(BLOCK) {
@@ -298,13 +305,20 @@ impl SymbolicLdlt {
                     if m * r * dn <= SMALL_UPDATE {
                         for jj in j0..j1 {
                             let cj = d_rows[start + jj] - sb;
+                            // Summed over `d`'s columns in a contiguous buffer, then
+                            // scattered once (not once per column of `d`).
+                            let sum = &mut ws.product[..below - jj];
+                            sum.fill(c64::new(0.0, 0.0));
                             for k in 0..dn {
-                                let col = &ld[k * d_nrows..(k + 1) * d_nrows];
-                                let t = col[dn + start + jj] * ld[k * d_nrows + k];
-                                for ii in jj..below {
-                                    let li = to_local(d_rows[start + ii]);
-                                    panel[cj * nrows + li] -= col[dn + start + ii] * t;
+                                let col = &ld[k * d_nrows + dn + start..(k + 1) * d_nrows];
+                                let t = col[jj] * ld[k * d_nrows + k];
+                                for (acc, &l) in sum.iter_mut().zip(&col[jj..below]) {
+                                    *acc += l * t;
                                 }
+                            }
+                            let dst = &mut panel[cj * nrows..(cj + 1) * nrows];
+                            for (&li, &v) in rows_local[jj..].iter().zip(sum.iter()) {
+                                dst[li] -= v;
                             }
                         }
                         continue;
@@ -339,8 +353,8 @@ impl SymbolicLdlt {
                         let cj = d_rows[start + j0 + jj] - sb;
                         let pcol = &product[jj * r..(jj + 1) * r];
                         let dst = &mut panel[cj * nrows..(cj + 1) * nrows];
-                        for ii in jj..r {
-                            dst[to_local(d_rows[start + j0 + ii])] -= pcol[ii];
+                        for (&li, &p) in rows_local[j0 + jj..j0 + r].iter().zip(&pcol[jj..r]) {
+                            dst[li] -= p;
                         }
                     }
                 }
@@ -416,6 +430,8 @@ impl SymbolicLdlt {
 #[derive(Debug)]
 pub(crate) struct LdltWorkspace {
     local: Vec<usize>,
+    /// An updater's rows as rows of the panel it updates.
+    rows_local: Vec<usize>,
     product: Vec<c64>,
     scaled: Vec<c64>,
 }
