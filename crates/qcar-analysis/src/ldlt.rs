@@ -524,6 +524,17 @@ mod tests {
     use faer::linalg::solvers::Solve;
     use faer::sparse::{SparseColMat, Triplet};
 
+    /// Uniform numbers in [0, 1) from a xorshift generator seeded with `seed`.
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// The symmetric pattern (with diagonal) of a `side x side` grid.
     fn grid(side: usize) -> SymbolicSparseColMat<usize> {
         let n = side * side;
@@ -572,13 +583,7 @@ mod tests {
     /// LU of the same matrix.
     #[test]
     fn factor_and_solve_match_a_dense_solve() {
-        let mut state = 0x1234_5678_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x1234_5678);
         for &(n, extra) in &[(7usize, 5usize), (60, 150), (300, 900)] {
             let mut entries = std::collections::BTreeMap::new();
             for i in 0..n {
@@ -706,13 +711,7 @@ mod tests {
         order.sort_unstable();
         assert_eq!(order, vec![0, 1, 2, 3]);
         // A grid matrix with random complex values, factored under nested dissection.
-        let mut state = 0x9e37_79b9_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x9e37_79b9);
         let side = 45;
         let p = grid(side);
         let n = side * side;

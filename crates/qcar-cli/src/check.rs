@@ -19,7 +19,8 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
     args.out.write(&inputs, &text)
 }
 
-fn coord_kind(k: CoordKind) -> &'static str {
+/// `mass`, `node` or `input`, as the listings and JSON name a coordinate's kind.
+pub fn coord_kind(k: CoordKind) -> &'static str {
     match k {
         CoordKind::Mass => "mass",
         CoordKind::Node => "node",

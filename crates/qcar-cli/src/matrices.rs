@@ -176,7 +176,7 @@ fn json(model: &Model) -> serde_json::Value {
             serde_json::json!({
                 "index": i,
                 "name": c.name,
-                "kind": match c.kind { CoordKind::Mass => "mass", CoordKind::Node => "node", CoordKind::Input => "input" },
+                "kind": crate::check::coord_kind(c.kind),
                 "free": c.kind != CoordKind::Input,
             })
         })
