@@ -361,6 +361,37 @@ fn the_numbers_agree_between_commands_and_with_themselves() {
 }
 
 #[test]
+fn a_snapshot_file_matches_its_schema() {
+    let dir = std::env::temp_dir().join(format!("qcar-json-schema-snap-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let fig8 = format!("{PAPER}@fig8");
+    for args in [
+        vec![
+            "snapshot", &fig8, "--dir", d, "--update", "--set", "ms=450kg",
+        ],
+        vec!["snapshot", HALF, "--dir", d, "--update"],
+    ] {
+        let out = qcar(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    for (name, set) in [
+        (
+            "antiresonant_5dof@fig8.json",
+            serde_json::json!({"ms": "450kg"}),
+        ),
+        ("half_car_delay.json", serde_json::json!({})),
+    ] {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let doc: Value = serde_json::from_str(&text).unwrap();
+        let v = schema("snapshot");
+        let errors: Vec<String> = v.iter_errors(&doc).map(|e| e.to_string()).collect();
+        assert!(errors.is_empty(), "{name}: {errors:?}");
+        assert_eq!(doc["set"], set);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn the_output_file_extension_picks_the_form() {
     let dir = std::env::temp_dir().join(format!("qcar-json-schema-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

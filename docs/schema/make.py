@@ -256,6 +256,20 @@ SCHEMAS["state-space"] = doc(
     })
 SCHEMAS["state-space"]["title"] = "qcar matrices --format state-space"
 
+SNAP_ROOT = obj({"re": d("rad/s", NUM), "im": d("rad/s", NUM)})
+SNAP_EXT = obj({"frequency_hz": NUM, "magnitude": NUM})
+SCHEMAS["snapshot"] = doc("snapshot", "A file of `qcar snapshot --update` (not printed: "
+                          "written as DIR/FILE.json or DIR/FILE@CASE.json).", {
+    "version": d("The snapshot format; a file of another version is refused.", {"const": 1}),
+    "sweep": SWEEP,
+    "poles": arr(SNAP_ROOT),
+    "modes_hz": arr(NUM),
+    "channels": arr(obj({"channel": d("OUTPUT / INPUT", STR),
+                         "zeros": d("null for a model with delayed inputs (no polynomial "
+                                    "zeros)", {"oneOf": [arr(SNAP_ROOT), {"type": "null"}]}),
+                         "peaks": arr(SNAP_EXT), "notches": arr(SNAP_EXT)})),
+})
+
 if __name__ == "__main__":
     for name, schema in SCHEMAS.items():
         with open(os.path.join(HERE, f"{name}.schema.json"), "w") as fh:

@@ -1,5 +1,6 @@
 //! `qcar snapshot`: snapshot tests of a model's analyses. `--update` writes one JSON per
-//! model (poles, the zeros of every channel, the undamped modes, the refined peaks and
+//! model (poles, the zeros of every channel (null for a model with delayed inputs, whose
+//! responses have no polynomial zeros), the undamped modes, the refined peaks and
 //! notches of every channel on the model's sweep); without it the current results are
 //! compared with the file at a relative tolerance, and every value that moved is listed
 //! (which pole, zero, mode, peak or notch, from what to what), exit 1.
@@ -121,6 +122,9 @@ fn take(model: &Model, set: &[String]) -> Result<Value, Failure> {
             let zeros = match system.zero_report(o, i) {
                 Ok(r) => complex_list(r.zeros.iter().map(|z| (z.s.re, z.s.im))),
                 Err(EigenError::IdenticallyZero) => json!([]),
+                // A delayed input's responses have e^(-sT) terms: no polynomial zeros,
+                // so none are kept (the peaks and notches honour the delay).
+                Err(_) if !model.delayed.is_empty() => Value::Null,
                 Err(e) => return Err(failed(e)),
             };
             let extrema = channel_extrema(model, o, i, &grid)
