@@ -26,17 +26,21 @@ fn json_of(schema_name: &str, args: &[&str]) -> Value {
     assert!(out.status.success(), "qcar {args:?}: {}", stderr(&out));
     let doc: Value = serde_json::from_str(&stdout(&out))
         .unwrap_or_else(|e| panic!("qcar {args:?}: not JSON ({e})"));
-    let v = schema(schema_name);
-    let errors: Vec<String> = v
-        .iter_errors(&doc)
+    assert_valid(schema_name, &doc, &format!("qcar {args:?}"));
+    doc
+}
+
+/// Asserts `doc` is valid under `schema_name`, listing every violation with its place.
+fn assert_valid(schema_name: &str, doc: &Value, what: &str) {
+    let errors: Vec<String> = schema(schema_name)
+        .iter_errors(doc)
         .map(|e| format!("{} at {}", e, e.instance_path()))
         .collect();
     assert!(
         errors.is_empty(),
-        "qcar {args:?} against {schema_name}.schema.json:\n{}",
+        "{what} against {schema_name}.schema.json:\n{}",
         errors.join("\n")
     );
-    doc
 }
 
 fn num(v: &Value) -> f64 {
@@ -383,9 +387,7 @@ fn a_snapshot_file_matches_its_schema() {
     ] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let doc: Value = serde_json::from_str(&text).unwrap();
-        let v = schema("snapshot");
-        let errors: Vec<String> = v.iter_errors(&doc).map(|e| e.to_string()).collect();
-        assert!(errors.is_empty(), "{name}: {errors:?}");
+        assert_valid("snapshot", &doc, name);
         assert_eq!(doc["set"], set);
     }
     std::fs::remove_dir_all(&dir).unwrap();

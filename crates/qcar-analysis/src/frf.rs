@@ -1259,6 +1259,17 @@ impl<'m> SweepSystem<'m> {
         self.rough_batch::<PAIR>(omegas, ws, output, input)
     }
 
+    /// The output's coefficient on input `input`'s own coordinate: its response to a
+    /// unit prescribed displacement there (zero for a force input).
+    fn prescribed_term(&self, eval: &OutputEval, input: usize) -> f64 {
+        self.input_coord[input].map_or(0.0, |p| {
+            eval.prescribed
+                .iter()
+                .filter(|&&(i, _)| i == p)
+                .fold(0.0, |sum, &(_, c)| sum + c)
+        })
+    }
+
     fn rough_batch<const K: usize>(
         &self,
         omegas: [f64; K],
@@ -1311,14 +1322,7 @@ impl<'m> SweepSystem<'m> {
             &mut ws.rough[..K * block],
             cols,
         );
-        let mut prescribed = 0.0;
-        if let Some(p) = self.input_coord[input] {
-            for &(i, c) in &eval.prescribed {
-                if i == p {
-                    prescribed += c;
-                }
-            }
-        }
+        let prescribed = self.prescribed_term(eval, input);
         let f = eval.sigma * self.rho[input];
         let terms = (eval.free.len() + eval.prescribed.len() + 4) as f64;
         std::array::from_fn(|s| {
@@ -1591,14 +1595,7 @@ impl<'m> SweepSystem<'m> {
                 }
                 // The prescribed displacements for this input: unit amplitude on its
                 // coordinate, zero elsewhere.
-                let mut prescribed = 0.0;
-                if let Some(p) = self.input_coord[j] {
-                    for &(i, c) in &eval.prescribed {
-                        if i == p {
-                            prescribed += c;
-                        }
-                    }
-                }
+                let prescribed = self.prescribed_term(eval, j);
                 // From the scaled solution back to the input's units (`x = rho D y`, `D`
                 // in the output's coefficients): the factors (and the gain) are multiplied
                 // together first, so that a value of the user's size is never formed

@@ -733,14 +733,19 @@ fn magnitude_panel(fig: &Figure, x_label: bool) -> Panel {
         y_desc,
         x_format: axis_number,
         y_format: if log { exponent } else { axis_number },
-        lines: lines
-            .into_iter()
-            .enumerate()
-            .map(|(k, runs)| (draw::style(k), runs))
-            .collect(),
+        lines: styled(lines),
         markers: Vec::new(),
         legend: legend_lines(fig),
     }
+}
+
+/// Each curve's runs with the style of its place (colour and dash).
+fn styled<T>(lines: Vec<T>) -> Vec<(draw::Style, T)> {
+    lines
+        .into_iter()
+        .enumerate()
+        .map(|(k, runs)| (draw::style(k), runs))
+        .collect()
 }
 
 fn psd_panel(fig: &Figure) -> Panel {
@@ -770,11 +775,7 @@ fn psd_panel(fig: &Figure) -> Panel {
         y_desc: fig.y_label.clone(),
         x_format: axis_number,
         y_format: exponent,
-        lines: lines
-            .into_iter()
-            .enumerate()
-            .map(|(k, runs)| (draw::style(k), runs))
-            .collect(),
+        lines: styled(lines),
         markers: Vec::new(),
         legend: legend_lines(fig),
     }
